@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.25)
+project(cleftplate VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(CLEFTPLATE_TESTS "Build the tests" ON)
+option(CLEFTPLATE_BENCH "Build the benchmarks" ON)
+option(CLEFTPLATE_FUZZ "Build the libFuzzer harnesses (needs clang)" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+if(CLEFTPLATE_FUZZ)
+  # Everything instrumented, so that the fuzzer sees coverage and sanitizers see every access.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CGAL REQUIRED)
+find_package(TBB REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+
+add_library(cleftplate_core STATIC
+  src/mesh/mesh.cpp
+  src/mesh/io.cpp
+  src/mesh/clean.cpp
+  src/mesh/topology.cpp
+  src/mesh/geometry.cpp
+  src/mesh/laplacian.cpp
+  src/mesh/spatial.cpp
+  src/mesh/intersections.cpp
+  src/mesh/units.cpp
+  src/plate/printability.cpp
+)
+target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json)
+target_compile_definitions(cleftplate_core PUBLIC CGAL_LINKED_WITH_TBB)
+target_compile_options(cleftplate_core PRIVATE -Wall -Wextra)
+
+add_executable(cleftplate
+  src/app/main.cpp
+  src/app/check_command.cpp
+)
+target_link_libraries(cleftplate PRIVATE cleftplate_core CLI11::CLI11)
+target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}")
+target_compile_options(cleftplate PRIVATE -Wall -Wextra)
+
+if(CLEFTPLATE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CLEFTPLATE_BENCH)
+  add_subdirectory(bench)
+endif()
+if(CLEFTPLATE_FUZZ)
+  add_subdirectory(fuzz)
+endif()

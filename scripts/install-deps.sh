@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs every Debian package cleftplate builds, tests or runs with (DESIGN.md §5).
+# Idempotent: packages already present are skipped, and `apt-get update` runs at most once.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build ccache pkg-config git
+  clang libclang-rt-14-dev            # libFuzzer harness and sanitizers
+  libeigen3-dev                       # linear algebra
+  libcgal-dev libgmp-dev libmpfr-dev libboost-dev   # robust geometry
+  libsuitesparse-dev                  # CHOLMOD
+  libspectra-dev                      # eigenpairs
+  libnanoflann-dev                    # kNN
+  libtorch-dev                        # landmark network
+  libtbb-dev                          # threads
+  libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libcpp-httplib-dev
+  libsqlite3-dev                      # case store of the web GUI
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done"

@@ -1,0 +1,207 @@
+#include "mesh/clean.h"
+
+#include "mesh/geometry.h"
+#include "mesh/topology.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <numeric>
+#include <queue>
+#include <unordered_map>
+
+namespace cleftplate {
+
+namespace {
+
+struct PositionHash {
+  size_t operator()(const std::array<double, 3>& p) const {
+    size_t h = 0;
+    for (double c : p) {
+      if (c == 0) c = 0;  // +0 and -0 are the same position
+      std::uint64_t bits;
+      std::memcpy(&bits, &c, sizeof bits);
+      h ^= std::hash<std::uint64_t>{}(bits) + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+    }
+    return h;
+  }
+};
+
+void apply_vertex_map(Mesh& mesh, const std::vector<int>& new_of_old, const std::vector<int>& old_of_new) {
+  Vertices vertices(static_cast<Eigen::Index>(old_of_new.size()), 3);
+  for (size_t i = 0; i < old_of_new.size(); ++i) vertices.row(i) = mesh.vertices.row(old_of_new[i]);
+  mesh.vertices = std::move(vertices);
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    for (int k = 0; k < 3; ++k) mesh.triangles(t, k) = new_of_old[mesh.triangles(t, k)];
+  for (auto& p : mesh.properties) {
+    std::vector<double> values(old_of_new.size());
+    for (size_t i = 0; i < old_of_new.size(); ++i) values[i] = p.values[old_of_new[i]];
+    p.values = std::move(values);
+  }
+}
+
+void keep_triangles(Mesh& mesh, const std::vector<char>& keep) {
+  int out = 0;
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    if (keep[t]) mesh.triangles.row(out++) = mesh.triangles.row(t);
+  mesh.triangles.conservativeResize(out, 3);
+}
+
+}  // namespace
+
+int merge_duplicate_vertices(Mesh& mesh) {
+  const int n = mesh.num_vertices();
+  std::unordered_map<std::array<double, 3>, int, PositionHash> first;
+  first.reserve(static_cast<size_t>(n));
+  std::vector<int> new_of_old(n), old_of_new;
+  old_of_new.reserve(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    std::array<double, 3> key{mesh.vertices(i, 0), mesh.vertices(i, 1), mesh.vertices(i, 2)};
+    for (double& c : key)
+      if (c == 0) c = 0;
+    auto [it, inserted] = first.emplace(key, static_cast<int>(old_of_new.size()));
+    if (inserted) old_of_new.push_back(i);
+    new_of_old[i] = it->second;
+  }
+  const int merged = n - static_cast<int>(old_of_new.size());
+  if (merged > 0) apply_vertex_map(mesh, new_of_old, old_of_new);
+  return merged;
+}
+
+int remove_degenerate_triangles(Mesh& mesh, double min_area) {
+  const Eigen::VectorXd areas = triangle_areas(mesh);
+  std::vector<char> keep(mesh.num_triangles(), 1);
+  struct KeyHash {
+    size_t operator()(const std::array<int, 3>& k) const {
+      return (size_t(k[0]) * 73856093u) ^ (size_t(k[1]) * 19349663u) ^ (size_t(k[2]) * 83492791u);
+    }
+  };
+  std::unordered_map<std::array<int, 3>, int, KeyHash> seen;
+  seen.reserve(static_cast<size_t>(mesh.num_triangles()));
+  int removed = 0;
+  for (int t = 0; t < mesh.num_triangles(); ++t) {
+    std::array<int, 3> key{mesh.triangles(t, 0), mesh.triangles(t, 1), mesh.triangles(t, 2)};
+    std::sort(key.begin(), key.end());
+    const bool repeated_corner = key[0] == key[1] || key[1] == key[2];
+    if (repeated_corner || !(areas[t] > min_area) || !seen.emplace(key, t).second) {
+      keep[t] = 0;
+      ++removed;
+    }
+  }
+  if (removed) keep_triangles(mesh, keep);
+  return removed;
+}
+
+int remove_unreferenced_vertices(Mesh& mesh) {
+  std::vector<char> used(mesh.num_vertices(), 0);
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    for (int k = 0; k < 3; ++k) used[mesh.triangles(t, k)] = 1;
+  std::vector<int> new_of_old(mesh.num_vertices(), -1), old_of_new;
+  for (int i = 0; i < mesh.num_vertices(); ++i)
+    if (used[i]) {
+      new_of_old[i] = static_cast<int>(old_of_new.size());
+      old_of_new.push_back(i);
+    }
+  const int removed = mesh.num_vertices() - static_cast<int>(old_of_new.size());
+  if (removed) apply_vertex_map(mesh, new_of_old, old_of_new);
+  return removed;
+}
+
+OrientationResult orient_consistently(Mesh& mesh) {
+  OrientationResult result;
+  const EdgeTopology topology = edge_topology(mesh);
+  const Eigen::VectorXd areas = triangle_areas(mesh);
+  const int m = mesh.num_triangles();
+  // flip[t]: whether t must be reversed relative to the seed of its patch; -1 = unvisited.
+  std::vector<int> flip(m, -1);
+  std::vector<int> patch;
+  // Does triangle t traverse the edge (a,b) from a to b?
+  auto forward = [&](int t, int a, int b) {
+    for (int k = 0; k < 3; ++k)
+      if (mesh.triangles(t, k) == a && mesh.triangles(t, (k + 1) % 3) == b) return true;
+    return false;
+  };
+  for (int seed = 0; seed < m; ++seed) {
+    if (flip[seed] >= 0) continue;
+    patch.clear();
+    flip[seed] = 0;
+    std::queue<int> queue;
+    queue.push(seed);
+    while (!queue.empty()) {
+      const int t = queue.front();
+      queue.pop();
+      patch.push_back(t);
+      for (int k = 0; k < 3; ++k) {
+        const int e = topology.triangle_edges[t][k];
+        if (topology.edge_triangles[e].size() != 2) continue;  // boundary or non-manifold: no constraint
+        const int other = topology.edge_triangles[e][0] == t ? topology.edge_triangles[e][1] : topology.edge_triangles[e][0];
+        const auto [a, b] = topology.edges[e];
+        // Consistent neighbours traverse a shared edge in opposite directions.
+        const bool same_direction = forward(t, a, b) == forward(other, a, b);
+        const int wanted = flip[t] ^ (same_direction ? 1 : 0);
+        if (flip[other] < 0) {
+          flip[other] = wanted;
+          queue.push(other);
+        } else if (flip[other] != wanted) {
+          result.orientable = false;
+        }
+      }
+    }
+    double flipped_area = 0, total_area = 0;
+    for (int t : patch) {
+      total_area += areas[t];
+      if (flip[t]) flipped_area += areas[t];
+    }
+    const bool invert = flipped_area > 0.5 * total_area;  // keep the majority's orientation
+    for (int t : patch) {
+      if (invert) flip[t] ^= 1;
+      if (flip[t]) {
+        std::swap(mesh.triangles(t, 1), mesh.triangles(t, 2));
+        ++result.flipped;
+      }
+    }
+  }
+  return result;
+}
+
+std::vector<int> connected_components(const Mesh& mesh, int* count) {
+  const int n = mesh.num_vertices();
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    for (int k = 1; k < 3; ++k) {
+      const int a = find(mesh.triangles(t, 0)), b = find(mesh.triangles(t, k));
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  std::vector<int> label_of_root(n, -1), labels(mesh.num_triangles());
+  int next = 0;
+  for (int t = 0; t < mesh.num_triangles(); ++t) {
+    const int root = find(mesh.triangles(t, 0));
+    if (label_of_root[root] < 0) label_of_root[root] = next++;
+    labels[t] = label_of_root[root];
+  }
+  if (count) *count = next;
+  return labels;
+}
+
+CleanReport clean(Mesh& mesh, const CleanOptions& options) {
+  CleanReport report;
+  report.merged_vertices = merge_duplicate_vertices(mesh);
+  report.removed_triangles = remove_degenerate_triangles(mesh, options.min_triangle_area);
+  report.removed_vertices = remove_unreferenced_vertices(mesh);
+  if (options.orient) {
+    const OrientationResult orientation = orient_consistently(mesh);
+    report.flipped_triangles = orientation.flipped;
+    report.orientable = orientation.orientable;
+  }
+  connected_components(mesh, &report.components);
+  return report;
+}
+
+}  // namespace cleftplate

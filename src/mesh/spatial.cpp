@@ -1,0 +1,145 @@
+// The only translation unit that instantiates CGAL's AABB tree and nanoflann.
+#include "mesh/spatial.h"
+
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Simple_cartesian.h>
+#include <nanoflann.hpp>
+
+#include <Eigen/Geometry>
+
+#include <vector>
+
+namespace cleftplate {
+
+namespace {
+// Distance queries need no exact predicates; a plain double kernel is the fastest choice.
+using Kernel = CGAL::Simple_cartesian<double>;
+using Point = Kernel::Point_3;
+using Triangle = Kernel::Triangle_3;
+using Iterator = std::vector<Triangle>::const_iterator;
+using Primitive = CGAL::AABB_triangle_primitive<Kernel, Iterator>;
+using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
+
+Eigen::Vector3d to_eigen(const Point& p) { return {p.x(), p.y(), p.z()}; }
+Point to_point(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
+
+Eigen::Vector3d barycentric(const Triangle& t, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d a = to_eigen(t[0]), b = to_eigen(t[1]), c = to_eigen(t[2]);
+  const Eigen::Vector3d v0 = b - a, v1 = c - a, v2 = p - a;
+  const double d00 = v0.dot(v0), d01 = v0.dot(v1), d11 = v1.dot(v1);
+  const double d20 = v2.dot(v0), d21 = v2.dot(v1);
+  const double denominator = d00 * d11 - d01 * d01;
+  if (!(std::abs(denominator) > 0)) return {1, 0, 0};
+  const double v = (d11 * d20 - d01 * d21) / denominator;
+  const double w = (d00 * d21 - d01 * d20) / denominator;
+  return {1 - v - w, v, w};
+}
+}  // namespace
+
+struct SurfaceLocator::Impl {
+  std::vector<Triangle> triangles;
+  Tree tree;
+};
+
+SurfaceLocator::SurfaceLocator(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
+  impl_->triangles.reserve(static_cast<size_t>(mesh.num_triangles()));
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    impl_->triangles.emplace_back(to_point(mesh.vertex(mesh.triangles(t, 0))), to_point(mesh.vertex(mesh.triangles(t, 1))),
+                                  to_point(mesh.vertex(mesh.triangles(t, 2))));
+  impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
+  impl_->tree.build();
+  // Build the distance-query search structure now, so that later const queries never build
+  // anything and can run concurrently.
+  impl_->tree.accelerate_distance_queries();
+  if (!impl_->triangles.empty()) (void)impl_->tree.closest_point(impl_->triangles.front()[0]);
+}
+
+SurfaceLocator::~SurfaceLocator() = default;
+SurfaceLocator::SurfaceLocator(SurfaceLocator&&) noexcept = default;
+SurfaceLocator& SurfaceLocator::operator=(SurfaceLocator&&) noexcept = default;
+
+SurfacePoint SurfaceLocator::closest(const Eigen::Vector3d& query) const {
+  const auto [point, primitive] = impl_->tree.closest_point_and_primitive(to_point(query));
+  SurfacePoint result;
+  result.point = to_eigen(point);
+  result.triangle = static_cast<int>(primitive - impl_->triangles.cbegin());
+  result.barycentric = barycentric(*primitive, result.point);
+  result.distance = (result.point - query).norm();
+  return result;
+}
+
+std::optional<SurfacePoint> SurfaceLocator::first_hit(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                                                      int skip, double min_t) const {
+  const Kernel::Ray_3 ray(to_point(origin), Kernel::Vector_3(direction.x(), direction.y(), direction.z()));
+  const Iterator begin = impl_->triangles.cbegin();
+  const Eigen::Vector3d unit = direction.normalized();
+  // Skipped: the starting triangle, and any hit closer than min_t (the ray's own start).
+  auto skip_primitive = [&](const Iterator& id) {
+    if (static_cast<int>(id - begin) == skip) return true;
+    const auto hit = CGAL::intersection(ray, *id);
+    if (!hit) return true;
+    if (const Point* p = boost::get<Point>(&*hit)) return (to_eigen(*p) - origin).dot(unit) <= min_t;
+    return true;  // a ray running inside the triangle's plane: no crossing
+  };
+  const auto hit = impl_->tree.first_intersection(ray, skip_primitive);
+  if (!hit) return std::nullopt;
+  const Point* p = boost::get<Point>(&hit->first);
+  if (!p) return std::nullopt;
+  SurfacePoint result;
+  result.point = to_eigen(*p);
+  result.triangle = static_cast<int>(hit->second - begin);
+  result.barycentric = barycentric(*hit->second, result.point);
+  result.distance = (result.point - origin).norm();
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+struct Cloud {
+  std::vector<Eigen::Vector3d> points;
+  size_t kdtree_get_point_count() const { return points.size(); }
+  double kdtree_get_pt(size_t i, size_t dim) const { return points[i][static_cast<Eigen::Index>(dim)]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, size_t>;
+}  // namespace
+
+struct PointIndex::Impl {
+  Cloud cloud;
+  std::unique_ptr<KdTree> tree;
+};
+
+PointIndex::PointIndex(const Vertices& points) : impl_(std::make_unique<Impl>()) {
+  impl_->cloud.points.resize(static_cast<size_t>(points.rows()));
+  for (Eigen::Index i = 0; i < points.rows(); ++i) impl_->cloud.points[static_cast<size_t>(i)] = points.row(i).transpose();
+  impl_->tree = std::make_unique<KdTree>(3, impl_->cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+}
+
+PointIndex::~PointIndex() = default;
+PointIndex::PointIndex(PointIndex&&) noexcept = default;
+PointIndex& PointIndex::operator=(PointIndex&&) noexcept = default;
+
+std::vector<PointIndex::Neighbour> PointIndex::nearest(const Eigen::Vector3d& query, int k) const {
+  const size_t wanted = std::min<size_t>(static_cast<size_t>(std::max(k, 0)), impl_->cloud.points.size());
+  std::vector<size_t> indices(wanted);
+  std::vector<double> squared(wanted);
+  const size_t found = wanted ? impl_->tree->knnSearch(query.data(), wanted, indices.data(), squared.data()) : 0;
+  std::vector<Neighbour> result(found);
+  for (size_t i = 0; i < found; ++i) result[i] = {static_cast<int>(indices[i]), std::sqrt(squared[i])};
+  return result;
+}
+
+std::vector<PointIndex::Neighbour> PointIndex::within(const Eigen::Vector3d& query, double radius) const {
+  std::vector<std::pair<size_t, double>> matches;
+  impl_->tree->radiusSearch(query.data(), radius * radius, matches, nanoflann::SearchParams(32, 0, true));
+  std::vector<Neighbour> result(matches.size());
+  for (size_t i = 0; i < matches.size(); ++i)
+    result[i] = {static_cast<int>(matches[i].first), std::sqrt(matches[i].second)};
+  return result;
+}
+
+}  // namespace cleftplate

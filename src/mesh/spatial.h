@@ -1,0 +1,65 @@
+#pragma once
+// Spatial queries behind the project's own small interface: closest point and ray casting on a
+// surface (CGAL AABB tree) and k nearest neighbours among points (nanoflann).
+#include "mesh/mesh.h"
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+namespace cleftplate {
+
+struct SurfacePoint {
+  Eigen::Vector3d point;        // on the surface
+  int triangle = -1;            // the triangle it lies on
+  Eigen::Vector3d barycentric;  // weights of the triangle's corners
+  double distance = 0;          // from the query, mm
+};
+
+/// Closest-point and ray queries on a triangle surface. Built once (O(m log m)); all queries
+/// are const and safe to run from many threads at once.
+class SurfaceLocator {
+public:
+  explicit SurfaceLocator(const Mesh& mesh);
+  ~SurfaceLocator();
+  SurfaceLocator(SurfaceLocator&&) noexcept;
+  SurfaceLocator& operator=(SurfaceLocator&&) noexcept;
+
+  /// The closest surface point to `query`.
+  SurfacePoint closest(const Eigen::Vector3d& query) const;
+
+  /// The first surface point hit by the ray origin + t·direction, t > min_t, ignoring the
+  /// triangle `skip` (the one the ray starts on), or nullopt.
+  std::optional<SurfacePoint> first_hit(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                                        int skip = -1, double min_t = 1e-9) const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// k-nearest-neighbour and radius queries among a fixed set of points.
+class PointIndex {
+public:
+  explicit PointIndex(const Vertices& points);
+  ~PointIndex();
+  PointIndex(PointIndex&&) noexcept;
+  PointIndex& operator=(PointIndex&&) noexcept;
+
+  struct Neighbour {
+    int index;
+    double distance;  // mm
+  };
+  /// The k nearest points, nearest first (fewer when there are fewer points).
+  std::vector<Neighbour> nearest(const Eigen::Vector3d& query, int k) const;
+  /// All points within `radius`, nearest first.
+  std::vector<Neighbour> within(const Eigen::Vector3d& query, double radius) const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cleftplate

@@ -1,0 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(cleftplate_testing STATIC support/shapes.cpp)
+target_link_libraries(cleftplate_testing PUBLIC cleftplate_core)
+target_include_directories(cleftplate_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(cleftplate_tests
+  mesh/io_test.cpp
+  mesh/clean_test.cpp
+  mesh/topology_test.cpp
+  mesh/geometry_test.cpp
+  mesh/laplacian_test.cpp
+  mesh/spatial_test.cpp
+  mesh/intersections_test.cpp
+  mesh/units_test.cpp
+  plate/printability_test.cpp
+)
+target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)
+gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)
+
+# The command line as a user meets it: exit codes and error lines.
+add_test(NAME cli.malformed_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/malformed_inputs.sh $<TARGET_FILE:cleftplate>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/data/malformed)
+add_test(NAME cli.check
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/check.sh $<TARGET_FILE:cleftplate>
+                 ${CMAKE_SOURCE_DIR}/assets/demo)
+
+add_executable(make_demo_assets support/make_demo_assets.cpp)
+target_link_libraries(make_demo_assets PRIVATE cleftplate_testing)
