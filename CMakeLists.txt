@@ -41,16 +41,24 @@ add_library(cleftplate_core STATIC
   src/mesh/spatial.cpp
   src/mesh/intersections.cpp
   src/mesh/units.cpp
+  src/mesh/remesh.cpp
   src/plate/printability.cpp
+  src/anatomy/cleft.cpp
+  src/anatomy/jaw_model.cpp
+  src/anatomy/phantom.cpp
+  src/anatomy/template.cpp
+  src/app/render.cpp
 )
 target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json)
-target_compile_definitions(cleftplate_core PUBLIC CGAL_LINKED_WITH_TBB)
+target_compile_definitions(cleftplate_core PUBLIC CGAL_LINKED_WITH_TBB
+                           CLEFTPLATE_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 target_compile_options(cleftplate_core PRIVATE -Wall -Wextra)
 
 add_executable(cleftplate
   src/app/main.cpp
   src/app/check_command.cpp
+  src/app/anatomy_commands.cpp
 )
 target_link_libraries(cleftplate PRIVATE cleftplate_core CLI11::CLI11)
 target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}")

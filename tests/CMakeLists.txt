@@ -15,6 +15,8 @@ add_executable(cleftplate_tests
   mesh/intersections_test.cpp
   mesh/units_test.cpp
   plate/printability_test.cpp
+  anatomy/phantom_test.cpp
+  anatomy/template_test.cpp
 )
 target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)
@@ -29,3 +31,4 @@ add_test(NAME cli.check
 
 add_executable(make_demo_assets support/make_demo_assets.cpp)
 target_link_libraries(make_demo_assets PRIVATE cleftplate_testing)
+add_test(NAME cli.phantom COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/phantom.sh $<TARGET_FILE:cleftplate>)

@@ -14,5 +14,8 @@ enum ExitCode : int { kSuccess = 0, kInputError = 1, kUsageError = 2, kNotPrinta
 using Command = std::function<int()>;
 
 Command add_check_command(CLI::App& app);
+Command add_phantom_command(CLI::App& app);
+Command add_templates_command(CLI::App& app);
+Command add_picture_command(CLI::App& app);
 
 }  // namespace cleftplate::app

@@ -31,6 +31,9 @@ int main(int argc, char** argv) {
   std::map<const CLI::App*, Command> commands;
   auto remember = [&](Command command) { commands[app.get_subcommands({}).back()] = std::move(command); };
   remember(add_check_command(app));
+  remember(add_phantom_command(app));
+  remember(add_templates_command(app));
+  remember(add_picture_command(app));
 
   std::string help_topic;
   CLI::App* help = app.add_subcommand("help", "Show the options of a command, or this overview.");

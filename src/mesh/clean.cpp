@@ -190,6 +190,93 @@ std::vector<int> connected_components(const Mesh& mesh, int* count) {
   return labels;
 }
 
+int remove_nonmanifold_fans(Mesh& mesh) {
+  int removed = 0;
+  for (int pass = 0; pass < 10; ++pass) {
+    const auto incident = vertex_triangles(mesh);
+    std::vector<char> keep(mesh.num_triangles(), 1);
+    int removed_now = 0;
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
+      const auto& faces = incident[v];
+      if (faces.size() < 2) continue;
+      // Fans: triangles at v joined through an edge at v.
+      std::vector<int> fan(faces.size(), -1);
+      int fans = 0;
+      for (size_t seed = 0; seed < faces.size(); ++seed) {
+        if (fan[seed] >= 0) continue;
+        std::vector<size_t> stack{seed};
+        fan[seed] = fans;
+        while (!stack.empty()) {
+          const size_t i = stack.back();
+          stack.pop_back();
+          for (size_t j = 0; j < faces.size(); ++j) {
+            if (fan[j] >= 0) continue;
+            int shared = 0;
+            for (int a = 0; a < 3; ++a)
+              for (int b = 0; b < 3; ++b) shared += mesh.triangles(faces[i], a) == mesh.triangles(faces[j], b);
+            if (shared >= 2) {
+              fan[j] = fans;
+              stack.push_back(j);
+            }
+          }
+        }
+        ++fans;
+      }
+      if (fans < 2) continue;
+      std::vector<int> size(fans, 0);
+      for (int f : fan) ++size[f];
+      const int largest = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+      for (size_t i = 0; i < faces.size(); ++i)
+        if (fan[i] != largest && keep[faces[i]]) {
+          keep[faces[i]] = 0;
+          ++removed_now;
+        }
+    }
+    if (!removed_now) break;
+    keep_triangles(mesh, keep);
+    removed += removed_now;
+  }
+  if (removed) remove_unreferenced_vertices(mesh);
+  return removed;
+}
+
+int keep_largest_component(Mesh& mesh) {
+  int count = 0;
+  const auto labels = connected_components(mesh, &count);
+  if (count <= 1) return 0;
+  std::vector<int> size(count, 0);
+  for (int l : labels) ++size[l];
+  const int largest = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+  std::vector<char> keep(mesh.num_triangles());
+  int removed = 0;
+  for (int t = 0; t < mesh.num_triangles(); ++t) {
+    keep[t] = labels[t] == largest;
+    removed += !keep[t];
+  }
+  keep_triangles(mesh, keep);
+  remove_unreferenced_vertices(mesh);
+  return removed;
+}
+
+void order_vertices_by_first_use(Mesh& mesh) {
+  std::vector<int> new_of_old(mesh.num_vertices(), -1), old_of_new;
+  old_of_new.reserve(static_cast<size_t>(mesh.num_vertices()));
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int v = mesh.triangles(t, k);
+      if (new_of_old[v] < 0) {
+        new_of_old[v] = static_cast<int>(old_of_new.size());
+        old_of_new.push_back(v);
+      }
+    }
+  for (int v = 0; v < mesh.num_vertices(); ++v)  // unreferenced ones last
+    if (new_of_old[v] < 0) {
+      new_of_old[v] = static_cast<int>(old_of_new.size());
+      old_of_new.push_back(v);
+    }
+  apply_vertex_map(mesh, new_of_old, old_of_new);
+}
+
 CleanReport clean(Mesh& mesh, const CleanOptions& options) {
   CleanReport report;
   report.merged_vertices = merge_duplicate_vertices(mesh);

@@ -31,6 +31,18 @@ OrientationResult orient_consistently(Mesh& mesh);
 /// Labels run 0..count-1 in order of first appearance.
 std::vector<int> connected_components(const Mesh& mesh, int* count = nullptr);
 
+/// At each vertex whose triangles form several fans (a bow tie), keeps the largest fan and
+/// removes the others, until every vertex is manifold. Returns how many triangles were removed.
+int remove_nonmanifold_fans(Mesh& mesh);
+
+/// Keeps only the connected component with the most triangles. Returns how many triangles were
+/// removed.
+int keep_largest_component(Mesh& mesh);
+
+/// Reorders vertices by first appearance in the triangle list, so that formats that store
+/// corners per triangle (STL) read back in the same order.
+void order_vertices_by_first_use(Mesh& mesh);
+
 struct CleanReport {
   int merged_vertices = 0;
   int removed_triangles = 0;

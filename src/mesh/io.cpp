@@ -414,6 +414,8 @@ PlyHeader parse_ply_header(std::string_view bytes, const std::string& source) {
       auto name = tokens.next();
       if (!name) fail(at, "a property needs a name");
       property.name = std::string(*name);
+      for (const auto& other : header.elements.back().properties)
+        if (other.name == property.name) fail(at, "property '" + property.name + "' is declared twice");
       header.elements.back().properties.push_back(property);
     } else {
       fail(at, "unexpected '" + std::string(keyword->substr(0, 40)) + "' in the PLY header");
@@ -513,7 +515,7 @@ Mesh parse_ply(std::string_view bytes, const std::string& source) {
             if (static_cast<int>(p) == ix) xyz[0] = value;
             else if (static_cast<int>(p) == iy) xyz[1] = value;
             else if (static_cast<int>(p) == iz) xyz[2] = value;
-            else extra[extra_of_property[p]].values.push_back(value);
+            else if (extra_of_property[p] >= 0) extra[extra_of_property[p]].values.push_back(value);
           }
         }
       }

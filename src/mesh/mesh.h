@@ -1,6 +1,6 @@
 #pragma once
 // The one mesh type of cleftplate: an indexed triangle mesh with optional per-vertex properties.
-#include <Eigen/Core>
+#include <Eigen/Dense>
 
 #include <string>
 #include <vector>

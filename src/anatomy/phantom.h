@@ -1,0 +1,49 @@
+#pragma once
+// Synthetic scans with known truth: the anatomy model meshed the way an intraoral scanner or a
+// laboratory cast scanner would deliver it.
+#include "anatomy/cleft.h"
+#include "anatomy/jaw_model.h"
+#include "mesh/mesh.h"
+
+#include <nlohmann/json_fwd.hpp>
+
+#include <cstdint>
+
+namespace cleftplate {
+
+struct PhantomOptions {
+  CleftDiagnosis diagnosis;
+  std::uint64_t seed = 1;
+  bool cast_base = false;      // closed cast on a trimmed base block, instead of an open intraoral scan
+  bool sparse_buccal = false;  // intraoral: the buccal slope cut short over parts of the arch
+  double noise = 0.0;          // σ of the surface noise along the normal, mm (0–0.1 is realistic)
+  bool holes = false;          // intraoral: missing patches, most deep in the cleft and buccally
+  bool random_pose = false;    // any rigid pose instead of the canonical frame
+  int triangles = 150000;      // approximate triangle count of the scan
+};
+
+struct Phantom {
+  Mesh scan;                 // scan coordinates; vertex property "region" (Region values)
+  Landmarks landmarks;       // scan coordinates, on the scan surface
+  CleftDiagnosis diagnosis;
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  // canonical → scan
+  JawParameters jaw;
+};
+
+/// Makes a phantom; deterministic for its options. uclp right is the mirror of uclp left with
+/// the same seed. Throws InputError for a triangle count outside 2,000–2,000,000.
+Phantom make_phantom(const PhantomOptions& options);
+
+/// Mirrors a canonical-frame mesh across the sagittal plane (x → −x), keeping it facing the same way.
+void mirror_x(Mesh& mesh);
+
+/// The truth file of DESIGN.md §2: landmarks, cleft, pose; and the per-vertex regions.
+nlohmann::json truth_json(const Phantom& phantom, const PhantomOptions& options);
+
+/// Landmarks as the landmark-file JSON object {"landmarks": {name: [x, y, z]}}.
+nlohmann::json landmarks_json(const Landmarks& landmarks);
+
+/// Reads a landmark or truth file; throws InputError when it is not one.
+Landmarks read_landmarks(const std::string& path);
+
+}  // namespace cleftplate

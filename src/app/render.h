@@ -1,0 +1,45 @@
+#pragma once
+// Still pictures of meshes: a small z-buffer rasterizer with Lambert shading, written as PNG.
+// Used for looking at phantoms and templates and for the printable pictures of the report.
+#include "mesh/mesh.h"
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace cleftplate {
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<std::array<unsigned char, 3>> pixels;  // row-major, top row first
+};
+
+enum class View {
+  Below,  // the oral view: from the tongue, looking superior (+z), anterior up
+  Side,   // from the patient's left, looking right (−x), anterior to the left... superior up
+  Front,  // from anterior, looking posterior (−y), superior up
+};
+
+struct RenderOptions {
+  View view = View::Below;
+  int width = 900, height = 900;
+  /// Per-vertex colours (0–255); empty: by the "region" property if present, else grey.
+  std::vector<std::array<unsigned char, 3>> vertex_colours;
+  /// Points drawn as dots on top (landmarks).
+  std::vector<Eigen::Vector3d> markers;
+};
+
+Image render(const Mesh& mesh, const RenderOptions& options = {});
+
+/// Several meshes in one picture, each with its colour; the frame fits all of them.
+Image render_overlay(const std::vector<const Mesh*>& meshes, const std::vector<std::array<unsigned char, 3>>& colours,
+                     const RenderOptions& options = {});
+
+/// Encodes as PNG (8-bit RGB, stored deflate blocks: no compression library needed).
+std::string encode_png(const Image& image);
+void write_png(const Image& image, const std::string& path);
+
+/// The colour of each region in every picture the project makes.
+std::array<unsigned char, 3> region_colour(int region);
+
+}  // namespace cleftplate

@@ -1,0 +1,72 @@
+#include "mesh/remesh.h"
+
+#include "mesh/topology.h"
+
+#include <cmath>
+#include <set>
+
+namespace cleftplate {
+
+namespace {
+double angle_at(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& r) {
+  const Eigen::Vector3d u = q - p, v = r - p;
+  return std::atan2(u.cross(v).norm(), u.dot(v));
+}
+Eigen::Vector3d normal(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  return (b - a).cross(c - a);
+}
+}  // namespace
+
+Eigen::VectorXd minimum_angles(const Mesh& mesh) {
+  Eigen::VectorXd result(mesh.num_triangles());
+  for (int t = 0; t < mesh.num_triangles(); ++t) {
+    const Eigen::Vector3d a = mesh.vertex(mesh.triangles(t, 0)), b = mesh.vertex(mesh.triangles(t, 1)),
+                          c = mesh.vertex(mesh.triangles(t, 2));
+    result[t] = std::min({angle_at(a, b, c), angle_at(b, c, a), angle_at(c, a, b)});
+  }
+  return result;
+}
+
+int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
+  const double cos_limit = std::cos(options.max_normal_change_degrees * M_PI / 180);
+  int total = 0;
+  for (int pass = 0; pass < options.max_passes; ++pass) {
+    const EdgeTopology topology = edge_topology(mesh);
+    std::set<std::pair<int, int>> edges;
+    for (const auto& e : topology.edges) edges.insert({e[0], e[1]});
+    std::vector<char> touched(mesh.num_triangles(), 0);
+    int flips = 0;
+    for (int e = 0; e < topology.num_edges(); ++e) {
+      if (topology.edge_triangles[e].size() != 2) continue;
+      const int t1 = topology.edge_triangles[e][0], t2 = topology.edge_triangles[e][1];
+      if (touched[t1] || touched[t2]) continue;
+      // Orient: t1 = (a, b, c) with the edge a→b; t2 then runs b→a with its opposite vertex d.
+      int k1 = 0;
+      while (topology.triangle_edges[t1][k1] != e) ++k1;
+      const int c = mesh.triangles(t1, k1), a = mesh.triangles(t1, (k1 + 1) % 3), b = mesh.triangles(t1, (k1 + 2) % 3);
+      int k2 = 0;
+      while (topology.triangle_edges[t2][k2] != e) ++k2;
+      const int d = mesh.triangles(t2, k2);
+      if (mesh.triangles(t2, (k2 + 1) % 3) != b) continue;  // inconsistent orientation: leave it
+      if (c == d || edges.count({std::min(c, d), std::max(c, d)})) continue;
+      const Eigen::Vector3d pa = mesh.vertex(a), pb = mesh.vertex(b), pc = mesh.vertex(c), pd = mesh.vertex(d);
+      if (angle_at(pc, pa, pb) + angle_at(pd, pb, pa) <= M_PI + 1e-9) continue;
+      // New triangles (a, d, c) and (b, c, d) must keep the surface's orientation.
+      const Eigen::Vector3d n1 = normal(pa, pb, pc).normalized(), n2 = normal(pb, pa, pd).normalized();
+      const Eigen::Vector3d m1 = normal(pa, pd, pc), m2 = normal(pb, pc, pd);
+      if (m1.norm() < 1e-12 || m2.norm() < 1e-12) continue;
+      const Eigen::Vector3d u1 = m1.normalized(), u2 = m2.normalized();
+      if (std::min({u1.dot(n1), u1.dot(n2), u2.dot(n1), u2.dot(n2)}) < cos_limit) continue;
+      mesh.triangles.row(t1) << a, d, c;
+      mesh.triangles.row(t2) << b, c, d;
+      touched[t1] = touched[t2] = 1;
+      edges.insert({std::min(c, d), std::max(c, d)});
+      ++flips;
+    }
+    total += flips;
+    if (!flips) break;
+  }
+  return total;
+}
+
+}  // namespace cleftplate
