@@ -30,6 +30,9 @@ find_package(TBB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
 
 add_library(cleftplate_core STATIC
   src/mesh/mesh.cpp
@@ -42,15 +45,22 @@ add_library(cleftplate_core STATIC
   src/mesh/intersections.cpp
   src/mesh/units.cpp
   src/mesh/remesh.cpp
+  src/mesh/sparse_cholesky.cpp
   src/plate/printability.cpp
   src/anatomy/cleft.cpp
   src/anatomy/jaw_model.cpp
   src/anatomy/phantom.cpp
   src/anatomy/template.cpp
   src/app/render.cpp
+  src/registration/procrustes.cpp
+  src/registration/nicp.cpp
+  src/registration/arap.cpp
+  src/registration/buccal_extension.cpp
+  src/registration/register.cpp
 )
-target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR})
-target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json)
+target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json
+                      ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 target_compile_definitions(cleftplate_core PUBLIC CGAL_LINKED_WITH_TBB
                            CLEFTPLATE_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 target_compile_options(cleftplate_core PRIVATE -Wall -Wextra)
@@ -59,6 +69,7 @@ add_executable(cleftplate
   src/app/main.cpp
   src/app/check_command.cpp
   src/app/anatomy_commands.cpp
+  src/app/register_command.cpp
 )
 target_link_libraries(cleftplate PRIVATE cleftplate_core CLI11::CLI11)
 target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}")

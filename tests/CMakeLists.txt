@@ -17,6 +17,9 @@ add_executable(cleftplate_tests
   plate/printability_test.cpp
   anatomy/phantom_test.cpp
   anatomy/template_test.cpp
+  registration/procrustes_test.cpp
+  registration/arap_test.cpp
+  registration/register_test.cpp
 )
 target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)
@@ -32,3 +35,4 @@ add_test(NAME cli.check
 add_executable(make_demo_assets support/make_demo_assets.cpp)
 target_link_libraries(make_demo_assets PRIVATE cleftplate_testing)
 add_test(NAME cli.phantom COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/phantom.sh $<TARGET_FILE:cleftplate>)
+add_test(NAME cli.register COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/register.sh $<TARGET_FILE:cleftplate>)

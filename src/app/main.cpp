@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   remember(add_check_command(app));
   remember(add_phantom_command(app));
   remember(add_templates_command(app));
+  remember(add_register_command(app));
   remember(add_picture_command(app));
 
   std::string help_topic;

@@ -1,0 +1,209 @@
+#include "registration/nicp.h"
+
+#include "mesh/error.h"
+#include "mesh/geometry.h"
+#include "mesh/sparse_cholesky.h"
+#include "mesh/spatial.h"
+#include "mesh/topology.h"
+
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <cmath>
+
+namespace cleftplate {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+/// Which parts of the target lie on its boundary: per triangle edge (opposite corner k) and per vertex.
+struct TargetBoundary {
+  std::vector<std::array<char, 3>> edge;
+  std::vector<char> vertex;
+};
+
+TargetBoundary target_boundary(const Mesh& target) {
+  const EdgeTopology topology = edge_topology(target);
+  TargetBoundary b;
+  b.edge.assign(target.num_triangles(), {0, 0, 0});
+  b.vertex.assign(target.num_vertices(), 0);
+  for (int t = 0; t < target.num_triangles(); ++t)
+    for (int k = 0; k < 3; ++k)
+      if (topology.is_boundary(topology.triangle_edges[t][k])) {
+        b.edge[t][k] = 1;
+        b.vertex[target.triangles(t, (k + 1) % 3)] = b.vertex[target.triangles(t, (k + 2) % 3)] = 1;
+      }
+  return b;
+}
+
+bool on_target_boundary(const TargetBoundary& b, const Mesh& target, const SurfacePoint& hit) {
+  constexpr double kOnEdge = 1e-6;
+  int zeros = 0, corner = -1;
+  for (int k = 0; k < 3; ++k)
+    if (hit.barycentric[k] < kOnEdge) {
+      ++zeros;
+      if (b.edge[hit.triangle][k]) return true;
+    } else {
+      corner = k;
+    }
+  return zeros == 2 && b.vertex[target.triangles(hit.triangle, corner)];
+}
+
+struct Match {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  double weight = 0;
+  bool angle_rejected = false;
+};
+
+}  // namespace
+
+NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
+  const Mesh& source = *problem.source;
+  const Mesh& target = *problem.target;
+  const int n = source.num_vertices();
+  if (options.stiffness.size() != options.landmark_weight.size() || options.stiffness.empty())
+    throw InputError("NICP needs one landmark weight per stiffness step");
+  const std::vector<double> multiplier = problem.stiffness.empty() ? std::vector<double>(n, 1.0) : problem.stiffness;
+  const std::vector<char> no_data = problem.no_data.empty() ? std::vector<char>(n, 0) : problem.no_data;
+
+  const SurfaceLocator locator(target);
+  Vertices target_normals = vertex_normals(target, NormalWeighting::Area);
+  const TargetBoundary boundary = target_boundary(target);
+  const EdgeTopology source_edges = edge_topology(source);
+
+  // Unknowns: a 4×3 affine block X_i per vertex (Amberg eq. 8), row index 4i + r.
+  const int size = 4 * n;
+  const Eigen::Vector4d g(1, 1, 1, options.gamma);
+  auto homogeneous = [&](int i) { return Eigen::Vector4d(source.vertices(i, 0), source.vertices(i, 1), source.vertices(i, 2), 1); };
+  Eigen::MatrixXd x = Eigen::MatrixXd::Zero(size, 3);  // identity transforms
+  for (int i = 0; i < n; ++i) x.block<3, 3>(4 * i, 0).setIdentity();
+  Vertices current = source.vertices;
+
+  NicpResult result;
+  SparseCholesky cholesky;
+  std::vector<Match> matches(n);
+  bool orientation_decided = false;
+  // A small pull towards the identity keeps the system definite where nothing constrains it.
+  constexpr double kTikhonov = 1e-6;
+
+  for (size_t step = 0; step < options.stiffness.size(); ++step) {
+    const double alpha = options.stiffness[step], beta = options.landmark_weight[step];
+    for (int iteration = 0; iteration < options.max_iterations_per_step; ++iteration) {
+      auto start = Clock::now();
+      Mesh deformed = source;
+      deformed.vertices = current;
+      const Vertices source_normals = vertex_normals(deformed, NormalWeighting::Area);
+      tbb::parallel_for(0, n, [&](int i) {
+        Match m;
+        const Eigen::Vector3d v = current.row(i).transpose();
+        const SurfacePoint hit = locator.closest(v);
+        m.point = hit.point;
+        if (no_data[i] || hit.distance > options.max_distance ||
+            (options.exclude_boundary && on_target_boundary(boundary, target, hit))) {
+          matches[i] = m;
+          return;
+        }
+        Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+        for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * target_normals.row(target.triangles(hit.triangle, k)).transpose();
+        normal.normalize();
+        const double agreement = normal.dot(source_normals.row(i).transpose());
+        // Until the scan's facing is known, both facings count.
+        if ((orientation_decided ? agreement : std::abs(agreement)) < options.normal_threshold) {
+          matches[i] = m;
+          return;
+        }
+        const Eigen::Vector3d c = hit.point - v;
+        if (options.angle_filter && c.norm() >= options.on_surface &&
+            std::abs(c.normalized().dot(normal)) < options.angle_threshold) {
+          m.angle_rejected = true;
+          matches[i] = m;
+          return;
+        }
+        m.weight = 1;
+        matches[i] = m;
+      });
+      if (!orientation_decided) {
+        // The scan's triangles may face the other way round: decide by the majority.
+        int agree = 0, disagree = 0;
+        for (int i = 0; i < n; ++i) {
+          if (matches[i].weight == 0) continue;
+          const SurfacePoint hit = locator.closest(current.row(i).transpose());
+          Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+          for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * target_normals.row(target.triangles(hit.triangle, k)).transpose();
+          (normal.dot(source_normals.row(i).transpose()) >= 0 ? agree : disagree)++;
+        }
+        if (disagree > agree) {
+          target_normals = -target_normals;
+          result.target_flipped = true;
+        }
+        orientation_decided = true;
+        continue;  // redo the matches with the facing known
+      }
+      result.timings.correspondences += seconds_since(start);
+
+      // Normal equations AᵀA X = AᵀB of E = E_d + α² E_s + β² E_l, assembled directly.
+      start = Clock::now();
+      std::vector<Eigen::Triplet<double>> entries;
+      entries.reserve(16 * static_cast<size_t>(n) + 8 * static_cast<size_t>(source_edges.num_edges()));
+      Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(size, 3);
+      std::vector<Eigen::Matrix4d> diagonal(n, kTikhonov * Eigen::Matrix4d::Identity());
+      for (int i = 0; i < n; ++i) rhs.block<4, 3>(4 * i, 0) += kTikhonov * Eigen::Matrix<double, 4, 3>::Identity();
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector4d v = homogeneous(i);
+        const double w2 = matches[i].weight * matches[i].weight;
+        diagonal[i] += w2 * v * v.transpose();
+        rhs.block<4, 3>(4 * i, 0) += w2 * v * matches[i].point.transpose();
+      }
+      for (const auto& [vertex, point] : problem.landmarks) {
+        const Eigen::Vector4d v = homogeneous(vertex);
+        diagonal[vertex] += beta * beta * v * v.transpose();
+        rhs.block<4, 3>(4 * vertex, 0) += beta * beta * v * point.transpose();
+      }
+      for (int e = 0; e < source_edges.num_edges(); ++e) {
+        const auto [i, j] = source_edges.edges[e];
+        const double k = alpha * 0.5 * (multiplier[i] + multiplier[j]);
+        for (int r = 0; r < 4; ++r) {
+          const double value = k * k * g[r] * g[r];
+          diagonal[i](r, r) += value;
+          diagonal[j](r, r) += value;
+          entries.emplace_back(4 * std::max(i, j) + r, 4 * std::min(i, j) + r, -value);
+        }
+      }
+      for (int i = 0; i < n; ++i)
+        for (int r = 0; r < 4; ++r)
+          for (int c = 0; c <= r; ++c) entries.emplace_back(4 * i + r, 4 * i + c, diagonal[i](r, c));
+      Eigen::SparseMatrix<double> lower(size, size);
+      lower.setFromTriplets(entries.begin(), entries.end());
+      result.timings.assembly += seconds_since(start);
+
+      // The pattern never changes: CHOLMOD keeps its ordering and symbolic analysis; only the
+      // numeric factorization is redone.
+      start = Clock::now();
+      if (!cholesky.factorize(lower)) throw std::runtime_error("NICP system is not positive definite");
+      ++result.factorizations;
+      result.timings.factorization += seconds_since(start);
+      start = Clock::now();
+      x = cholesky.solve(rhs);
+      Vertices next(n, 3);
+      for (int i = 0; i < n; ++i) next.row(i) = homogeneous(i).transpose() * x.block<4, 3>(4 * i, 0);
+      const double moved = (next - current).rowwise().norm().maxCoeff();
+      current = std::move(next);
+      result.timings.solve += seconds_since(start);
+      ++result.iterations;
+      if (moved < options.convergence) break;
+    }
+  }
+  result.vertices = current;
+  result.symbolic_analyses = cholesky.analyses();
+  for (const Match& m : matches) {
+    result.valid_matches += m.weight > 0;
+    result.angle_rejected += m.angle_rejected;
+  }
+  return result;
+}
+
+}  // namespace cleftplate

@@ -1,0 +1,56 @@
+#pragma once
+// Non-rigid ICP (Amberg, Romdhani, Vetter 2007) with the thesis's angular constraint (§3.1).
+#include "mesh/mesh.h"
+
+#include <utility>
+#include <vector>
+
+namespace cleftplate {
+
+struct NicpOptions {
+  // Stiffness α and landmark weight β per step, lowered together (mm-scale template, edges ≈ 0.7 mm).
+  std::vector<double> stiffness = {40, 15, 6, 2.5, 1.0, 0.4};
+  std::vector<double> landmark_weight = {10, 6, 4, 3, 2, 1.5};
+  double gamma = 1.0;             // G = diag(1, 1, 1, γ): weight of the translation column in E_s
+  double max_distance = 4.0;      // mm: matches farther than this get weight 0
+  double normal_threshold = 0.3;  // matches whose normals differ by more than acos(0.3) ≈ 73° get weight 0
+  bool exclude_boundary = true;   // matches on the target's boundary get weight 0
+  bool angle_filter = true;       // the thesis's angular constraint
+  double angle_threshold = 0.95;  // |ĉ·n| below this gets weight 0 (thesis §3.1.3)
+  double on_surface = 0.02;       // mm: a vertex this close to its match (scan noise level) is on the surface: kept
+  int max_iterations_per_step = 3;
+  double convergence = 2e-3;      // mm: a step ends when no vertex moves more than this
+};
+
+struct NicpProblem {
+  const Mesh* source = nullptr;  // the template, already aligned to the target
+  const Mesh* target = nullptr;  // the scan
+  std::vector<double> stiffness;  // per source vertex, multiplies α (empty: all 1)
+  std::vector<char> no_data;      // per source vertex, 1: no data term (the template's cleft)
+  std::vector<std::pair<int, Eigen::Vector3d>> landmarks;  // source vertex ↔ target point
+};
+
+struct NicpTimings {
+  double correspondences = 0, assembly = 0, factorization = 0, solve = 0;  // seconds, summed
+};
+
+struct NicpResult {
+  Vertices vertices;         // the deformed source
+  int iterations = 0;        // linear solves
+  int factorizations = 0;     // numeric CHOLMOD factorizations (one per stiffness step)
+  int symbolic_analyses = 0;  // CHOLMOD symbolic factorizations (1: reused throughout)
+  int valid_matches = 0;     // correspondences with weight 1 in the last iteration
+  int angle_rejected = 0;    // rejected by the angular constraint alone, last iteration
+  bool target_flipped = false;  // the scan's triangles faced the other way; its normals were flipped
+  NicpTimings timings;
+};
+
+/// Deforms the source onto the target. Correspondences are closest points on the target's
+/// triangles; a match gets weight 0 on the target's boundary, for incompatible normals, beyond
+/// max_distance, for no_data vertices and (angle_filter) when |ĉ·n| < angle_threshold, where
+/// c = u − v and n the target normal at u — unless ‖c‖ < on_surface, where the direction is
+/// undefined and the vertex already lies on the surface. Each α step is solved with CHOLMOD; the
+/// sparsity pattern never changes, so the symbolic analysis is made once.
+NicpResult nicp(const NicpProblem& problem, const NicpOptions& options = {});
+
+}  // namespace cleftplate

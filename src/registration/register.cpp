@@ -1,0 +1,45 @@
+#include "registration/register.h"
+
+#include "mesh/error.h"
+
+namespace cleftplate {
+
+RegistrationResult register_template(const Template& t, const Mesh& scan, const Landmarks& scan_landmarks,
+                                     const RegistrationOptions& options) {
+  RegistrationResult result;
+  Mesh source = t.mesh;
+  if (options.buccal_extension != 0)
+    source = extend_buccal(t, {options.buccal_extension, options.neighbourhood}).mesh;
+
+  std::vector<Eigen::Vector3d> from, to;
+  std::vector<double> weights;
+  std::vector<std::pair<int, Eigen::Vector3d>> pairs;
+  for (const auto& [name, vertex] : t.landmark_vertices) {
+    const auto it = scan_landmarks.find(name);
+    if (it == scan_landmarks.end()) continue;
+    from.push_back(source.vertex(vertex));
+    to.push_back(it->second);
+    weights.push_back(1.0);
+    pairs.emplace_back(vertex, it->second);
+  }
+  if (pairs.size() < 3)
+    throw InputError("registration needs at least three of the template's landmarks; the landmark file has " +
+                     std::to_string(pairs.size()));
+  result.alignment = weighted_procrustes(from, to, weights, options.with_scale);
+  for (int i = 0; i < source.num_vertices(); ++i)
+    source.vertices.row(i) = result.alignment.apply(source.vertex(i)).transpose();
+
+  NicpProblem problem;
+  problem.source = &source;
+  problem.target = &scan;
+  problem.landmarks = pairs;
+  if (const auto* stiffness = source.property("stiffness")) problem.stiffness = stiffness->values;
+  problem.no_data.assign(source.num_vertices(), 0);
+  for (int v = 0; v < source.num_vertices(); ++v) problem.no_data[v] = t.region(v) == Region::Cleft;
+  result.nicp = nicp(problem, options.nicp);
+  result.registered = source;
+  result.registered.vertices = result.nicp.vertices;
+  return result;
+}
+
+}  // namespace cleftplate

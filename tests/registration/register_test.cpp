@@ -1,0 +1,137 @@
+#include "registration/register.h"
+
+#include "anatomy/jaw_model.h"
+#include "anatomy/phantom.h"
+#include "mesh/error.h"
+#include "mesh/spatial.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+namespace cleftplate {
+namespace {
+
+struct Fit {
+  double median = 0, p95 = 0, landmark_worst = 0;
+};
+
+/// Distances of the registered ridge, palate and buccal vertices to the scan; with
+/// `covered_only`, only where the scan has surface (the match is not on its boundary).
+Fit measure(const Template& t, const RegistrationResult& r, const Phantom& p, bool covered_only) {
+  const SurfaceLocator scan(p.scan);
+  std::vector<double> d;
+  for (int v = 0; v < t.mesh.num_vertices(); ++v) {
+    const Region g = t.region(v);
+    if (g != Region::Ridge && g != Region::Palate && g != Region::Buccal) continue;
+    const SurfacePoint hit = scan.closest(r.registered.vertex(v));
+    if (covered_only && hit.distance > 0.5) continue;
+    d.push_back(hit.distance);
+  }
+  std::sort(d.begin(), d.end());
+  Fit fit;
+  fit.median = d[d.size() / 2];
+  fit.p95 = d[d.size() * 95 / 100];
+  for (const auto& [name, v] : t.landmark_vertices)
+    fit.landmark_worst = std::max(fit.landmark_worst, (r.registered.vertex(v) - p.landmarks.at(name)).norm());
+  return fit;
+}
+
+class Registration : public ::testing::TestWithParam<CleftDiagnosis> {};
+
+TEST_P(Registration, CastInRandomPoseWithNoise) {
+  PhantomOptions options;
+  options.diagnosis = GetParam();
+  options.seed = 31;
+  options.cast_base = true;
+  options.random_pose = true;
+  options.noise = 0.05;
+  options.triangles = 60000;
+  const Phantom phantom = make_phantom(options);
+  const Template t = load_template(default_template_directory(), options.diagnosis);
+  const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks);
+  const Fit fit = measure(t, r, phantom, false);
+  EXPECT_LE(fit.median, 0.05);
+  EXPECT_LE(fit.p95, 0.2);
+  EXPECT_LE(fit.landmark_worst, 0.5);
+  EXPECT_EQ(r.nicp.symbolic_analyses, 1);  // the ordering and symbolic analysis are reused
+  EXPECT_EQ(r.nicp.factorizations, r.nicp.iterations);
+  std::printf("[ fit ] %s: median %.3f p95 %.3f mm, landmarks within %.3f mm, %d solves\n", type_name(options.diagnosis.type),
+              fit.median, fit.p95, fit.landmark_worst, r.nicp.iterations);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryType, Registration,
+                         ::testing::Values(CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Uclp, Side::Right},
+                                           CleftDiagnosis{CleftType::Bclp, Side::None}, CleftDiagnosis{CleftType::Cp, Side::None},
+                                           CleftDiagnosis{CleftType::Prs, Side::None}),
+                         [](const ::testing::TestParamInfo<CleftDiagnosis>& info) {
+                           return std::string(type_name(info.param.type)) + "_" + side_name(info.param.side);
+                         });
+
+TEST(Registration, IntraoralScanWithHolesWhereTheScanHasSurface) {
+  PhantomOptions options;
+  options.diagnosis = {CleftType::Bclp, Side::None};
+  options.seed = 8;
+  options.holes = true;
+  options.random_pose = true;
+  options.noise = 0.05;
+  options.triangles = 80000;
+  const Phantom phantom = make_phantom(options);
+  const Template t = load_template(default_template_directory(), options.diagnosis);
+  const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks);
+  const Fit fit = measure(t, r, phantom, true);
+  EXPECT_LE(fit.median, 0.05);
+  EXPECT_LE(fit.p95, 0.2);
+  EXPECT_LE(fit.landmark_worst, 0.5);
+}
+
+/// Mean distance of the registered buccal handles from the crest, in the phantom's healthy frame.
+double buccal_reach(const Phantom& p, const Template& t, const Mesh& registered) {
+  const JawModel model(p.jaw);
+  const Eigen::Matrix4d inverse = p.pose.inverse();
+  double sum = 0;
+  for (int v : t.buccal_handles) {
+    const Eigen::Vector3d q = inverse.topLeftCorner<3, 3>() * registered.vertex(v) + inverse.topRightCorner<3, 1>();
+    sum += model.sample(q.head<2>()).buccal_distance;
+  }
+  return sum / static_cast<double>(t.buccal_handles.size());
+}
+
+// Thesis §4.1: on scans with sparse buccal data the angular constraint stops the plate border
+// from shrinking towards the ridge. Measured as in the thesis's pipeline, where boundary matches
+// are not excluded otherwise.
+TEST(Registration, AngularConstraintReducesBuccalShrinkage) {
+  double gain = 0;
+  const int seeds = 3;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    PhantomOptions options;
+    options.diagnosis = {CleftType::Uclp, Side::Left};
+    options.seed = 100 + seed;
+    options.sparse_buccal = true;
+    options.noise = 0.03;
+    options.triangles = 60000;
+    const Phantom phantom = make_phantom(options);
+    const Template t = load_template(default_template_directory(), options.diagnosis);
+    RegistrationOptions with;
+    with.nicp.exclude_boundary = false;
+    RegistrationOptions without = with;
+    without.nicp.angle_filter = false;
+    gain += buccal_reach(phantom, t, register_template(t, phantom.scan, phantom.landmarks, with).registered) -
+            buccal_reach(phantom, t, register_template(t, phantom.scan, phantom.landmarks, without).registered);
+  }
+  EXPECT_GT(gain / seeds, 0.1);
+}
+
+TEST(Registration, RefusesTooFewLandmarks) {
+  PhantomOptions options;
+  options.diagnosis = {CleftType::Cp, Side::None};
+  options.triangles = 20000;
+  const Phantom phantom = make_phantom(options);
+  const Template t = load_template(default_template_directory(), options.diagnosis);
+  Landmarks two = {{landmark::kIncisal, phantom.landmarks.at(landmark::kIncisal)},
+                   {landmark::kCanineLeft, phantom.landmarks.at(landmark::kCanineLeft)}};
+  EXPECT_THROW(register_template(t, phantom.scan, two), InputError);
+}
+
+}  // namespace
+}  // namespace cleftplate
