@@ -45,8 +45,10 @@ add_library(cleftplate_core STATIC
   src/mesh/intersections.cpp
   src/mesh/units.cpp
   src/mesh/remesh.cpp
+  src/mesh/fairing.cpp
   src/mesh/sparse_cholesky.cpp
   src/plate/printability.cpp
+  src/plate/plate.cpp
   src/anatomy/cleft.cpp
   src/anatomy/jaw_model.cpp
   src/anatomy/phantom.cpp
@@ -70,6 +72,7 @@ add_executable(cleftplate
   src/app/check_command.cpp
   src/app/anatomy_commands.cpp
   src/app/register_command.cpp
+  src/app/design_command.cpp
 )
 target_link_libraries(cleftplate PRIVATE cleftplate_core CLI11::CLI11)
 target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}")

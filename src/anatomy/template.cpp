@@ -4,12 +4,11 @@
 #include "anatomy/phantom.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
-#include "mesh/laplacian.h"
+#include "mesh/fairing.h"
 #include "mesh/remesh.h"
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
 
-#include <Eigen/SparseCholesky>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -30,41 +29,7 @@ constexpr int kTemplateGrid = 68;          // 2·68² = 9248 triangles
 constexpr double kTemplateBeyondFold = 1.0;  // template ends 1 mm beyond the fold: an outside strip
 constexpr int kRelaxations = 40;
 constexpr double kBclpCleftStiffness = 10.0;  // thesis §3.3.1: stiff regions beside the premaxilla
-
-/// Biharmonic fill of the heights of the `unknown` vertices, the others fixed (a thin-plate
-/// membrane over the cleft; the operator is that of the flat xy grid).
-void fair_heights(Mesh& mesh, const std::vector<char>& unknown) {
-  Mesh flat = mesh;
-  flat.vertices.col(2).setZero();
-  const Eigen::SparseMatrix<double> L = cotangent_laplacian(flat);
-  const Eigen::VectorXd mass = lumped_mass(flat);
-  Eigen::SparseMatrix<double> inverse_mass(mesh.num_vertices(), mesh.num_vertices());
-  std::vector<Eigen::Triplet<double>> diagonal;
-  for (int i = 0; i < mesh.num_vertices(); ++i) diagonal.emplace_back(i, i, 1.0 / std::max(mass[i], 1e-12));
-  inverse_mass.setFromTriplets(diagonal.begin(), diagonal.end());
-  const Eigen::SparseMatrix<double> bilaplacian = L * inverse_mass * L;
-  std::vector<int> index(mesh.num_vertices(), -1), unknowns;
-  for (int i = 0; i < mesh.num_vertices(); ++i)
-    if (unknown[i]) {
-      index[i] = static_cast<int>(unknowns.size());
-      unknowns.push_back(i);
-    }
-  if (unknowns.empty()) return;
-  std::vector<Eigen::Triplet<double>> a;
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(unknowns.size()));
-  for (int col = 0; col < bilaplacian.outerSize(); ++col)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(bilaplacian, col); it; ++it) {
-      const int row = static_cast<int>(it.row());
-      if (index[row] < 0) continue;
-      if (index[col] >= 0) a.emplace_back(index[row], index[col], it.value());
-      else b[index[row]] -= it.value() * mesh.vertices(col, 2);
-    }
-  Eigen::SparseMatrix<double> A(b.size(), b.size());
-  A.setFromTriplets(a.begin(), a.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-  const Eigen::VectorXd z = solver.solve(b);
-  for (size_t k = 0; k < unknowns.size(); ++k) mesh.vertices(unknowns[k], 2) = z[static_cast<Eigen::Index>(k)];
-}
+constexpr double kOutsideStiffness = 4.0;     // beyond the plate border: follow, never fold
 
 /// Heights of the template over its xy positions: the healthy tissue of each segment, with the
 /// cleft bridged by a biharmonic membrane as a healthy jaw would have it.
@@ -75,7 +40,10 @@ std::vector<char> lift_template(const JawModel& model, Mesh& mesh) {
     mesh.vertices(i, 2) = model.sample_uncarved(xy).height;
     in_cleft[i] = model.sample(xy).cleft_weight > 0.0;
   }
-  fair_heights(mesh, in_cleft);
+  // The membrane's operator is that of the flat xy grid: a thin plate over the oral plane.
+  Mesh flat = mesh;
+  flat.vertices.col(2).setZero();
+  mesh.vertices.col(2) = biharmonic_fill(flat, mesh.vertices.col(2), in_cleft);
   return in_cleft;
 }
 
@@ -163,6 +131,7 @@ Template build_template(CleftType type) {
     const JawSample s = model.sample(mesh.vertices.row(v).head<2>().transpose());
     region[v] = static_cast<int>(s.region);
     arch[v] = s.arch_parameter;
+    if (s.region == Region::Outside) stiffness[v] = kOutsideStiffness;
     if (type == CleftType::Bclp && s.cleft_weight > 0 && mesh.vertices(v, 1) > premaxilla_back - 1.0) {
       beside_premaxilla[v] = 1;
       stiffness[v] = kBclpCleftStiffness;

@@ -18,5 +18,6 @@ Command add_phantom_command(CLI::App& app);
 Command add_templates_command(CLI::App& app);
 Command add_picture_command(CLI::App& app);
 Command add_register_command(CLI::App& app);
+Command add_design_command(CLI::App& app);
 
 }  // namespace cleftplate::app

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
 
   std::map<const CLI::App*, Command> commands;
   auto remember = [&](Command command) { commands[app.get_subcommands({}).back()] = std::move(command); };
+  remember(add_design_command(app));
   remember(add_check_command(app));
   remember(add_phantom_command(app));
   remember(add_templates_command(app));

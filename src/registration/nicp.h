@@ -13,7 +13,7 @@ struct NicpOptions {
   std::vector<double> landmark_weight = {10, 6, 4, 3, 2, 1.5};
   double gamma = 1.0;             // G = diag(1, 1, 1, γ): weight of the translation column in E_s
   double max_distance = 4.0;      // mm: matches farther than this get weight 0
-  double normal_threshold = 0.3;  // matches whose normals differ by more than acos(0.3) ≈ 73° get weight 0
+  double normal_threshold = 0.5;  // matches whose normals differ by more than 60° get weight 0
   bool exclude_boundary = true;   // matches on the target's boundary get weight 0
   bool angle_filter = true;       // the thesis's angular constraint
   double angle_threshold = 0.95;  // |ĉ·n| below this gets weight 0 (thesis §3.1.3)

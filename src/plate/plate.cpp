@@ -1,0 +1,237 @@
+#include "plate/plate.h"
+
+#include "mesh/clean.h"
+#include "mesh/error.h"
+#include "mesh/fairing.h"
+#include "mesh/geometry.h"
+#include "mesh/intersections.h"
+#include "mesh/spatial.h"
+#include "mesh/topology.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+namespace cleftplate {
+
+namespace {
+
+/// Vertex normals averaged with their neighbours `iterations` times: offset directions that do
+/// not cross each other over small bumps.
+Vertices smoothed_normals(const Mesh& mesh, const std::vector<std::vector<int>>& neighbours, int iterations) {
+  Vertices n = vertex_normals(mesh, NormalWeighting::Angle);
+  for (int k = 0; k < iterations; ++k) {
+    Vertices next = n;
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
+      Eigen::RowVector3d sum = n.row(v);
+      for (int w : neighbours[v]) sum += n.row(w);
+      next.row(v) = sum.normalized();
+    }
+    n = next;
+  }
+  return n;
+}
+
+/// Moves the listed polished-side vertices towards their neighbours' centroid, then restores
+/// their offset from the intaglio along the offset direction: tangential smoothing that keeps
+/// the thickness.
+void smooth_polished(Vertices& polished, const Vertices& intaglio, const Vertices& directions, double thickness,
+                     const std::vector<std::vector<int>>& neighbours, const std::vector<char>& movable, int iterations) {
+  for (int k = 0; k < iterations; ++k) {
+    Vertices next = polished;
+    for (int v = 0; v < polished.rows(); ++v) {
+      if (!movable[v] || neighbours[v].empty()) continue;
+      Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+      for (int w : neighbours[v]) centroid += polished.row(w);
+      centroid /= static_cast<double>(neighbours[v].size());
+      Eigen::RowVector3d p = 0.5 * (polished.row(v) + centroid);
+      const Eigen::RowVector3d d = directions.row(v);
+      p += (thickness - (p - intaglio.row(v)).dot(d)) * d;
+      next.row(v) = p;
+    }
+    polished = next;
+  }
+}
+
+/// The cut follows the template's triangles: a staircase. Ears (triangles with two boundary
+/// edges) are cut off, then the outline is smoothed along itself and projected back onto the
+/// registered surface, and the ring inside it relaxed the same way.
+void smooth_outline(Mesh& surface, const Mesh& registered, int iterations) {
+  for (int pass = 0; pass < 3; ++pass) {
+    const EdgeTopology topology = edge_topology(surface);
+    std::vector<int> kept;
+    for (int f = 0; f < surface.num_triangles(); ++f) {
+      int boundary = 0;
+      for (int k = 0; k < 3; ++k) boundary += topology.is_boundary(topology.triangle_edges[f][k]);
+      if (boundary < 2) kept.push_back(f);
+    }
+    if (static_cast<int>(kept.size()) == surface.num_triangles()) break;
+    surface = submesh_by_triangles(surface, kept);
+    remove_nonmanifold_fans(surface);
+    keep_largest_component(surface);
+  }
+  const SurfaceLocator on_template(registered);
+  const auto loops = boundary_loops(surface);
+  const auto boundary = boundary_vertices(surface);
+  const auto neighbours = vertex_neighbours(surface);
+  for (int k = 0; k < iterations; ++k) {
+    Vertices next = surface.vertices;
+    for (const auto& loop : loops) {
+      const int m = static_cast<int>(loop.size());
+      if (m < 4) continue;
+      for (int i = 0; i < m; ++i) {
+        const Eigen::RowVector3d p = surface.vertices.row(loop[i]);
+        const Eigen::RowVector3d q = 0.5 * p + 0.25 * (surface.vertices.row(loop[(i + 1) % m]) + surface.vertices.row(loop[(i + m - 1) % m]));
+        next.row(loop[i]) = on_template.closest(q.transpose()).point.transpose();
+      }
+    }
+    // The first ring inside follows, so that no triangle is left thin.
+    for (int v = 0; v < surface.num_vertices(); ++v) {
+      if (boundary[v]) continue;
+      bool near_outline = false;
+      for (int w : neighbours[v]) near_outline |= boundary[w] != 0;
+      if (!near_outline) continue;
+      Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+      for (int w : neighbours[v]) centroid += next.row(w);
+      centroid /= static_cast<double>(neighbours[v].size());
+      next.row(v) = on_template.closest((0.5 * (surface.vertices.row(v) + centroid)).transpose()).point.transpose();
+    }
+    surface.vertices = next;
+  }
+}
+
+}  // namespace
+
+Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& options) {
+  if (!(options.thickness >= 0.5 && options.thickness <= 5.0))
+    throw InputError("the plate thickness must lie between 0.5 and 5 mm");
+  Plate plate;
+  const std::vector<int>& faces = options.include_premaxilla ? t.plate_faces_with_premaxilla : t.plate_faces;
+  Mesh surface = submesh_by_triangles(registered, faces);
+  remove_nonmanifold_fans(surface);
+  keep_largest_component(surface);
+  if (surface.num_triangles() == 0) throw InputError("the plate face set is empty");
+  smooth_outline(surface, registered, options.outline_smoothing);
+  const auto* region = surface.property("region");
+
+  // Cleft bridge: the registered cleft region, faired as a thin plate against the surrounding
+  // surface (it spans the cleft at tissue level, on the oral side).
+  const auto on_boundary = boundary_vertices(surface);
+  std::vector<char> cleft(surface.num_vertices(), 0);
+  for (int v = 0; v < surface.num_vertices(); ++v)
+    cleft[v] = region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft && !on_boundary[v];
+  surface.vertices = biharmonic_fill(surface, surface.vertices, cleft);
+
+  const auto neighbours = vertex_neighbours(surface);
+  const Vertices directions = smoothed_normals(surface, neighbours, options.normal_smoothing);
+  Vertices intaglio = surface.vertices;
+  if (options.relief != 0) intaglio += options.relief * directions;
+  Vertices polished = intaglio + options.thickness * directions;
+
+  // Curvature-selective smoothing of the polished side: where the offset surface bends more than
+  // the intaglio, it is smoothed tangentially (the rim's vertices stay).
+  std::vector<char> movable(surface.num_vertices(), 0);
+  for (int v = 0; v < surface.num_vertices(); ++v) movable[v] = !on_boundary[v];
+  smooth_polished(polished, intaglio, directions, options.thickness, neighbours, movable, options.polished_smoothing);
+
+  // The closed shell: intaglio (reversed, facing the tissue), polished side, rounded rim.
+  const int n = surface.num_vertices();
+  const auto loops = boundary_loops(surface);
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> triangles;
+  for (int v = 0; v < n; ++v) vertices.push_back(intaglio.row(v).transpose());
+  for (int v = 0; v < n; ++v) vertices.push_back(polished.row(v).transpose());
+  for (int f = 0; f < surface.num_triangles(); ++f) {
+    const Eigen::Vector3i tri = surface.triangles.row(f).transpose();
+    triangles.push_back({tri[0], tri[2], tri[1]});
+    triangles.push_back({tri[0] + n, tri[1] + n, tri[2] + n});
+  }
+  const int segments = std::max(2, options.rim_segments);
+  for (const auto& loop : loops) {
+    const int k = static_cast<int>(loop.size());
+    // ring[s][i]: the s-th point of the half circle at loop vertex i; s = 0 intaglio, segments polished.
+    std::vector<std::vector<int>> ring(segments + 1, std::vector<int>(k));
+    for (int i = 0; i < k; ++i) {
+      const int v = loop[i];
+      const Eigen::Vector3d a = intaglio.row(v).transpose(), d = directions.row(v).transpose();
+      const Eigen::Vector3d tangent = (surface.vertex(loop[(i + 1) % k]) - surface.vertex(loop[(i + k - 1) % k])).normalized();
+      // The surface lies to the left of its boundary, seen from the normal side: outward is right.
+      Eigen::Vector3d outward = tangent.cross(d);
+      outward = (outward - outward.dot(d) * d).normalized();
+      ring[0][i] = v;
+      ring[segments][i] = v + n;
+      const Eigen::Vector3d middle = a + 0.5 * options.thickness * d;
+      for (int s = 1; s < segments; ++s) {
+        const double angle = M_PI * s / segments;
+        const Eigen::Vector3d p = middle + 0.5 * options.thickness * (-std::cos(angle) * d + std::sin(angle) * outward);
+        ring[s][i] = static_cast<int>(vertices.size());
+        vertices.push_back(p);
+      }
+    }
+    for (int s = 0; s < segments; ++s)
+      for (int i = 0; i < k; ++i) {
+        const int a = ring[s][i], b = ring[s][(i + 1) % k], c = ring[s + 1][i], d = ring[s + 1][(i + 1) % k];
+        triangles.push_back({a, b, d});
+        triangles.push_back({a, d, c});
+      }
+  }
+  Mesh& solid = plate.solid;
+  solid.vertices.resize(static_cast<Eigen::Index>(vertices.size()), 3);
+  for (size_t i = 0; i < vertices.size(); ++i) solid.vertices.row(i) = vertices[i].transpose();
+  solid.triangles.resize(static_cast<Eigen::Index>(triangles.size()), 3);
+  for (size_t i = 0; i < triangles.size(); ++i) solid.triangles.row(i) = triangles[i].transpose();
+  orient_consistently(solid);
+  if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
+
+  // Repair: smooth the polished side around any self-intersection, then check again.
+  for (int round = 0; round < 8; ++round) {
+    const SelfIntersections found = find_self_intersections(solid);
+    if (found.pairs.empty()) break;
+    std::vector<char> around(n, 0);
+    for (const auto& [a, b] : found.pairs)
+      for (int f : {a, b})
+        for (int c = 0; c < 3; ++c) {
+          const int v = solid.triangles(f, c);
+          const int base = v >= n && v < 2 * n ? v - n : (v < n ? v : -1);
+          if (base < 0) continue;
+          around[base] = 1;
+          for (int w : neighbours[base]) around[w] = 1;
+        }
+    for (int v = 0; v < n; ++v) {
+      around[v] = around[v] && movable[v];
+      plate.repaired_vertices += around[v];
+    }
+    smooth_polished(polished, intaglio, directions, options.thickness, neighbours, around, 5);
+    for (int v = 0; v < n; ++v) solid.vertices.row(n + v) = polished.row(v);
+  }
+  plate.intaglio = surface;
+  plate.intaglio.vertices = intaglio;
+  plate.checks = check_printability(solid);
+  return plate;
+}
+
+PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan) {
+  PlateFit fit;
+  if (vertices.empty()) return fit;
+  const SurfaceLocator locator(scan);
+  const Vertices scan_normals = vertex_normals(scan, NormalWeighting::Area);
+  const Vertices plate_normals = vertex_normals(intaglio, NormalWeighting::Area);
+  std::vector<double> distances;
+  for (int v : vertices) {
+    const Eigen::Vector3d p = intaglio.vertex(v);
+    const SurfacePoint hit = locator.closest(p);
+    distances.push_back(hit.distance);
+    // Inside the tissue: behind the scan surface as seen from the oral side.
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * scan_normals.row(scan.triangles(hit.triangle, k)).transpose();
+    if (normal.dot(plate_normals.row(v).transpose()) < 0) normal = -normal;  // the scan may face either way
+    const double depth = -(p - hit.point).dot(normal.normalized());
+    fit.max_penetration = std::max(fit.max_penetration, depth);
+  }
+  std::sort(distances.begin(), distances.end());
+  fit.median = distances[distances.size() / 2];
+  fit.p95 = distances[distances.size() * 95 / 100];
+  return fit;
+}
+
+}  // namespace cleftplate

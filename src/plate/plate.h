@@ -1,0 +1,41 @@
+#pragma once
+// Plate generation from a registered template (thesis §2.2.3, §3.3; DESIGN.md §4): cut the plate
+// face set, fair the cleft bridge, thicken towards the oral side, close with a rounded rim,
+// verify.
+#include "anatomy/template.h"
+#include "mesh/mesh.h"
+#include "plate/printability.h"
+
+#include <vector>
+
+namespace cleftplate {
+
+struct PlateOptions {
+  double thickness = 2.0;          // mm, shell thickness towards the oral side (1.5–3)
+  double relief = 0.0;             // mm, intaglio moved off the tissue
+  bool include_premaxilla = false;  // bclp: the plate set with the premaxilla
+  int rim_segments = 6;            // segments of the rounded rim's half circle
+  int outline_smoothing = 15;      // iterations smoothing the cut outline along itself
+  int normal_smoothing = 20;       // iterations smoothing the offset directions
+  int polished_smoothing = 10;     // iterations of curvature-selective smoothing of the polished side
+};
+
+struct Plate {
+  Mesh solid;               // closed shell, outward oriented, the scan's coordinates
+  Mesh intaglio;            // the tissue side (faces the tissue)
+  PrintabilityReport checks;
+  int repaired_vertices = 0;  // polished-side vertices smoothed to remove self-intersections
+};
+
+/// Makes the plate from a template registered onto the scan (its faces facing the oral side, as
+/// templates do). Never returns an unchecked plate: `checks` says whether it is printable.
+Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& options = {});
+
+/// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,
+/// and the deepest point where the intaglio lies inside the tissue (mm, ≥ 0).
+struct PlateFit {
+  double median = 0, p95 = 0, max_penetration = 0;
+};
+PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan);
+
+}  // namespace cleftplate
