@@ -2,15 +2,33 @@
 
 #include "mesh/error.h"
 #include "mesh/laplacian.h"
+#include "mesh/topology.h"
 
 #include <Eigen/SparseCholesky>
 
 namespace cleftplate {
 
-Eigen::MatrixXd biharmonic_fill(const Mesh& operator_mesh, const Eigen::MatrixXd& values, const std::vector<char>& unknown) {
+namespace {
+Eigen::SparseMatrix<double> graph_laplacian(const Mesh& mesh) {
+  std::vector<Eigen::Triplet<double>> entries;
+  for (const auto& [a, b] : edge_topology(mesh).edges) {
+    entries.emplace_back(a, b, -1.0);
+    entries.emplace_back(b, a, -1.0);
+    entries.emplace_back(a, a, 1.0);
+    entries.emplace_back(b, b, 1.0);
+  }
+  Eigen::SparseMatrix<double> L(mesh.num_vertices(), mesh.num_vertices());
+  L.setFromTriplets(entries.begin(), entries.end());
+  return L;
+}
+}  // namespace
+
+Eigen::MatrixXd biharmonic_fill(const Mesh& operator_mesh, const Eigen::MatrixXd& values, const std::vector<char>& unknown,
+                                FairingWeights weights) {
   const int n = operator_mesh.num_vertices();
-  const Eigen::SparseMatrix<double> L = cotangent_laplacian(operator_mesh);
-  const Eigen::VectorXd mass = lumped_mass(operator_mesh);
+  const bool uniform = weights == FairingWeights::Uniform;
+  const Eigen::SparseMatrix<double> L = uniform ? graph_laplacian(operator_mesh) : cotangent_laplacian(operator_mesh);
+  const Eigen::VectorXd mass = uniform ? Eigen::VectorXd::Ones(n) : lumped_mass(operator_mesh);
   Eigen::VectorXd inverse_mass(n);
   for (int i = 0; i < n; ++i) inverse_mass[i] = 1.0 / std::max(mass[i], 1e-12);
   const Eigen::SparseMatrix<double> bilaplacian = L * inverse_mass.asDiagonal() * L;

@@ -100,6 +100,73 @@ void smooth_outline(Mesh& surface, const Mesh& registered, int iterations) {
   }
 }
 
+/// The closed shell from its two sides: the intaglio reversed (facing the tissue), the polished
+/// side, and along every outline loop a rounded rim (a half circle from one side to the other).
+struct Shell {
+  const Mesh* surface;  // topology of both sides
+  std::vector<std::vector<int>> loops;
+  int segments;
+
+  Mesh build(const Vertices& intaglio, const Vertices& polished) const {
+    const int n = surface->num_vertices();
+    std::vector<Eigen::Vector3d> vertices;
+    std::vector<Eigen::Vector3i> triangles;
+    for (int v = 0; v < n; ++v) vertices.push_back(intaglio.row(v).transpose());
+    for (int v = 0; v < n; ++v) vertices.push_back(polished.row(v).transpose());
+    for (int f = 0; f < surface->num_triangles(); ++f) {
+      const Eigen::Vector3i tri = surface->triangles.row(f).transpose();
+      triangles.push_back({tri[0], tri[2], tri[1]});
+      triangles.push_back({tri[0] + n, tri[1] + n, tri[2] + n});
+    }
+    for (const auto& loop : loops) {
+      const int k = static_cast<int>(loop.size());
+      std::vector<std::vector<int>> ring(segments + 1, std::vector<int>(k));
+      for (int i = 0; i < k; ++i) {
+        const int v = loop[i];
+        const Eigen::Vector3d a = intaglio.row(v).transpose(), b = polished.row(v).transpose();
+        const Eigen::Vector3d d = (b - a).normalized();
+        const Eigen::Vector3d tangent = (intaglio.row(loop[(i + 1) % k]) - intaglio.row(loop[(i + k - 1) % k])).transpose().normalized();
+        // The surface lies to the left of its boundary, seen from the normal side: outward is right.
+        Eigen::Vector3d outward = tangent.cross(d);
+        outward = (outward - outward.dot(d) * d).normalized();
+        ring[0][i] = v;
+        ring[segments][i] = v + n;
+        const Eigen::Vector3d middle = 0.5 * (a + b);
+        const double radius = 0.5 * (b - a).norm();
+        for (int s = 1; s < segments; ++s) {
+          const double angle = M_PI * s / segments;
+          ring[s][i] = static_cast<int>(vertices.size());
+          vertices.push_back(middle + radius * (-std::cos(angle) * d + std::sin(angle) * outward));
+        }
+      }
+      for (int s = 0; s < segments; ++s)
+        for (int i = 0; i < k; ++i) {
+          const int a = ring[s][i], b = ring[s][(i + 1) % k], c = ring[s + 1][i], d = ring[s + 1][(i + 1) % k];
+          triangles.push_back({a, b, d});
+          triangles.push_back({a, d, c});
+        }
+    }
+    Mesh solid;
+    solid.vertices.resize(static_cast<Eigen::Index>(vertices.size()), 3);
+    for (size_t i = 0; i < vertices.size(); ++i) solid.vertices.row(i) = vertices[i].transpose();
+    solid.triangles.resize(static_cast<Eigen::Index>(triangles.size()), 3);
+    for (size_t i = 0; i < triangles.size(); ++i) solid.triangles.row(i) = triangles[i].transpose();
+    return solid;
+  }
+
+};
+
+/// Grows a vertex set by `rings` rings of neighbours.
+void grow(std::vector<char>& set, const std::vector<std::vector<int>>& neighbours, int rings) {
+  for (int r = 0; r < rings; ++r) {
+    std::vector<char> next = set;
+    for (size_t v = 0; v < set.size(); ++v)
+      if (set[v])
+        for (int w : neighbours[v]) next[w] = 1;
+    set = next;
+  }
+}
+
 }  // namespace
 
 Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& options) {
@@ -113,97 +180,90 @@ Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& 
   if (surface.num_triangles() == 0) throw InputError("the plate face set is empty");
   smooth_outline(surface, registered, options.outline_smoothing);
   const auto* region = surface.property("region");
+  const int n = surface.num_vertices();
+  const auto on_boundary = boundary_vertices(surface);
+  const auto neighbours = vertex_neighbours(surface);
 
   // Cleft bridge: the registered cleft region, faired as a thin plate against the surrounding
   // surface (it spans the cleft at tissue level, on the oral side).
-  const auto on_boundary = boundary_vertices(surface);
-  std::vector<char> cleft(surface.num_vertices(), 0);
-  for (int v = 0; v < surface.num_vertices(); ++v)
-    cleft[v] = region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft && !on_boundary[v];
-  surface.vertices = biharmonic_fill(surface, surface.vertices, cleft);
+  std::vector<char> faired(n, 0);
+  for (int v = 0; v < n; ++v)
+    faired[v] = region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft;
+  auto interior = [&](std::vector<char> set) {
+    for (int v = 0; v < n; ++v) set[v] = set[v] && !on_boundary[v];
+    return set;
+  };
+  const Vertices registered_positions = surface.vertices;
+  std::vector<char> near_outline(on_boundary.begin(), on_boundary.end());
+  grow(near_outline, neighbours, 3);
+  surface.vertices = biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform);
 
-  const auto neighbours = vertex_neighbours(surface);
-  const Vertices directions = smoothed_normals(surface, neighbours, options.normal_smoothing);
+  Vertices directions = smoothed_normals(surface, neighbours, options.normal_smoothing);
   Vertices intaglio = surface.vertices;
   if (options.relief != 0) intaglio += options.relief * directions;
   Vertices polished = intaglio + options.thickness * directions;
-
-  // Curvature-selective smoothing of the polished side: where the offset surface bends more than
-  // the intaglio, it is smoothed tangentially (the rim's vertices stay).
-  std::vector<char> movable(surface.num_vertices(), 0);
-  for (int v = 0; v < surface.num_vertices(); ++v) movable[v] = !on_boundary[v];
+  std::vector<char> movable = interior(std::vector<char>(n, 1));
   smooth_polished(polished, intaglio, directions, options.thickness, neighbours, movable, options.polished_smoothing);
 
-  // The closed shell: intaglio (reversed, facing the tissue), polished side, rounded rim.
-  const int n = surface.num_vertices();
-  const auto loops = boundary_loops(surface);
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<Eigen::Vector3i> triangles;
-  for (int v = 0; v < n; ++v) vertices.push_back(intaglio.row(v).transpose());
-  for (int v = 0; v < n; ++v) vertices.push_back(polished.row(v).transpose());
-  for (int f = 0; f < surface.num_triangles(); ++f) {
-    const Eigen::Vector3i tri = surface.triangles.row(f).transpose();
-    triangles.push_back({tri[0], tri[2], tri[1]});
-    triangles.push_back({tri[0] + n, tri[1] + n, tri[2] + n});
-  }
-  const int segments = std::max(2, options.rim_segments);
-  for (const auto& loop : loops) {
-    const int k = static_cast<int>(loop.size());
-    // ring[s][i]: the s-th point of the half circle at loop vertex i; s = 0 intaglio, segments polished.
-    std::vector<std::vector<int>> ring(segments + 1, std::vector<int>(k));
-    for (int i = 0; i < k; ++i) {
-      const int v = loop[i];
-      const Eigen::Vector3d a = intaglio.row(v).transpose(), d = directions.row(v).transpose();
-      const Eigen::Vector3d tangent = (surface.vertex(loop[(i + 1) % k]) - surface.vertex(loop[(i + k - 1) % k])).normalized();
-      // The surface lies to the left of its boundary, seen from the normal side: outward is right.
-      Eigen::Vector3d outward = tangent.cross(d);
-      outward = (outward - outward.dot(d) * d).normalized();
-      ring[0][i] = v;
-      ring[segments][i] = v + n;
-      const Eigen::Vector3d middle = a + 0.5 * options.thickness * d;
-      for (int s = 1; s < segments; ++s) {
-        const double angle = M_PI * s / segments;
-        const Eigen::Vector3d p = middle + 0.5 * options.thickness * (-std::cos(angle) * d + std::sin(angle) * outward);
-        ring[s][i] = static_cast<int>(vertices.size());
-        vertices.push_back(p);
-      }
-    }
-    for (int s = 0; s < segments; ++s)
-      for (int i = 0; i < k; ++i) {
-        const int a = ring[s][i], b = ring[s][(i + 1) % k], c = ring[s + 1][i], d = ring[s + 1][(i + 1) % k];
-        triangles.push_back({a, b, d});
-        triangles.push_back({a, d, c});
-      }
-  }
-  Mesh& solid = plate.solid;
-  solid.vertices.resize(static_cast<Eigen::Index>(vertices.size()), 3);
-  for (size_t i = 0; i < vertices.size(); ++i) solid.vertices.row(i) = vertices[i].transpose();
-  solid.triangles.resize(static_cast<Eigen::Index>(triangles.size()), 3);
-  for (size_t i = 0; i < triangles.size(); ++i) solid.triangles.row(i) = triangles[i].transpose();
+  Shell shell{&surface, boundary_loops(surface), std::max(2, options.rim_segments)};
+  Mesh solid = shell.build(intaglio, polished);
   orient_consistently(solid);
   if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
 
-  // Repair: smooth the polished side around any self-intersection, then check again.
-  for (int round = 0; round < 8; ++round) {
+  // Repair, round by round: where the intaglio folds (the registration dragged it into the
+  // cleft), widen the faired bridge there; where the polished side or the rim folds, smooth the
+  // offset directions and the polished side there.
+  for (int round = 0; round < 12; ++round) {
     const SelfIntersections found = find_self_intersections(solid);
     if (found.pairs.empty()) break;
-    std::vector<char> around(n, 0);
+    std::vector<char> intaglio_fold(n, 0), polished_fold(n, 0);
+    int next = 2 * n;
+    std::vector<int> rim_base(solid.num_vertices(), -1);
+    for (const auto& loop : shell.loops)
+      for (int v : loop)
+        for (int s = 1; s < shell.segments; ++s) rim_base[next++] = v;
     for (const auto& [a, b] : found.pairs)
       for (int f : {a, b})
         for (int c = 0; c < 3; ++c) {
           const int v = solid.triangles(f, c);
-          const int base = v >= n && v < 2 * n ? v - n : (v < n ? v : -1);
-          if (base < 0) continue;
-          around[base] = 1;
-          for (int w : neighbours[base]) around[w] = 1;
+          if (v < n) intaglio_fold[v] = 1;
+          else if (v < 2 * n) polished_fold[v - n] = 1;
+          else polished_fold[rim_base[v]] = 1;
         }
-    for (int v = 0; v < n; ++v) {
-      around[v] = around[v] && movable[v];
-      plate.repaired_vertices += around[v];
+    bool changed = false;
+    if (std::count(intaglio_fold.begin(), intaglio_fold.end(), 1)) {
+      grow(intaglio_fold, neighbours, 2);
+      // The bridge grows inside the plate only: near the outline a thin-plate fill has too little
+      // around it to hold on to.
+      for (int v = 0; v < n; ++v) faired[v] = faired[v] || (intaglio_fold[v] && !near_outline[v]);
+      surface.vertices = biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform);
+      intaglio = surface.vertices;
+      if (options.relief != 0) intaglio += options.relief * directions;
+      changed = true;
     }
-    smooth_polished(polished, intaglio, directions, options.thickness, neighbours, around, 5);
-    for (int v = 0; v < n; ++v) solid.vertices.row(n + v) = polished.row(v);
+    if (std::count(polished_fold.begin(), polished_fold.end(), 1) || changed) {
+      grow(polished_fold, neighbours, 3);
+      Vertices smoothed = directions;
+      for (int k = 0; k < 10; ++k) {
+        Vertices step = smoothed;
+        for (int v = 0; v < n; ++v) {
+          if (!polished_fold[v]) continue;
+          Eigen::RowVector3d sum = smoothed.row(v);
+          for (int w : neighbours[v]) sum += smoothed.row(w);
+          step.row(v) = sum.normalized();
+        }
+        smoothed = step;
+      }
+      directions = smoothed;
+      polished = intaglio + options.thickness * directions;
+      smooth_polished(polished, intaglio, directions, options.thickness, neighbours, movable, options.polished_smoothing);
+      for (int v = 0; v < n; ++v) plate.repaired_vertices += polished_fold[v];
+    }
+    solid = shell.build(intaglio, polished);
+    orient_consistently(solid);
+    if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
   }
+  plate.solid = solid;
   plate.intaglio = surface;
   plate.intaglio.vertices = intaglio;
   plate.checks = check_printability(solid);
