@@ -20,6 +20,7 @@ add_executable(cleftplate_tests
   registration/procrustes_test.cpp
   registration/arap_test.cpp
   registration/register_test.cpp
+  plate/plate_test.cpp
 )
 target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)
@@ -36,3 +37,4 @@ add_executable(make_demo_assets support/make_demo_assets.cpp)
 target_link_libraries(make_demo_assets PRIVATE cleftplate_testing)
 add_test(NAME cli.phantom COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/phantom.sh $<TARGET_FILE:cleftplate>)
 add_test(NAME cli.register COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/register.sh $<TARGET_FILE:cleftplate>)
+add_test(NAME cli.design COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/design.sh $<TARGET_FILE:cleftplate>)

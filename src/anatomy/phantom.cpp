@@ -174,7 +174,8 @@ Grid make_grid(const Outline& outline, int n, const Warp& warp_u, const Warp& wa
 /// Closes the anatomy into a laboratory cast: vertical walls up to a flat base (+z) and the base
 /// itself, fanned from the outline centre.
 void add_cast_base(Mesh& mesh, const std::vector<int>& boundary, const Eigen::Vector2d& centre, double top) {
-  const int rows = std::max(2, static_cast<int>(std::ceil((top - mesh.vertices.col(2).maxCoeff()) / 1.0)) + 4);
+  // Rows about 3 mm apart: the walls cost few triangles beside the anatomy.
+  const int rows = std::max(2, static_cast<int>(std::ceil((top - mesh.vertices.col(2).minCoeff()) / 3.0)));
   const int k = static_cast<int>(boundary.size());
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3i> triangles;

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# `cleftplate design` with given landmarks, as a user runs it.
+set -u
+cleftplate=$1
+failures=0 passed=0
+expect() {
+  if eval "$2"; then passed=$((passed + 1)); else echo "FAIL: $1"; failures=$((failures + 1)); fi
+}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+"$cleftplate" phantom --type cp --cast-base --seed 31 --noise 0.05 --pose random --triangles 60000 \
+  -o "$work/scan.stl" --truth "$work/truth.json" >/dev/null
+"$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" -o "$work/out" >"$work/stdout" 2>"$work/progress"; status=$?
+expect "design of a printable plate exits 0" '[ $status -eq 0 ]'
+expect "it writes plate.stl, report.json and report.html" '[ -s "$work/out/plate.stl" ] && [ -s "$work/out/report.json" ] && [ -s "$work/out/report.html" ]'
+expect "progress is reported per stage" '[ $(grep -c "^\[[0-9]/3\]" "$work/progress") -eq 3 ]'
+for key in version input cleft landmarks parameters plate timings_s warnings fit_mm thickness_mm self_intersections; do
+  expect "report.json has $key" 'grep -q "\"$key\"" "$work/out/report.json"'
+done
+expect "the type came from the truth file" 'grep -q "\"type\": \"cp\"" "$work/out/report.json"'
+"$cleftplate" check "$work/out/plate.stl" >/dev/null; status=$?
+expect "check agrees: the plate is printable" '[ $status -eq 0 ]'
+"$cleftplate" design "$work/scan.stl" -o "$work/none" 2>"$work/err"; status=$?
+expect "without landmarks: exit 1 and one error line, nothing written" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/none" ]'
+"$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --nasal-stent -o "$work/stent" 2>"$work/err"; status=$?
+expect "the nasal stent is refused for now, nothing written" '[ $status -eq 1 ] && [ ! -e "$work/stent" ]'
+"$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --include-premaxilla -o "$work/pm" 2>"$work/err"; status=$?
+expect "--include-premaxilla on a cp scan is refused" '[ $status -eq 1 ] && grep -q "bclp" "$work/err"'
+"$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --thickness 7 -o "$work/thick" 2>/dev/null; status=$?
+expect "an out-of-range thickness is a usage error" '[ $status -eq 2 ]'
+echo "$passed passed, $failures failed"
+[ "$failures" -eq 0 ]
