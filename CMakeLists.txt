@@ -73,6 +73,7 @@ add_executable(cleftplate
   src/app/anatomy_commands.cpp
   src/app/register_command.cpp
   src/app/design_command.cpp
+  src/app/inputs.cpp
 )
 target_link_libraries(cleftplate PRIVATE cleftplate_core CLI11::CLI11)
 target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}")

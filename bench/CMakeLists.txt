@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_mesh bench_mesh.cpp)
-target_link_libraries(bench_mesh PRIVATE cleftplate_core benchmark::benchmark)
+target_link_libraries(bench_mesh PRIVATE cleftplate_testing benchmark::benchmark)
 add_executable(bench_anatomy bench_anatomy.cpp)
 target_link_libraries(bench_anatomy PRIVATE cleftplate_core benchmark::benchmark)
 add_executable(bench_registration bench_registration.cpp)

@@ -4,6 +4,7 @@
 #include "mesh/io.h"
 #include "mesh/spatial.h"
 #include "plate/printability.h"
+#include "support/shapes.h"
 
 #include <benchmark/benchmark.h>
 
@@ -15,21 +16,9 @@ using namespace cleftplate;
 
 /// A wavy height field of n×n cells over 60 mm (2n² triangles), like a dense scan.
 Mesh wavy_surface(int n) {
-  Mesh mesh;
-  mesh.vertices.resize((n + 1) * (n + 1), 3);
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) {
-      const double x = 60.0 * i / n, y = 60.0 * j / n;
-      mesh.vertices.row(j * (n + 1) + i) << x, y, 3.0 * std::sin(x / 7.0) * std::cos(y / 5.0);
-    }
-  mesh.triangles.resize(2 * n * n, 3);
-  int t = 0;
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      const int a = j * (n + 1) + i, b = a + 1, c = a + n + 1, d = c + 1;
-      mesh.triangles.row(t++) << a, b, d;
-      mesh.triangles.row(t++) << a, d, c;
-    }
+  Mesh mesh = testing::grid(n, 60.0 / n);
+  for (int i = 0; i < mesh.num_vertices(); ++i)
+    mesh.vertices(i, 2) = 3.0 * std::sin(mesh.vertices(i, 0) / 7.0) * std::cos(mesh.vertices(i, 1) / 5.0);
   return mesh;
 }
 

@@ -354,6 +354,12 @@ Phantom make_left_or_unsided(const PhantomOptions& options) {
 
 }  // namespace
 
+double crest_distance(const Phantom& phantom, const JawModel& model, const Eigen::Vector3d& scan_point) {
+  const Eigen::Matrix4d inverse = phantom.pose.inverse();
+  const Eigen::Vector3d canonical = inverse.topLeftCorner<3, 3>() * scan_point + inverse.topRightCorner<3, 1>();
+  return model.sample(canonical.head<2>()).buccal_distance;
+}
+
 void mirror_x(Mesh& mesh) {
   mesh.vertices.col(0) *= -1;
   mesh.triangles.col(1).swap(mesh.triangles.col(2));

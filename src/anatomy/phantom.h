@@ -34,6 +34,10 @@ struct Phantom {
 /// the same seed. Throws InputError for a triangle count outside 2,000–2,000,000.
 Phantom make_phantom(const PhantomOptions& options);
 
+/// The signed distance (mm, positive buccally) from the crest, in the jaw's healthy frame, of a
+/// point given in the phantom's scan coordinates: how far along the arch's cross-section it lies.
+double crest_distance(const Phantom& phantom, const JawModel& model, const Eigen::Vector3d& scan_point);
+
 /// Mirrors a canonical-frame mesh across the sagittal plane (x → −x), keeping it facing the same way.
 void mirror_x(Mesh& mesh);
 

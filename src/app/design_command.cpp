@@ -123,14 +123,11 @@ Command add_design_command(CLI::App& app) {
     if (args->nasal_stent) throw InputError("the nasal stent is not available yet: leave out --nasal-stent");
 
     auto stage = Clock::now();
-    Mesh scan = read_mesh(args->scan);
-    const int input_vertices = scan.num_vertices(), input_triangles = scan.num_triangles();
-    const Units units = parse_units(args->units);
-    to_millimetres(scan, units, args->scan);
-    clean(scan);
-    Landmarks landmarks = read_landmarks(args->landmarks);
-    const double to_mm = units == Units::Metres ? 1000.0 : units == Units::Micrometres ? 0.001 : 1.0;
-    for (auto& [name, p] : landmarks) p *= to_mm;
+    const ScanInput input = load_scan(args->scan, args->units, args->landmarks);
+    const Mesh& scan = input.scan;
+    const Landmarks& landmarks = input.landmarks;
+    const int input_vertices = input.vertices, input_triangles = input.triangles;
+    const double to_mm = input.millimetres_per_unit;
     std::string cleft_source;
     const CleftDiagnosis diagnosis = resolve_diagnosis(args->type, args->side, args->landmarks, landmarks, &cleft_source);
     if (args->include_premaxilla && diagnosis.type != CleftType::Bclp)

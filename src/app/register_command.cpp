@@ -35,21 +35,15 @@ Command add_register_command(CLI::App& app) {
   return [args]() {
     format_from_path(args->output);
     const CleftDiagnosis diagnosis = make_diagnosis(parse_type(args->type), parse_side(args->side));
-    Mesh scan = read_mesh(args->scan);
-    const Units units = parse_units(args->units);
-    to_millimetres(scan, units, args->scan);
-    clean(scan);
-    Landmarks landmarks = read_landmarks(args->landmarks);
-    if (units == Units::Metres || units == Units::Micrometres)
-      for (auto& [name, p] : landmarks) p *= units == Units::Metres ? 1000.0 : 0.001;
+    const ScanInput input = load_scan(args->scan, args->units, args->landmarks);
     const Template t = load_template(default_template_directory(), diagnosis);
     RegistrationOptions options;
     options.buccal_extension = args->buccal_extension;
     options.nicp.angle_filter = !args->no_angle_filter;
     options.nicp.angle_threshold = args->angle_threshold;
-    const RegistrationResult result = register_template(t, scan, landmarks, options);
+    const RegistrationResult result = register_template(t, input.scan, input.landmarks, options);
     Mesh out = result.registered;
-    if (units == Units::Metres || units == Units::Micrometres) out.vertices *= units == Units::Metres ? 0.001 : 1000.0;
+    out.vertices /= input.millimetres_per_unit;
     write_mesh(out, args->output);
     const auto& tm = result.nicp.timings;
     std::printf("%s: registered %s template, %d vertices, %d solves (correspondences %.2f s, assembly %.2f s, "

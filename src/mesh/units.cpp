@@ -24,10 +24,12 @@ const char* units_name(Units units) {
   return "mm";
 }
 
+double millimetres_per_unit(Units units) {
+  return units == Units::Metres ? 1000.0 : units == Units::Micrometres ? 0.001 : 1.0;
+}
+
 void to_millimetres(Mesh& mesh, Units units, const std::string& source) {
-  double scale = 1;
-  if (units == Units::Metres) scale = 1000;
-  if (units == Units::Micrometres) scale = 0.001;
+  const double scale = millimetres_per_unit(units);
   if (units == Units::Auto) {
     const double extent = bounding_box(mesh).extent().maxCoeff();
     char size[64];

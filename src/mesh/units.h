@@ -17,6 +17,9 @@ enum class Units {
 Units parse_units(const std::string& text);
 const char* units_name(Units units);
 
+/// Millimetres per unit: 1000 for metres, 0.001 for micrometres, 1 otherwise.
+double millimetres_per_unit(Units units);
+
 /// Converts the mesh to millimetres. With Units::Auto a largest extent below 1 (metres?) or above
 /// 5000 (micrometres?) is refused with an InputError that names `--units`.
 void to_millimetres(Mesh& mesh, Units units, const std::string& source);

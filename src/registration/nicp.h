@@ -9,8 +9,8 @@ namespace cleftplate {
 
 struct NicpOptions {
   // Stiffness α and landmark weight β per step, lowered together (mm-scale template, edges ≈ 0.7 mm).
-  std::vector<double> stiffness = {40, 15, 6, 2.5, 1.0, 0.4};
-  std::vector<double> landmark_weight = {10, 6, 4, 3, 2, 1.5};
+  std::vector<double> stiffness = {40, 12, 4, 1.2, 0.4};
+  std::vector<double> landmark_weight = {10, 5, 3, 2, 1.5};
   double gamma = 1.0;             // G = diag(1, 1, 1, γ): weight of the translation column in E_s
   double max_distance = 4.0;      // mm: matches farther than this get weight 0
   double normal_threshold = 0.5;  // matches whose normals differ by more than 60° get weight 0

@@ -50,7 +50,7 @@ TEST_P(PhantomTruth, OverHundredSeeds) {
       for (const auto& [name, p] : phantom.landmarks) EXPECT_LT(scan.closest(p).distance, 0.05) << name;
 
       // The scan follows the model: its analytic landmarks, posed, lie within half a grid step
-      // (0.4 mm at this resolution) of the truth, and they lie on the crest of the model.
+      // (0.5 mm at this resolution) of the truth, and they lie on the crest of the model.
       const JawModel model(phantom.jaw);
       for (const auto& [name, analytic] : model.landmarks()) {
         EXPECT_LT((apply_pose(phantom.pose, analytic) - phantom.landmarks.at(name)).norm(), 0.5 + 3 * options.noise)

@@ -3,12 +3,7 @@
 set -u
 cleftplate=$1
 assets=$2
-failures=0 passed=0
-expect() {  # description, condition
-  if eval "$2"; then passed=$((passed + 1)); else echo "FAIL: $1"; failures=$((failures + 1)); fi
-}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/common.sh"
 
 "$cleftplate" check "$assets/shell.stl" >"$work/text"; status=$?
 expect "a closed 2 mm shell is printable (exit 0)" '[ $status -eq 0 ]'
@@ -33,5 +28,4 @@ expect "an unknown command is a usage error (exit 2)" '[ $status -eq 2 ]'
 "$cleftplate" help frobnicate >/dev/null 2>&1; status=$?
 expect "help for an unknown command is a usage error (exit 2)" '[ $status -eq 2 ]'
 
-echo "$passed passed, $failures failed"
-[ "$failures" -eq 0 ]
+finish

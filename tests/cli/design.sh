@@ -2,12 +2,7 @@
 # `cleftplate design` with given landmarks, as a user runs it.
 set -u
 cleftplate=$1
-failures=0 passed=0
-expect() {
-  if eval "$2"; then passed=$((passed + 1)); else echo "FAIL: $1"; failures=$((failures + 1)); fi
-}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/common.sh"
 "$cleftplate" phantom --type cp --cast-base --seed 31 --noise 0.05 --pose random --triangles 60000 \
   -o "$work/scan.stl" --truth "$work/truth.json" >/dev/null
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" -o "$work/out" >"$work/stdout" 2>"$work/progress"; status=$?
@@ -28,5 +23,4 @@ expect "the nasal stent is refused for now, nothing written" '[ $status -eq 1 ] 
 expect "--include-premaxilla on a cp scan is refused" '[ $status -eq 1 ] && grep -q "bclp" "$work/err"'
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --thickness 7 -o "$work/thick" 2>/dev/null; status=$?
 expect "an out-of-range thickness is a usage error" '[ $status -eq 2 ]'
-echo "$passed passed, $failures failed"
-[ "$failures" -eq 0 ]
+finish

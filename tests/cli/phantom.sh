@@ -2,12 +2,7 @@
 # `cleftplate phantom` and `cleftplate picture` as a user runs them.
 set -u
 cleftplate=$1
-failures=0 passed=0
-expect() {  # description, condition
-  if eval "$2"; then passed=$((passed + 1)); else echo "FAIL: $1"; failures=$((failures + 1)); fi
-}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/common.sh"
 
 "$cleftplate" phantom --type uclp --side right --seed 4 --triangles 20000 --noise 0.05 --pose random \
   -o "$work/a.stl" --truth "$work/a.json" >/dev/null; status=$?
@@ -37,5 +32,4 @@ expect "an absurd triangle count is a usage error (exit 2)" '[ $status -eq 2 ]'
 "$cleftplate" phantom --type cp -o "$work/x.xyz" 2>/dev/null; status=$?
 expect "an unknown output format is refused (exit 1)" '[ $status -eq 1 ] && [ ! -e "$work/x.xyz" ]'
 
-echo "$passed passed, $failures failed"
-[ "$failures" -eq 0 ]
+finish

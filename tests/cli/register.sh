@@ -2,12 +2,7 @@
 # `cleftplate register` as a user runs it.
 set -u
 cleftplate=$1
-failures=0 passed=0
-expect() {
-  if eval "$2"; then passed=$((passed + 1)); else echo "FAIL: $1"; failures=$((failures + 1)); fi
-}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+source "$(dirname "$0")/common.sh"
 "$cleftplate" phantom --type bclp --seed 3 --triangles 30000 --pose random -o "$work/scan.stl" --truth "$work/truth.json" >/dev/null
 "$cleftplate" register "$work/scan.stl" --landmarks "$work/truth.json" --type bclp --buccal-extension 1 -o "$work/reg.ply" >"$work/out"; status=$?
 expect "register exits 0" '[ $status -eq 0 ]'
@@ -26,5 +21,4 @@ echo 'not json' >"$work/garbage.json"
 expect "a broken landmark file is refused" '[ $status -eq 1 ] && grep -q "^error:" "$work/err"'
 "$cleftplate" register "$work/scan.stl" --landmarks "$work/truth.json" --type uclp -o "$work/bad.ply" 2>"$work/err"; status=$?
 expect "uclp without a side is refused" '[ $status -eq 1 ]'
-echo "$passed passed, $failures failed"
-[ "$failures" -eq 0 ]
+finish

@@ -88,12 +88,8 @@ TEST(Registration, IntraoralScanWithHolesWhereTheScanHasSurface) {
 /// Mean distance of the registered buccal handles from the crest, in the phantom's healthy frame.
 double buccal_reach(const Phantom& p, const Template& t, const Mesh& registered) {
   const JawModel model(p.jaw);
-  const Eigen::Matrix4d inverse = p.pose.inverse();
   double sum = 0;
-  for (int v : t.buccal_handles) {
-    const Eigen::Vector3d q = inverse.topLeftCorner<3, 3>() * registered.vertex(v) + inverse.topRightCorner<3, 1>();
-    sum += model.sample(q.head<2>()).buccal_distance;
-  }
+  for (int v : t.buccal_handles) sum += crest_distance(p, model, registered.vertex(v));
   return sum / static_cast<double>(t.buccal_handles.size());
 }
 

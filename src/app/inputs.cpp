@@ -1,0 +1,25 @@
+#include "anatomy/phantom.h"
+#include "app/commands.h"
+#include "mesh/clean.h"
+#include "mesh/io.h"
+#include "mesh/units.h"
+
+namespace cleftplate::app {
+
+ScanInput load_scan(const std::string& scan_path, const std::string& units_name, const std::string& landmark_path) {
+  ScanInput input;
+  input.scan = read_mesh(scan_path);
+  input.vertices = input.scan.num_vertices();
+  input.triangles = input.scan.num_triangles();
+  const Units units = parse_units(units_name);
+  to_millimetres(input.scan, units, scan_path);
+  clean(input.scan);
+  input.millimetres_per_unit = millimetres_per_unit(units);
+  if (!landmark_path.empty()) {
+    input.landmarks = read_landmarks(landmark_path);
+    for (auto& [name, p] : input.landmarks) p *= input.millimetres_per_unit;
+  }
+  return input;
+}
+
+}  // namespace cleftplate::app
