@@ -28,6 +28,7 @@ namespace {
 constexpr int kTemplateGrid = 68;          // 2·68² = 9248 triangles
 constexpr double kTemplateBeyondFold = 1.0;  // template ends 1 mm beyond the fold: an outside strip
 constexpr int kRelaxations = 40;
+constexpr double kTemplateEdge = 0.78;      // mm: about 9,000 triangles over a newborn jaw
 constexpr double kBclpCleftStiffness = 10.0;  // thesis §3.3.1: stiff regions beside the premaxilla
 constexpr double kOutsideStiffness = 4.0;     // beyond the plate border: follow, never fold
 
@@ -120,8 +121,12 @@ Template build_template(CleftType type) {
     lift_template(model, mesh);
   }
 
-  // Flip edges towards Delaunay: the slivers of the grid's corners and steep slopes go.
+  // Isotropic remeshing removes the grid's distorted corners (near the canines, where a sliver
+  // folds under registration); heights then come from the model again.
+  mesh = isotropic_remesh(mesh, kTemplateEdge, 6);
+  lift_template(model, mesh);
   delaunay_flips(mesh);
+  const auto adjacent = vertex_neighbours(mesh);
 
   // Regions, stiffness, landmarks, plate sets, handles.
   const double premaxilla_back = model.premaxilla_back();
@@ -165,7 +170,7 @@ Template build_template(CleftType type) {
   std::vector<int> handles;
   for (int v = 0; v < mesh.num_vertices(); ++v) {
     if (static_cast<Region>(static_cast<int>(region[v])) != Region::Buccal) continue;
-    for (int w : neighbours[v])
+    for (int w : adjacent[v])
       if (static_cast<Region>(static_cast<int>(region[w])) == Region::Outside &&
           model.sample(mesh.vertices.row(w).head<2>().transpose()).buccal_distance > 0) {
         handles.push_back(v);

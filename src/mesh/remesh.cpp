@@ -2,6 +2,10 @@
 
 #include "mesh/topology.h"
 
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Polygon_mesh_processing/remesh.h>
+#include <CGAL/Surface_mesh.h>
+
 #include <cmath>
 #include <set>
 
@@ -25,6 +29,35 @@ Eigen::VectorXd minimum_angles(const Mesh& mesh) {
     result[t] = std::min({angle_at(a, b, c), angle_at(b, c, a), angle_at(c, a, b)});
   }
   return result;
+}
+
+Mesh isotropic_remesh(const Mesh& mesh, double target_edge_length, int iterations) {
+  using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+  using SurfaceMesh = CGAL::Surface_mesh<Kernel::Point_3>;
+  SurfaceMesh sm;
+  std::vector<SurfaceMesh::Vertex_index> handles(mesh.num_vertices());
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    handles[v] = sm.add_vertex(Kernel::Point_3(mesh.vertices(v, 0), mesh.vertices(v, 1), mesh.vertices(v, 2)));
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    sm.add_face(handles[mesh.triangles(t, 0)], handles[mesh.triangles(t, 1)], handles[mesh.triangles(t, 2)]);
+  namespace PMP = CGAL::Polygon_mesh_processing;
+  PMP::isotropic_remeshing(faces(sm), target_edge_length, sm,
+                           CGAL::parameters::number_of_iterations(static_cast<unsigned>(iterations)).relax_constraints(true));
+  sm.collect_garbage();
+  Mesh out;
+  out.vertices.resize(static_cast<Eigen::Index>(sm.number_of_vertices()), 3);
+  for (auto v : sm.vertices()) {
+    const auto& p = sm.point(v);
+    out.vertices.row(static_cast<Eigen::Index>(v.idx())) << p.x(), p.y(), p.z();
+  }
+  out.triangles.resize(static_cast<Eigen::Index>(sm.number_of_faces()), 3);
+  int row = 0;
+  for (auto f : sm.faces()) {
+    int k = 0;
+    for (auto v : vertices_around_face(sm.halfedge(f), sm)) out.triangles(row, k++) = static_cast<int>(v.idx());
+    ++row;
+  }
+  return out;
 }
 
 int delaunay_flips(Mesh& mesh, const FlipOptions& options) {

@@ -276,17 +276,24 @@ PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, con
   const SurfaceLocator locator(scan);
   const Vertices scan_normals = vertex_normals(scan, NormalWeighting::Area);
   const Vertices plate_normals = vertex_normals(intaglio, NormalWeighting::Area);
-  std::vector<double> distances;
+  std::vector<SurfacePoint> hits;
+  std::vector<Eigen::Vector3d> normals;
+  int agree = 0;
   for (int v : vertices) {
-    const Eigen::Vector3d p = intaglio.vertex(v);
-    const SurfacePoint hit = locator.closest(p);
-    distances.push_back(hit.distance);
+    hits.push_back(locator.closest(intaglio.vertex(v)));
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) n += hits.back().barycentric[k] * scan_normals.row(scan.triangles(hits.back().triangle, k)).transpose();
+    normals.push_back(n.normalized());
+    agree += normals.back().dot(plate_normals.row(v).transpose()) >= 0 ? 1 : -1;
+  }
+  // The scan may face either way round: its facing is decided once, by the majority.
+  const double facing = agree >= 0 ? 1.0 : -1.0;
+  std::vector<double> distances;
+  for (size_t k = 0; k < vertices.size(); ++k) {
+    const Eigen::Vector3d p = intaglio.vertex(vertices[k]);
+    distances.push_back(hits[k].distance);
     // Inside the tissue: behind the scan surface as seen from the oral side.
-    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * scan_normals.row(scan.triangles(hit.triangle, k)).transpose();
-    if (normal.dot(plate_normals.row(v).transpose()) < 0) normal = -normal;  // the scan may face either way
-    const double depth = -(p - hit.point).dot(normal.normalized());
-    fit.max_penetration = std::max(fit.max_penetration, depth);
+    fit.max_penetration = std::max(fit.max_penetration, -(p - hits[k].point).dot(facing * normals[k]));
   }
   std::sort(distances.begin(), distances.end());
   fit.median = distances[distances.size() / 2];

@@ -36,11 +36,11 @@ TEST(Template, WellShapedWithEverythingARegistrationNeeds) {
     const Template t = load_template(default_template_directory(), make_diagnosis(type, type == CleftType::Uclp ? Side::Left : Side::None));
     EXPECT_GE(t.mesh.num_triangles(), 5000);
     EXPECT_LE(t.mesh.num_triangles(), 15000);
-    // Well shaped: under 3% of triangles have an angle below 15°, under 1.5% one below 10°.
+    // Well shaped (isotropic remeshing): no angle below 10°, under 0.5% of triangles below 15°.
     const Eigen::VectorXd angles = minimum_angles(t.mesh);
     const long below15 = (angles.array() < 15 * M_PI / 180).count(), below10 = (angles.array() < 10 * M_PI / 180).count();
-    EXPECT_LT(below15, 3 * t.mesh.num_triangles() / 100);
-    EXPECT_LT(below10, 15 * t.mesh.num_triangles() / 1000);
+    EXPECT_LT(below15, 5 * t.mesh.num_triangles() / 1000);
+    EXPECT_EQ(below10, 0);
 
     // The landmarks of the type, on the mean jaw's landmarks.
     const JawModel model(mean_jaw(t.diagnosis));

@@ -59,7 +59,7 @@ INSTANTIATE_TEST_SUITE_P(EveryType, PlateOnCast,
                          ::testing::Values(Case{{CleftType::Uclp, Side::Left}, false, true},
                                            Case{{CleftType::Uclp, Side::Right}, false, true},
                                            Case{{CleftType::Bclp, Side::None}, false, true},
-                                           Case{{CleftType::Bclp, Side::None}, true, false},
+                                           Case{{CleftType::Bclp, Side::None}, true, true},
                                            Case{{CleftType::Cp, Side::None}, false, true},
                                            Case{{CleftType::Prs, Side::None}, false, true}),
                          [](const ::testing::TestParamInfo<Case>& info) {

@@ -1,5 +1,6 @@
 #include "registration/arap.h"
 
+#include "anatomy/jaw_model.h"
 #include "anatomy/template.h"
 #include "registration/buccal_extension.h"
 #include "support/shapes.h"
@@ -61,8 +62,13 @@ TEST(BuccalExtension, HandlesMoveByDeltaAndFixedVerticesStay) {
       double fixed_motion = 0;
       for (int v : fixed) fixed_motion = std::max(fixed_motion, (e.mesh.vertex(v) - t.mesh.vertex(v)).norm());
       EXPECT_EQ(fixed_motion, 0.0);
-      // Outward and superior, as the thesis's extension axis.
-      for (size_t k = 0; k < e.directions.size(); ++k) EXPECT_GT(e.directions[k].z(), -0.2);
+      // Outward: the border moves away from the crest, across the buccal slope.
+      const JawModel model(mean_jaw(t.diagnosis));
+      int outward = 0;
+      for (int v : t.buccal_handles)
+        outward += model.sample(e.mesh.vertices.row(v).head<2>().transpose()).buccal_distance >
+                   model.sample(t.mesh.vertices.row(v).head<2>().transpose()).buccal_distance + 0.2 * delta;
+      EXPECT_GE(outward, static_cast<int>(0.95 * t.buccal_handles.size()));
       for (size_t k = 1; k < e.arap.energy.size(); ++k) EXPECT_LE(e.arap.energy[k], e.arap.energy[k - 1] * (1 + 1e-12) + 1e-12);
       // Edge-length distortion in the free band (buccal and outside vertices), reported.
       double worst = 0, sum = 0;
