@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_library(cleftplate_testing STATIC support/shapes.cpp)
+add_library(cleftplate_testing STATIC support/shapes.cpp support/cases.cpp)
 target_link_libraries(cleftplate_testing PUBLIC cleftplate_core)
 target_include_directories(cleftplate_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 

@@ -2,6 +2,7 @@
 
 #include "anatomy/phantom.h"
 #include "registration/register.h"
+#include "support/cases.h"
 
 #include <gtest/gtest.h>
 
@@ -18,16 +19,10 @@ class PlateOnCast : public ::testing::TestWithParam<Case> {};
 
 TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   const Case c = GetParam();
-  PhantomOptions options;
-  options.diagnosis = c.diagnosis;
-  options.seed = 31;
-  options.cast_base = true;
-  options.random_pose = true;
-  options.noise = 0.05;
-  options.triangles = 60000;
-  const Phantom phantom = make_phantom(options);
-  const Template t = load_template(default_template_directory(), options.diagnosis);
-  const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks);
+  const testing::RegisteredPhantom registered_case = testing::register_phantom(testing::noisy_cast(c.diagnosis, 31));
+  const Phantom& phantom = registered_case.phantom;
+  const Template& t = registered_case.t;
+  const RegistrationResult& registered = registered_case.registration;
   PlateOptions plate_options;
   plate_options.include_premaxilla = c.premaxilla;
   const Plate plate = make_plate(t, registered.registered, plate_options);

@@ -4,6 +4,8 @@
 #include "anatomy/phantom.h"
 #include "mesh/error.h"
 #include "mesh/spatial.h"
+#include "mesh/topology.h"
+#include "support/cases.h"
 
 #include <gtest/gtest.h>
 
@@ -17,15 +19,23 @@ struct Fit {
 };
 
 /// Distances of the registered ridge, palate and buccal vertices to the scan; with
-/// `covered_only`, only where the scan has surface (the match is not on its boundary).
+/// `covered_only`, only where the scan has surface: vertices whose closest scan point lies on the
+/// scan's boundary (a hole, the scan's end) are left out.
 Fit measure(const Template& t, const RegistrationResult& r, const Phantom& p, bool covered_only) {
   const SurfaceLocator scan(p.scan);
+  const auto scan_boundary = boundary_vertices(p.scan);
   std::vector<double> d;
   for (int v = 0; v < t.mesh.num_vertices(); ++v) {
     const Region g = t.region(v);
     if (g != Region::Ridge && g != Region::Palate && g != Region::Buccal) continue;
     const SurfacePoint hit = scan.closest(r.registered.vertex(v));
-    if (covered_only && hit.distance > 0.5) continue;
+    if (covered_only) {
+      bool on_boundary = false;
+      for (int k = 0; k < 3; ++k)  // on the edge opposite corner k, both of whose ends are boundary
+        on_boundary |= hit.barycentric[k] < 1e-6 && scan_boundary[p.scan.triangles(hit.triangle, (k + 1) % 3)] &&
+                       scan_boundary[p.scan.triangles(hit.triangle, (k + 2) % 3)];
+      if (on_boundary) continue;
+    }
     d.push_back(hit.distance);
   }
   std::sort(d.begin(), d.end());
@@ -40,17 +50,10 @@ Fit measure(const Template& t, const RegistrationResult& r, const Phantom& p, bo
 class Registration : public ::testing::TestWithParam<CleftDiagnosis> {};
 
 TEST_P(Registration, CastInRandomPoseWithNoise) {
-  PhantomOptions options;
-  options.diagnosis = GetParam();
-  options.seed = 31;
-  options.cast_base = true;
-  options.random_pose = true;
-  options.noise = 0.05;
-  options.triangles = 60000;
-  const Phantom phantom = make_phantom(options);
-  const Template t = load_template(default_template_directory(), options.diagnosis);
-  const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks);
-  const Fit fit = measure(t, r, phantom, false);
+  const PhantomOptions options = testing::noisy_cast(GetParam(), 31);
+  const testing::RegisteredPhantom c = testing::register_phantom(options);
+  const RegistrationResult& r = c.registration;
+  const Fit fit = measure(c.t, r, c.phantom, false);
   EXPECT_LE(fit.median, 0.05);
   EXPECT_LE(fit.p95, 0.2);
   EXPECT_LE(fit.landmark_worst, 0.5);
@@ -76,10 +79,8 @@ TEST(Registration, IntraoralScanWithHolesWhereTheScanHasSurface) {
   options.random_pose = true;
   options.noise = 0.05;
   options.triangles = 80000;
-  const Phantom phantom = make_phantom(options);
-  const Template t = load_template(default_template_directory(), options.diagnosis);
-  const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks);
-  const Fit fit = measure(t, r, phantom, true);
+  const testing::RegisteredPhantom c = testing::register_phantom(options);
+  const Fit fit = measure(c.t, c.registration, c.phantom, true);
   EXPECT_LE(fit.median, 0.05);
   EXPECT_LE(fit.p95, 0.2);
   EXPECT_LE(fit.landmark_worst, 0.5);
