@@ -150,7 +150,7 @@ Command add_design_command(CLI::App& app) {
     PlateOptions plate_options;
     plate_options.thickness = args->thickness;
     plate_options.include_premaxilla = args->include_premaxilla;
-    Plate plate = make_plate(t, registered.registered, plate_options);
+    Plate plate = make_plate(t, registered.registered, scan, plate_options);
     const double plate_s = seconds_since(stage);
     std::vector<int> ridge;
     if (const auto* region = plate.intaglio.property("region"))

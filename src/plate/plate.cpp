@@ -169,7 +169,76 @@ void grow(std::vector<char>& set, const std::vector<std::vector<int>>& neighbour
 
 }  // namespace
 
-Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& options) {
+/// The scan as the plate stage queries it: closest points and the normal facing the oral side.
+struct Tissue {
+  const Mesh& scan;
+  SurfaceLocator locator;
+  Vertices normals;
+  double facing = 1;  // +1 when the scan's normals face the oral side
+
+  explicit Tissue(const Mesh& s) : scan(s), locator(s), normals(vertex_normals(s, NormalWeighting::Area)) {}
+
+  /// Signed distance of p from the tissue surface, positive on the oral side, and the closest point.
+  double oral_distance(const Eigen::Vector3d& p, Eigen::Vector3d* closest = nullptr) const {
+    const SurfacePoint hit = locator.closest(p);
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) n += hit.barycentric[k] * normals.row(scan.triangles(hit.triangle, k)).transpose();
+    if (closest) *closest = hit.point;
+    return (p - hit.point).dot(facing * n.normalized());
+  }
+};
+
+/// One-sided fairing (DESIGN §4: the bridge "must stay on the oral side and never dip into the
+/// cleft"): where the faired bridge lies closer than `clearance` to the tissue, or inside it, it is
+/// pushed out along its oral normal, and the push is spread smoothly over the rest of the bridge
+/// (a biharmonic fill of the displacement, zero where the bridge meets the plate).
+Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::vector<char>& bridge,
+                          const std::vector<char>& on_outline, const Tissue& tissue, double clearance) {
+  const int n = surface.num_vertices();
+  for (int pass = 0; pass < 6; ++pass) {
+    Mesh current = surface;
+    current.vertices = positions;
+    const Vertices oral = vertex_normals(current, NormalWeighting::Area);
+    Eigen::MatrixXd push = Eigen::MatrixXd::Zero(n, 3);
+    // Bridge vertices on the outline can be pushed but are no unknowns of the spreading fill.
+    std::vector<char> spread(n, 0);
+    for (int v = 0; v < n; ++v) spread[v] = bridge[v] && !on_outline[v];
+    int pushed = 0;
+    for (int v = 0; v < n; ++v) {
+      if (!bridge[v]) continue;
+      const double d = tissue.oral_distance(positions.row(v).transpose());
+      if (d >= clearance) continue;
+      push.row(v) = (clearance - d) * oral.row(v);
+      spread[v] = 0;
+      ++pushed;
+    }
+    if (!pushed) break;
+    positions += biharmonic_fill(current, push, spread, FairingWeights::Uniform);
+  }
+  return positions;
+}
+
+/// Where the registered tissue side folds over itself (a landmark dragged a vertex along the
+/// crest), smooth the fold tangentially on the scan: each vertex moves towards its neighbours and
+/// back onto the tissue.
+void untangle_on_tissue(Vertices& positions, const std::vector<char>& fold, const std::vector<std::vector<int>>& neighbours,
+                        const Tissue& tissue, int iterations) {
+  for (int k = 0; k < iterations; ++k) {
+    Vertices next = positions;
+    for (int v = 0; v < positions.rows(); ++v) {
+      if (!fold[v]) continue;
+      Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+      for (int w : neighbours[v]) centroid += positions.row(w);
+      centroid /= static_cast<double>(neighbours[v].size());
+      Eigen::Vector3d on_scan;
+      tissue.oral_distance((0.5 * (positions.row(v) + centroid)).transpose(), &on_scan);
+      next.row(v) = on_scan.transpose();
+    }
+    positions = next;
+  }
+}
+
+Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options) {
   if (!(options.thickness >= 0.5 && options.thickness <= 5.0))
     throw InputError("the plate thickness must lie between 0.5 and 5 mm");
   Plate plate;
@@ -193,10 +262,29 @@ Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& 
     for (int v = 0; v < n; ++v) set[v] = set[v] && !on_boundary[v];
     return set;
   };
-  const Vertices registered_positions = surface.vertices;
+  Vertices registered_positions = surface.vertices;
   std::vector<char> near_outline(on_boundary.begin(), on_boundary.end());
   grow(near_outline, neighbours, 3);
-  surface.vertices = biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform);
+  // The scan's facing: the registered tissue side lies on it, so its normals decide.
+  Tissue tissue(scan);
+  {
+    const Vertices oral = vertex_normals(surface, NormalWeighting::Area);
+    double agreement = 0;
+    for (int v = 0; v < n; ++v) {
+      if (faired[v]) continue;
+      const SurfacePoint hit = tissue.locator.closest(surface.vertex(v));
+      Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * tissue.normals.row(scan.triangles(hit.triangle, k)).transpose();
+      agreement += normal.dot(oral.row(v).transpose());
+    }
+    tissue.facing = agreement >= 0 ? 1.0 : -1.0;
+  }
+  auto fair = [&] {
+    return keep_bridge_oral(surface,
+                            biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform),
+                            faired, on_boundary, tissue, options.bridge_clearance);
+  };
+  surface.vertices = fair();
 
   Vertices directions = smoothed_normals(surface, neighbours, options.normal_smoothing);
   Vertices intaglio = surface.vertices;
@@ -233,10 +321,18 @@ Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& 
     bool changed = false;
     if (std::count(intaglio_fold.begin(), intaglio_fold.end(), 1)) {
       grow(intaglio_fold, neighbours, 2);
-      // The bridge grows inside the plate only: near the outline a thin-plate fill has too little
-      // around it to hold on to.
-      for (int v = 0; v < n; ++v) faired[v] = faired[v] || (intaglio_fold[v] && !near_outline[v]);
-      surface.vertices = biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform);
+      // Folds on the tissue are smoothed out on the scan; folds at the bridge widen the bridge,
+      // inside the plate only (near the outline a thin-plate fill has too little to hold on to).
+      std::vector<char> on_tissue(n, 0), at_bridge(n, 0);
+      bool touches_bridge = false;
+      for (int v = 0; v < n; ++v) touches_bridge |= intaglio_fold[v] && faired[v];
+      for (int v = 0; v < n; ++v) {
+        if (!intaglio_fold[v] || on_boundary[v]) continue;
+        (touches_bridge ? at_bridge : on_tissue)[v] = 1;
+      }
+      untangle_on_tissue(registered_positions, on_tissue, neighbours, tissue, 6);
+      for (int v = 0; v < n; ++v) faired[v] = faired[v] || (at_bridge[v] && !near_outline[v]);
+      surface.vertices = fair();
       intaglio = surface.vertices;
       if (options.relief != 0) intaglio += options.relief * directions;
       changed = true;

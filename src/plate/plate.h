@@ -18,6 +18,7 @@ struct PlateOptions {
   int outline_smoothing = 15;      // iterations smoothing the cut outline along itself
   int normal_smoothing = 20;       // iterations smoothing the offset directions
   int polished_smoothing = 10;     // iterations of curvature-selective smoothing of the polished side
+  double bridge_clearance = 0.1;   // mm: the cleft bridge keeps this far on the oral side of the tissue
 };
 
 struct Plate {
@@ -28,8 +29,9 @@ struct Plate {
 };
 
 /// Makes the plate from a template registered onto the scan (its faces facing the oral side, as
-/// templates do). Never returns an unchecked plate: `checks` says whether it is printable.
-Plate make_plate(const Template& t, const Mesh& registered, const PlateOptions& options = {});
+/// templates do). The scan keeps the cleft bridge on the oral side and the tissue side on the
+/// tissue. Never returns an unchecked plate: `checks` says whether it is printable.
+Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options = {});
 
 /// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,
 /// and the deepest point where the intaglio lies inside the tissue (mm, ≥ 0).

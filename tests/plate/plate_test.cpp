@@ -25,7 +25,7 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   const RegistrationResult& registered = registered_case.registration;
   PlateOptions plate_options;
   plate_options.include_premaxilla = c.premaxilla;
-  const Plate plate = make_plate(t, registered.registered, plate_options);
+  const Plate plate = make_plate(t, registered.registered, phantom.scan, plate_options);
   const PrintabilityReport& r = plate.checks;
   EXPECT_TRUE(r.closed);
   EXPECT_TRUE(r.edge_manifold && r.vertex_manifold);
@@ -44,10 +44,18 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
     if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
   const PlateFit fit = measure_fit(plate.intaglio, ridge, phantom.scan);
   EXPECT_LE(fit.median, 0.1);
+  // The cleft bridge stays on the oral side of the tissue: it never dips into the cleft.
+  std::vector<int> bridge;
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
+    if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) bridge.push_back(v);
+  ASSERT_FALSE(bridge.empty());
+  const PlateFit bridge_fit = measure_fit(plate.intaglio, bridge, phantom.scan);
+  EXPECT_LE(bridge_fit.max_penetration, 0.05);
   std::printf("[ plate ] %s%s: printable %d, %d self-intersections, thickness p5 %.2f median %.2f mm, ridge fit median %.3f "
-              "p95 %.3f, deepest penetration %.3f mm\n",
+              "p95 %.3f, deepest penetration %.3f mm (bridge %.3f mm)\n",
               type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", r.printable, r.self_intersections,
-              r.thickness_mm.p5, r.thickness_mm.median, fit.median, fit.p95, fit.max_penetration);
+              r.thickness_mm.p5, r.thickness_mm.median, fit.median, fit.p95, fit.max_penetration,
+              bridge_fit.max_penetration);
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryType, PlateOnCast,
@@ -74,7 +82,7 @@ TEST(Plate, ThicknessFollowsTheOption) {
   for (double thickness : {1.5, 3.0}) {
     PlateOptions plate_options;
     plate_options.thickness = thickness;
-    const Plate plate = make_plate(t, registered.registered, plate_options);
+    const Plate plate = make_plate(t, registered.registered, phantom.scan, plate_options);
     EXPECT_NEAR(plate.checks.thickness_mm.median, thickness, 0.05 * thickness);
   }
 }
