@@ -38,6 +38,12 @@ Eigen::Vector3d barycentric(const Triangle& t, const Eigen::Vector3d& p) {
 }
 }  // namespace
 
+Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, const SurfacePoint& point) {
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) n += point.barycentric[k] * normals.row(mesh.triangles(point.triangle, k)).transpose();
+  return n.normalized();
+}
+
 struct SurfaceLocator::Impl {
   std::vector<Triangle> triangles;
   Tree tree;

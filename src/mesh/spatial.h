@@ -18,6 +18,10 @@ struct SurfacePoint {
   double distance = 0;          // from the query, mm
 };
 
+/// The unit normal at a surface point, interpolated from the per-vertex `normals` of `mesh` with
+/// the point's barycentric weights.
+Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, const SurfacePoint& point);
+
 /// Closest-point and ray queries on a triangle surface. Built once (O(m log m)); all queries
 /// are const and safe to run from many threads at once.
 class SurfaceLocator {

@@ -10,26 +10,25 @@
 
 #include <algorithm>
 #include <cmath>
-#include <set>
 
 namespace cleftplate {
 
 namespace {
 
-/// Vertex normals averaged with their neighbours `iterations` times: offset directions that do
-/// not cross each other over small bumps.
-Vertices smoothed_normals(const Mesh& mesh, const std::vector<std::vector<int>>& neighbours, int iterations) {
-  Vertices n = vertex_normals(mesh, NormalWeighting::Angle);
+/// A unit direction field averaged with its neighbours `iterations` times (only at the vertices
+/// `where` marks, if given): offset directions that do not cross each other over small bumps.
+void smooth_directions(Vertices& n, const std::vector<std::vector<int>>& neighbours, int iterations,
+                       const std::vector<char>* where = nullptr) {
   for (int k = 0; k < iterations; ++k) {
     Vertices next = n;
-    for (int v = 0; v < mesh.num_vertices(); ++v) {
+    for (int v = 0; v < n.rows(); ++v) {
+      if (where && !(*where)[v]) continue;
       Eigen::RowVector3d sum = n.row(v);
       for (int w : neighbours[v]) sum += n.row(w);
       next.row(v) = sum.normalized();
     }
     n = next;
   }
-  return n;
 }
 
 /// Moves the listed polished-side vertices towards their neighbours' centroid, then restores
@@ -167,8 +166,6 @@ void grow(std::vector<char>& set, const std::vector<std::vector<int>>& neighbour
   }
 }
 
-}  // namespace
-
 /// The scan as the plate stage queries it: closest points and the normal facing the oral side.
 struct Tissue {
   const Mesh& scan;
@@ -181,10 +178,8 @@ struct Tissue {
   /// Signed distance of p from the tissue surface, positive on the oral side, and the closest point.
   double oral_distance(const Eigen::Vector3d& p, Eigen::Vector3d* closest = nullptr) const {
     const SurfacePoint hit = locator.closest(p);
-    Eigen::Vector3d n = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) n += hit.barycentric[k] * normals.row(scan.triangles(hit.triangle, k)).transpose();
     if (closest) *closest = hit.point;
-    return (p - hit.point).dot(facing * n.normalized());
+    return (p - hit.point).dot(facing * interpolated_normal(scan, normals, hit));
   }
 };
 
@@ -238,6 +233,8 @@ void untangle_on_tissue(Vertices& positions, const std::vector<char>& fold, cons
   }
 }
 
+}  // namespace
+
 Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options) {
   if (!(options.thickness >= 0.5 && options.thickness <= 5.0))
     throw InputError("the plate thickness must lie between 0.5 and 5 mm");
@@ -273,9 +270,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     for (int v = 0; v < n; ++v) {
       if (faired[v]) continue;
       const SurfacePoint hit = tissue.locator.closest(surface.vertex(v));
-      Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-      for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * tissue.normals.row(scan.triangles(hit.triangle, k)).transpose();
-      agreement += normal.dot(oral.row(v).transpose());
+      agreement += interpolated_normal(scan, tissue.normals, hit).dot(oral.row(v).transpose());
     }
     tissue.facing = agreement >= 0 ? 1.0 : -1.0;
   }
@@ -286,7 +281,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   };
   surface.vertices = fair();
 
-  Vertices directions = smoothed_normals(surface, neighbours, options.normal_smoothing);
+  Vertices directions = vertex_normals(surface, NormalWeighting::Angle);
+  smooth_directions(directions, neighbours, options.normal_smoothing);
   Vertices intaglio = surface.vertices;
   if (options.relief != 0) intaglio += options.relief * directions;
   Vertices polished = intaglio + options.thickness * directions;
@@ -298,6 +294,15 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   orient_consistently(solid);
   if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
 
+  // The outline vertex each rim vertex stands on (the shell's topology never changes).
+  std::vector<int> rim_base(solid.num_vertices(), -1);
+  {
+    int next = 2 * n;
+    for (const auto& loop : shell.loops)
+      for (int v : loop)
+        for (int s = 1; s < shell.segments; ++s) rim_base[next++] = v;
+  }
+
   // Repair, round by round: where the intaglio folds (the registration dragged it into the
   // cleft), widen the faired bridge there; where the polished side or the rim folds, smooth the
   // offset directions and the polished side there.
@@ -305,11 +310,6 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     const SelfIntersections found = find_self_intersections(solid);
     if (found.pairs.empty()) break;
     std::vector<char> intaglio_fold(n, 0), polished_fold(n, 0);
-    int next = 2 * n;
-    std::vector<int> rim_base(solid.num_vertices(), -1);
-    for (const auto& loop : shell.loops)
-      for (int v : loop)
-        for (int s = 1; s < shell.segments; ++s) rim_base[next++] = v;
     for (const auto& [a, b] : found.pairs)
       for (int f : {a, b})
         for (int c = 0; c < 3; ++c) {
@@ -339,18 +339,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
     if (std::count(polished_fold.begin(), polished_fold.end(), 1) || changed) {
       grow(polished_fold, neighbours, 3);
-      Vertices smoothed = directions;
-      for (int k = 0; k < 10; ++k) {
-        Vertices step = smoothed;
-        for (int v = 0; v < n; ++v) {
-          if (!polished_fold[v]) continue;
-          Eigen::RowVector3d sum = smoothed.row(v);
-          for (int w : neighbours[v]) sum += smoothed.row(w);
-          step.row(v) = sum.normalized();
-        }
-        smoothed = step;
-      }
-      directions = smoothed;
+      smooth_directions(directions, neighbours, 10, &polished_fold);
       polished = intaglio + options.thickness * directions;
       smooth_polished(polished, intaglio, directions, options.thickness, neighbours, movable, options.polished_smoothing);
       for (int v = 0; v < n; ++v) plate.repaired_vertices += polished_fold[v];
@@ -377,9 +366,7 @@ PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, con
   int agree = 0;
   for (int v : vertices) {
     hits.push_back(locator.closest(intaglio.vertex(v)));
-    Eigen::Vector3d n = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) n += hits.back().barycentric[k] * scan_normals.row(scan.triangles(hits.back().triangle, k)).transpose();
-    normals.push_back(n.normalized());
+    normals.push_back(interpolated_normal(scan, scan_normals, hits.back()));
     agree += normals.back().dot(plate_normals.row(v).transpose()) >= 0 ? 1 : -1;
   }
   // The scan may face either way round: its facing is decided once, by the majority.

@@ -57,6 +57,7 @@ struct Match {
   Eigen::Vector3d point = Eigen::Vector3d::Zero();
   double weight = 0;
   bool angle_rejected = false;
+  double agreement = 0;  // source normal · target normal at the match
 };
 
 }  // namespace
@@ -107,10 +108,9 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
           matches[i] = m;
           return;
         }
-        Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-        for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * target_normals.row(target.triangles(hit.triangle, k)).transpose();
-        normal.normalize();
+        const Eigen::Vector3d normal = interpolated_normal(target, target_normals, hit);
         const double agreement = normal.dot(source_normals.row(i).transpose());
+        m.agreement = agreement;
         // Until the scan's facing is known, both facings count.
         if ((orientation_decided ? agreement : std::abs(agreement)) < options.normal_threshold) {
           matches[i] = m;
@@ -129,13 +129,8 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
       if (!orientation_decided) {
         // The scan's triangles may face the other way round: decide by the majority.
         int agree = 0, disagree = 0;
-        for (int i = 0; i < n; ++i) {
-          if (matches[i].weight == 0) continue;
-          const SurfacePoint hit = locator.closest(current.row(i).transpose());
-          Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-          for (int k = 0; k < 3; ++k) normal += hit.barycentric[k] * target_normals.row(target.triangles(hit.triangle, k)).transpose();
-          (normal.dot(source_normals.row(i).transpose()) >= 0 ? agree : disagree)++;
-        }
+        for (const Match& m : matches)
+          if (m.weight > 0) (m.agreement >= 0 ? agree : disagree)++;
         if (disagree > agree) {
           target_normals = -target_normals;
           result.target_flipped = true;
