@@ -6,4 +6,4 @@ target_link_libraries(bench_anatomy PRIVATE cleftplate_core benchmark::benchmark
 add_executable(bench_registration bench_registration.cpp)
 target_link_libraries(bench_registration PRIVATE cleftplate_core benchmark::benchmark)
 add_executable(shrinkage shrinkage.cpp)
-target_link_libraries(shrinkage PRIVATE cleftplate_core)
+target_link_libraries(shrinkage PRIVATE cleftplate_testing)

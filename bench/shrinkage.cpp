@@ -6,19 +6,12 @@
 #include "anatomy/phantom.h"
 #include "anatomy/template.h"
 #include "registration/register.h"
+#include "support/cases.h"
 
 #include <cstdio>
 #include <cstdlib>
 
 using namespace cleftplate;
-
-/// Mean distance of the registered buccal handles from the crest, in the phantom's healthy frame.
-static double reach(const Phantom& p, const Template& t, const Mesh& registered) {
-  const JawModel model(p.jaw);
-  double sum = 0;
-  for (int v : t.buccal_handles) sum += crest_distance(p, model, registered.vertex(v));
-  return sum / static_cast<double>(t.buccal_handles.size());
-}
 
 int main(int argc, char** argv) {
   const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
@@ -40,8 +33,8 @@ int main(int argc, char** argv) {
         with.nicp.exclude_boundary = exclude_boundary;
         RegistrationOptions without = with;
         without.nicp.angle_filter = false;
-        const double a = reach(p, t, register_template(t, p.scan, p.landmarks, with).registered);
-        const double b = reach(p, t, register_template(t, p.scan, p.landmarks, without).registered);
+        const double a = testing::buccal_reach(p, t, register_template(t, p.scan, p.landmarks, with).registered);
+        const double b = testing::buccal_reach(p, t, register_template(t, p.scan, p.landmarks, without).registered);
         std::printf("seed %3d: reach with the angular constraint %.3f, without %.3f, gain %+.3f mm\n", seed, a, b, a - b);
         std::fflush(stdout);
         total += a - b;

@@ -86,14 +86,6 @@ TEST(Registration, IntraoralScanWithHolesWhereTheScanHasSurface) {
   EXPECT_LE(fit.landmark_worst, 0.5);
 }
 
-/// Mean distance of the registered buccal handles from the crest, in the phantom's healthy frame.
-double buccal_reach(const Phantom& p, const Template& t, const Mesh& registered) {
-  const JawModel model(p.jaw);
-  double sum = 0;
-  for (int v : t.buccal_handles) sum += crest_distance(p, model, registered.vertex(v));
-  return sum / static_cast<double>(t.buccal_handles.size());
-}
-
 // Thesis §4.1: on scans with sparse buccal data the angular constraint stops the plate border
 // from shrinking towards the ridge. Measured as in the thesis's pipeline, where boundary matches
 // are not excluded otherwise.
@@ -113,8 +105,8 @@ TEST(Registration, AngularConstraintReducesBuccalShrinkage) {
     with.nicp.exclude_boundary = false;
     RegistrationOptions without = with;
     without.nicp.angle_filter = false;
-    gain += buccal_reach(phantom, t, register_template(t, phantom.scan, phantom.landmarks, with).registered) -
-            buccal_reach(phantom, t, register_template(t, phantom.scan, phantom.landmarks, without).registered);
+    gain += testing::buccal_reach(phantom, t, register_template(t, phantom.scan, phantom.landmarks, with).registered) -
+            testing::buccal_reach(phantom, t, register_template(t, phantom.scan, phantom.landmarks, without).registered);
   }
   EXPECT_GT(gain / seeds, 0.1);
 }

@@ -1,5 +1,7 @@
 #include "support/cases.h"
 
+#include "anatomy/jaw_model.h"
+
 namespace cleftplate::testing {
 
 RegisteredPhantom register_phantom(const PhantomOptions& options, const RegistrationOptions& registration) {
@@ -19,6 +21,13 @@ PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, i
   options.noise = 0.05;
   options.triangles = triangles;
   return options;
+}
+
+double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& registered) {
+  const JawModel model(phantom.jaw);
+  double sum = 0;
+  for (int v : t.buccal_handles) sum += crest_distance(phantom, model, registered.vertex(v));
+  return sum / static_cast<double>(t.buccal_handles.size());
 }
 
 }  // namespace cleftplate::testing

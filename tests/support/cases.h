@@ -19,4 +19,8 @@ RegisteredPhantom register_phantom(const PhantomOptions& options, const Registra
 /// A cast in a random pose with 0.05 mm noise: the standard hard case of the tests.
 PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, int triangles = 60000);
 
+/// Mean distance of the registered buccal handles from the crest, in the phantom's healthy frame
+/// (mm): how far the plate border reaches up the buccal slope.
+double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& registered);
+
 }  // namespace cleftplate::testing
