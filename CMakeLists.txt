@@ -59,6 +59,7 @@ add_library(cleftplate_core STATIC
   src/registration/arap.cpp
   src/registration/buccal_extension.cpp
   src/registration/register.cpp
+  src/landmarks/operators.cpp
 )
 target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json
@@ -67,6 +68,25 @@ target_compile_definitions(cleftplate_core PUBLIC CGAL_LINKED_WITH_TBB
                            CLEFTPLATE_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 target_compile_options(cleftplate_core PRIVATE -Wall -Wextra)
 
+# The landmark network: the only code that sees libtorch, kept to few translation units because its
+# headers compile slowly.
+find_package(Torch REQUIRED)
+add_library(cleftplate_landmarks STATIC
+  src/landmarks/network.cpp
+  src/landmarks/landmarker.cpp
+  src/landmarks/training.cpp
+  src/landmarks/cleftmeter.cpp
+)
+target_link_libraries(cleftplate_landmarks PUBLIC cleftplate_core ${TORCH_LIBRARIES})
+target_compile_options(cleftplate_landmarks PRIVATE -Wall -Wextra)
+target_precompile_headers(cleftplate_landmarks PRIVATE <torch/torch.h>)
+set_source_files_properties(src/landmarks/cleftmeter.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+
+# The stages joined: one plate from one scan, for the command line, the batch mode and the server.
+add_library(cleftplate_pipeline STATIC src/pipeline/design.cpp)
+target_link_libraries(cleftplate_pipeline PUBLIC cleftplate_landmarks)
+target_compile_options(cleftplate_pipeline PRIVATE -Wall -Wextra)
+
 add_executable(cleftplate
   src/app/main.cpp
   src/app/check_command.cpp
@@ -74,8 +94,10 @@ add_executable(cleftplate
   src/app/register_command.cpp
   src/app/design_command.cpp
   src/app/inputs.cpp
+  src/app/landmark_commands.cpp
+  src/app/batch_command.cpp
 )
-target_link_libraries(cleftplate PRIVATE cleftplate_core CLI11::CLI11)
+target_link_libraries(cleftplate PRIVATE cleftplate_pipeline CLI11::CLI11)
 target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}")
 target_compile_options(cleftplate PRIVATE -Wall -Wextra)
 

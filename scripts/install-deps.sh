@@ -12,6 +12,7 @@ packages=(
   libspectra-dev                      # eigenpairs
   libnanoflann-dev                    # kNN
   libtorch-dev                        # landmark network
+  libopenblas0-pthread                # a fast BLAS under libtorch (the reference BLAS is ~10x slower)
   libtbb-dev                          # threads
   libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libcpp-httplib-dev
   libsqlite3-dev                      # case store of the web GUI

@@ -21,9 +21,15 @@ add_executable(cleftplate_tests
   registration/arap_test.cpp
   registration/register_test.cpp
   plate/plate_test.cpp
+  landmarks/operators_test.cpp
 )
 target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)
+
+# The network's own tests link libtorch; kept apart so that the rest builds and links fast.
+add_executable(cleftplate_network_tests landmarks/network_test.cpp landmarks/cleftmeter_test.cpp pipeline/design_test.cpp)
+target_link_libraries(cleftplate_network_tests PRIVATE cleftplate_pipeline cleftplate_testing GTest::gtest_main)
+gtest_discover_tests(cleftplate_network_tests DISCOVERY_TIMEOUT 60)
 
 # The command line as a user meets it: exit codes and error lines.
 add_test(NAME cli.malformed_inputs
@@ -37,4 +43,5 @@ add_executable(make_demo_assets support/make_demo_assets.cpp)
 target_link_libraries(make_demo_assets PRIVATE cleftplate_testing)
 add_test(NAME cli.phantom COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/phantom.sh $<TARGET_FILE:cleftplate>)
 add_test(NAME cli.register COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/register.sh $<TARGET_FILE:cleftplate>)
+add_test(NAME cli.landmarks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/landmarks.sh $<TARGET_FILE:cleftplate>)
 add_test(NAME cli.design COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/design.sh $<TARGET_FILE:cleftplate>)

@@ -11,6 +11,9 @@
 
 namespace cleftplate {
 
+/// Changes whenever a phantom of given options changes shape: recorded with trained weights.
+inline constexpr int kPhantomGeneratorVersion = 1;
+
 struct PhantomOptions {
   CleftDiagnosis diagnosis;
   std::uint64_t seed = 1;

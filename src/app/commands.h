@@ -5,6 +5,7 @@
 #include "mesh/mesh.h"
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <functional>
 
@@ -22,6 +23,18 @@ struct ScanInput {
 };
 ScanInput load_scan(const std::string& scan_path, const std::string& units, const std::string& landmark_path);
 
+/// The options `design` and `batch` share.
+struct DesignArguments {
+  std::string type = "auto", side = "auto", units = "auto", network;
+  double buccal_extension = 0, thickness = 2.0, angle_threshold = 0.95;
+  bool include_premaxilla = false, nasal_stent = false, no_angle_filter = false;
+};
+void add_design_options(CLI::App* cmd, DesignArguments& args);
+/// Designs one plate and writes OUTPUT/plate.stl, report.json, report.html; returns the report.
+/// `landmark_path` "" = the network's landmarks. Throws InputError for unusable input.
+nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
+                          const std::string& output, const std::function<void(const std::string&)>& progress);
+
 /// The body a subcommand runs once its options are parsed.
 using Command = std::function<int()>;
 
@@ -31,5 +44,8 @@ Command add_templates_command(CLI::App& app);
 Command add_picture_command(CLI::App& app);
 Command add_register_command(CLI::App& app);
 Command add_design_command(CLI::App& app);
+Command add_landmarks_command(CLI::App& app);
+Command add_train_command(CLI::App& app);
+Command add_batch_command(CLI::App& app);
 
 }  // namespace cleftplate::app

@@ -1,4 +1,4 @@
-// `cleftplate design`: scan + landmarks → registered template → plate → checks → outputs.
+// `cleftplate design`: scan (+ landmarks, or the network's) → registered template → plate → checks → outputs.
 #include "anatomy/phantom.h"
 #include "anatomy/template.h"
 #include "app/commands.h"
@@ -8,6 +8,7 @@
 #include "mesh/io.h"
 #include "mesh/units.h"
 #include "plate/plate.h"
+#include "pipeline/design.h"
 #include "registration/register.h"
 
 #include <nlohmann/json.hpp>
@@ -17,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #ifndef CLEFTPLATE_VERSION
@@ -30,30 +32,16 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-/// The diagnosis from the options, else from a truth file's "cleft", else from the landmark names.
-CleftDiagnosis resolve_diagnosis(const std::string& type, const std::string& side, const std::string& landmark_path,
-                                 const Landmarks& landmarks, std::string* source) {
-  *source = "given";
-  if (type != "auto") {
-    const CleftType t = parse_type(type);
-    return make_diagnosis(t, t == CleftType::Uclp ? parse_side(side == "auto" ? "none" : side) : Side::None);
-  }
+/// The diagnosis a landmark or truth file states in its "cleft" entry, if it does.
+std::optional<CleftDiagnosis> stated_diagnosis(const std::string& landmark_path) {
   std::ifstream file(landmark_path);
   std::stringstream text;
   text << file.rdbuf();
   const nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
-  if (j.is_object() && j.contains("cleft") && j["cleft"].contains("type")) {
-    *source = "landmark file";
-    const CleftType t = parse_type(j["cleft"]["type"].get<std::string>());
-    const auto& s = j["cleft"]["side"];
-    return make_diagnosis(t, t == CleftType::Uclp && s.is_string() ? parse_side(s.get<std::string>()) : Side::None);
-  }
-  *source = "landmark names";
-  const bool left = landmarks.count(landmark::kCleftLeftMedial) > 0, right = landmarks.count(landmark::kCleftRightMedial) > 0;
-  if (left && right) return {CleftType::Bclp, Side::None};
-  if (left) return {CleftType::Uclp, Side::Left};
-  if (right) return {CleftType::Uclp, Side::Right};
-  throw InputError("the cleft type cannot be told from the landmarks (cp or prs?): pass --type");
+  if (!j.is_object() || !j.contains("cleft") || !j["cleft"].is_object() || !j["cleft"].contains("type")) return std::nullopt;
+  const CleftType t = parse_type(j["cleft"]["type"].get<std::string>());
+  const auto& s = j["cleft"]["side"];
+  return make_diagnosis(t, t == CleftType::Uclp && s.is_string() ? parse_side(s.get<std::string>()) : Side::None);
 }
 
 std::string base64(const std::string& bytes) {
@@ -96,111 +84,117 @@ std::string report_html(const nlohmann::json& report, const Mesh& scan, const Me
 
 }  // namespace
 
+void add_design_options(CLI::App* cmd, DesignArguments& args) {
+  cmd->add_option("--type", args.type, "cleft type: auto, uclp, bclp, cp, prs")->check(CLI::IsMember({"auto", "uclp", "bclp", "cp", "prs"}));
+  cmd->add_option("--side", args.side, "uclp side: auto, left, right")->check(CLI::IsMember({"auto", "left", "right"}));
+  cmd->add_option("--buccal-extension", args.buccal_extension, "extend the buccal border by Δd mm")->check(CLI::Range(0.0, 5.0));
+  cmd->add_flag("--include-premaxilla", args.include_premaxilla, "bclp: the plate covers the premaxilla");
+  cmd->add_option("--thickness", args.thickness, "plate thickness, mm")->check(CLI::Range(1.5, 3.0));
+  cmd->add_flag("--nasal-stent", args.nasal_stent, "add a nasal stent");
+  cmd->add_flag("--no-angle-filter", args.no_angle_filter, "switch off NICP's angular constraint");
+  cmd->add_option("--angle-threshold", args.angle_threshold, "NICP angular constraint threshold")->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--units", args.units, "units of the scan: auto, mm, m, um")->check(CLI::IsMember({"auto", "mm", "m", "um"}));
+  cmd->add_option("--network", args.network, "landmark network weights (default: the shipped ones)");
+}
+
+nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
+                          const std::string& output, const std::function<void(const std::string&)>& progress) {
+  const auto start = Clock::now();
+  if (args.nasal_stent) throw InputError("the nasal stent is not available yet: leave out --nasal-stent");
+
+  auto stage = Clock::now();
+  const ScanInput input = load_scan(scan_path, args.units, landmark_path);
+  const Mesh& scan = input.scan;
+  const double to_mm = input.millimetres_per_unit;
+  const double load_s = seconds_since(stage);
+  char line[512];
+  std::snprintf(line, sizeof line, "[0/4] loaded %s: %d triangles in %.2f s", scan_path.c_str(), input.triangles, load_s);
+  if (progress) progress(line);
+
+  DesignOptions options;
+  if (args.type != "auto") options.type = parse_type(args.type);
+  if (args.side != "auto") options.side = parse_side(args.side);
+  if (!landmark_path.empty()) {
+    options.landmarks = input.landmarks;
+    options.landmark_diagnosis = stated_diagnosis(landmark_path);
+  }
+  options.network_path = args.network;
+  options.registration.buccal_extension = args.buccal_extension;
+  options.registration.nicp.angle_filter = !args.no_angle_filter;
+  options.registration.nicp.angle_threshold = args.angle_threshold;
+  options.plate.thickness = args.thickness;
+  options.plate.include_premaxilla = args.include_premaxilla;
+  options.progress = progress;
+  const DesignResult result = design_plate(scan, options);
+  const CleftDiagnosis diagnosis = result.diagnosis;
+  const Plate& plate = result.plate;
+  const PlateFit& fit = result.fit;
+
+  nlohmann::json report;
+  report["version"] = CLEFTPLATE_VERSION;
+  report["input"] = {{"path", scan_path}, {"vertices", input.vertices}, {"triangles", input.triangles}, {"units", args.units}};
+  report["cleft"] = {{"type", type_name(diagnosis.type)},
+                     {"side", diagnosis.side == Side::None ? nlohmann::json(nullptr) : nlohmann::json(side_name(diagnosis.side))},
+                     {"confidence", result.prediction ? nlohmann::json(result.prediction->confidence) : nlohmann::json(nullptr)},
+                     {"source", result.diagnosis_source}};
+  if (result.prediction) {
+    const LandmarkPrediction& p = *result.prediction;
+    report["cleft"]["predicted"] = class_name(class_of_diagnosis(p.diagnosis));
+    for (int c = 0; c < kDiagnosisClasses; ++c) report["cleft"]["probabilities"][class_name(c)] = p.class_probabilities[c];
+    for (const auto& [name, presence] : p.presence) report["landmark_presence"][name] = presence;
+  }
+  nlohmann::json points = nlohmann::json::object();
+  for (const auto& [name, p] : result.landmarks) points[name] = {p.x() / to_mm, p.y() / to_mm, p.z() / to_mm};
+  report["landmarks"] = points;
+  report["parameters"] = {{"buccal_extension_mm", args.buccal_extension}, {"thickness_mm", args.thickness},
+                          {"include_premaxilla", args.include_premaxilla}, {"nasal_stent", false},
+                          {"angle_filter", !args.no_angle_filter}, {"angle_threshold", args.angle_threshold},
+                          {"units", args.units}, {"neighbourhood", options.registration.neighbourhood}};
+  nlohmann::json checks = to_json(plate.checks);
+  report["plate"] = {{"path", "plate.stl"},
+                     {"printable", plate.checks.printable},
+                     {"closed", plate.checks.closed},
+                     {"manifold", plate.checks.edge_manifold && plate.checks.vertex_manifold},
+                     {"self_intersections", plate.checks.self_intersections},
+                     {"volume_mm3", plate.checks.volume_mm3},
+                     {"area_mm2", plate.checks.area_mm2},
+                     {"thickness_mm", checks["thickness_mm"]},
+                     {"fit_mm", {{"median", fit.median}, {"p95", fit.p95}, {"max_penetration", fit.max_penetration}}},
+                     {"problems", plate.checks.problems}};
+  const DesignTimings& tm = result.timings;
+  report["timings_s"] = {{"load", load_s}, {"landmarks", tm.landmarks}, {"registration", tm.registration}, {"plate", tm.plate},
+                         {"checks", tm.checks}, {"total", seconds_since(start)}};
+  report["warnings"] = result.warnings;
+
+  Mesh solid = plate.solid;
+  solid.vertices /= to_mm;
+  Mesh scan_out = scan;
+  scan_out.vertices /= to_mm;
+  std::filesystem::create_directories(output);
+  write_mesh(solid, output + "/plate.stl");
+  write_file_atomically(output + "/report.json", report.dump(2) + "\n");
+  write_file_atomically(output + "/report.html", report_html(report, scan_out, solid));
+  return report;
+}
+
 Command add_design_command(CLI::App& app) {
-  struct Arguments {
-    std::string scan, output = "cleftplate-design", type = "auto", side = "auto", landmarks, units = "auto";
-    double buccal_extension = 0, thickness = 2.0, angle_threshold = 0.95;
-    bool include_premaxilla = false, nasal_stent = false, no_angle_filter = false;
+  struct Arguments : DesignArguments {
+    std::string scan, output = "cleftplate-design", landmarks;
   };
   auto args = std::make_shared<Arguments>();
   CLI::App* cmd = app.add_subcommand("design", "Design a plate for a scan: plate.stl, report.json, report.html.");
   cmd->add_option("SCAN", args->scan, "scan file")->required();
   cmd->add_option("-o,--output", args->output, "output folder");
-  cmd->add_option("--type", args->type, "cleft type: auto, uclp, bclp, cp, prs")->check(CLI::IsMember({"auto", "uclp", "bclp", "cp", "prs"}));
-  cmd->add_option("--side", args->side, "uclp side: auto, left, right")->check(CLI::IsMember({"auto", "left", "right"}));
-  cmd->add_option("--landmarks", args->landmarks, "landmark file (JSON) in the scan's coordinates");
-  cmd->add_option("--buccal-extension", args->buccal_extension, "extend the buccal border by Δd mm")->check(CLI::Range(0.0, 5.0));
-  cmd->add_flag("--include-premaxilla", args->include_premaxilla, "bclp: the plate covers the premaxilla");
-  cmd->add_option("--thickness", args->thickness, "plate thickness, mm")->check(CLI::Range(1.5, 3.0));
-  cmd->add_flag("--nasal-stent", args->nasal_stent, "add a nasal stent");
-  cmd->add_flag("--no-angle-filter", args->no_angle_filter, "switch off NICP's angular constraint");
-  cmd->add_option("--angle-threshold", args->angle_threshold, "NICP angular constraint threshold")->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--units", args->units, "units of the scan: auto, mm, m, um")->check(CLI::IsMember({"auto", "mm", "m", "um"}));
+  cmd->add_option("--landmarks", args->landmarks, "landmark file (JSON) in the scan's coordinates; default: the network's");
+  add_design_options(cmd, *args);
   return [args]() {
-    const auto start = Clock::now();
-    if (args->landmarks.empty())
-      throw InputError("automatic landmark detection is not available yet: pass --landmarks FILE.json");
-    if (args->nasal_stent) throw InputError("the nasal stent is not available yet: leave out --nasal-stent");
-
-    auto stage = Clock::now();
-    const ScanInput input = load_scan(args->scan, args->units, args->landmarks);
-    const Mesh& scan = input.scan;
-    const Landmarks& landmarks = input.landmarks;
-    const int input_vertices = input.vertices, input_triangles = input.triangles;
-    const double to_mm = input.millimetres_per_unit;
-    std::string cleft_source;
-    const CleftDiagnosis diagnosis = resolve_diagnosis(args->type, args->side, args->landmarks, landmarks, &cleft_source);
-    if (args->include_premaxilla && diagnosis.type != CleftType::Bclp)
-      throw InputError("--include-premaxilla is for bilateral clefts (bclp) only");
-    const double load_s = seconds_since(stage);
-    std::fprintf(stderr, "[1/3] loaded %s: %d triangles, %s%s%s\n", args->scan.c_str(), input_triangles, type_name(diagnosis.type),
-                 diagnosis.side == Side::None ? "" : " ", diagnosis.side == Side::None ? "" : side_name(diagnosis.side));
-
-    stage = Clock::now();
-    const Template t = load_template(default_template_directory(), diagnosis);
-    RegistrationOptions registration;
-    registration.buccal_extension = args->buccal_extension;
-    registration.nicp.angle_filter = !args->no_angle_filter;
-    registration.nicp.angle_threshold = args->angle_threshold;
-    const RegistrationResult registered = register_template(t, scan, landmarks, registration);
-    const double registration_s = seconds_since(stage);
-    std::fprintf(stderr, "[2/3] registered the template (%d solves, %.2f s)\n", registered.nicp.iterations, registration_s);
-
-    stage = Clock::now();
-    PlateOptions plate_options;
-    plate_options.thickness = args->thickness;
-    plate_options.include_premaxilla = args->include_premaxilla;
-    Plate plate = make_plate(t, registered.registered, scan, plate_options);
-    const double plate_s = seconds_since(stage);
-    std::vector<int> ridge;
-    if (const auto* region = plate.intaglio.property("region"))
-      for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
-        if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
-    const PlateFit fit = measure_fit(plate.intaglio, ridge, scan);
-    std::fprintf(stderr, "[3/3] plate %s (%.2f s)\n", plate.checks.printable ? "printable" : "NOT printable", plate_s);
-
-    nlohmann::json report;
-    report["version"] = CLEFTPLATE_VERSION;
-    report["input"] = {{"path", args->scan}, {"vertices", input_vertices}, {"triangles", input_triangles}, {"units", args->units}};
-    report["cleft"] = {{"type", type_name(diagnosis.type)},
-                       {"side", diagnosis.side == Side::None ? nlohmann::json(nullptr) : nlohmann::json(side_name(diagnosis.side))},
-                       {"confidence", nullptr},
-                       {"source", "given"},
-                       {"from", cleft_source}};
-    nlohmann::json points = nlohmann::json::object();
-    for (const auto& [name, p] : landmarks) points[name] = {p.x() / to_mm, p.y() / to_mm, p.z() / to_mm};
-    report["landmarks"] = points;
-    report["parameters"] = {{"buccal_extension_mm", args->buccal_extension}, {"thickness_mm", args->thickness},
-                            {"include_premaxilla", args->include_premaxilla}, {"nasal_stent", false},
-                            {"angle_filter", !args->no_angle_filter}, {"angle_threshold", args->angle_threshold},
-                            {"units", args->units}, {"neighbourhood", registration.neighbourhood}};
-    nlohmann::json checks = to_json(plate.checks);
-    report["plate"] = {{"path", "plate.stl"},
-                       {"printable", plate.checks.printable},
-                       {"closed", plate.checks.closed},
-                       {"manifold", plate.checks.edge_manifold && plate.checks.vertex_manifold},
-                       {"self_intersections", plate.checks.self_intersections},
-                       {"volume_mm3", plate.checks.volume_mm3},
-                       {"area_mm2", plate.checks.area_mm2},
-                       {"thickness_mm", checks["thickness_mm"]},
-                       {"fit_mm", {{"median", fit.median}, {"p95", fit.p95}, {"max_penetration", fit.max_penetration}}},
-                       {"problems", plate.checks.problems}};
-    report["timings_s"] = {{"load", load_s}, {"landmarks", 0.0}, {"registration", registration_s}, {"plate", plate_s},
-                           {"checks", 0.0}, {"total", seconds_since(start)}};
-    report["warnings"] = nlohmann::json::array();
-    if (!plate.checks.printable) report["warnings"].push_back("the plate failed the printability checks: see plate.problems");
-
-    Mesh solid = plate.solid;
-    solid.vertices /= to_mm;
-    Mesh scan_out = scan;
-    scan_out.vertices /= to_mm;
-    std::filesystem::create_directories(args->output);
-    write_mesh(solid, args->output + "/plate.stl");
-    write_file_atomically(args->output + "/report.json", report.dump(2) + "\n");
-    write_file_atomically(args->output + "/report.html", report_html(report, scan_out, solid));
-    std::printf("%s/plate.stl: %s; report in %s/report.html\n", args->output.c_str(),
-                plate.checks.printable ? "printable" : "NOT printable", args->output.c_str());
-    return plate.checks.printable ? kSuccess : kNotPrintable;
+    const nlohmann::json report = design_one(*args, args->scan, args->landmarks, args->output,
+                                             [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); });
+    for (const auto& w : report["warnings"]) std::fprintf(stderr, "warning: %s\n", w.get<std::string>().c_str());
+    const bool printable = report["plate"]["printable"].get<bool>();
+    std::printf("%s/plate.stl: %s; report in %s/report.html\n", args->output.c_str(), printable ? "printable" : "NOT printable",
+                args->output.c_str());
+    return printable ? kSuccess : kNotPrintable;
   };
 }
 

@@ -36,6 +36,9 @@ int main(int argc, char** argv) {
   remember(add_templates_command(app));
   remember(add_register_command(app));
   remember(add_picture_command(app));
+  remember(add_landmarks_command(app));
+  remember(add_train_command(app));
+  remember(add_batch_command(app));
 
   std::string help_topic;
   CLI::App* help = app.add_subcommand("help", "Show the options of a command, or this overview.");

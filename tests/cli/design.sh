@@ -8,15 +8,19 @@ source "$(dirname "$0")/common.sh"
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" -o "$work/out" >"$work/stdout" 2>"$work/progress"; status=$?
 expect "design of a printable plate exits 0" '[ $status -eq 0 ]'
 expect "it writes plate.stl, report.json and report.html" '[ -s "$work/out/plate.stl" ] && [ -s "$work/out/report.json" ] && [ -s "$work/out/report.html" ]'
-expect "progress is reported per stage" '[ $(grep -c "^\[[0-9]/3\]" "$work/progress") -eq 3 ]'
+expect "progress is reported per stage" '[ $(grep -c "^\[[0-9]/4\]" "$work/progress") -eq 5 ]'
 for key in version input cleft landmarks parameters plate timings_s warnings fit_mm thickness_mm self_intersections; do
   expect "report.json has $key" 'grep -q "\"$key\"" "$work/out/report.json"'
 done
 expect "the type came from the truth file" 'grep -q "\"type\": \"cp\"" "$work/out/report.json"'
 "$cleftplate" check "$work/out/plate.stl" >/dev/null; status=$?
 expect "check agrees: the plate is printable" '[ $status -eq 0 ]'
-"$cleftplate" design "$work/scan.stl" -o "$work/none" 2>"$work/err"; status=$?
-expect "without landmarks: exit 1 and one error line, nothing written" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/none" ]'
+"$cleftplate" design "$work/scan.stl" -o "$work/auto" >/dev/null 2>"$work/progress"; status=$?
+expect "without landmarks the network's are used: a plate (exit 0 or 3)" '[ $status -eq 0 ] || [ $status -eq 3 ]'
+expect "the network found the type" 'grep -q "\"type\": \"cp\"" "$work/auto/report.json" && grep -q "\"source\": \"network\"" "$work/auto/report.json"'
+expect "the landmark stage reports its confidence" 'grep -q "^\[1/4\] landmarks: .*confidence" "$work/progress"'
+"$cleftplate" design "$(dirname "$0")/../../assets/demo/shell.stl" -o "$work/none" 2>"$work/err"; status=$?
+expect "a hollow sphere is not a jaw: exit 1 and one error line, nothing written" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/none" ]'
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --nasal-stent -o "$work/stent" 2>"$work/err"; status=$?
 expect "the nasal stent is refused for now, nothing written" '[ $status -eq 1 ] && [ ! -e "$work/stent" ]'
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --include-premaxilla -o "$work/pm" 2>"$work/err"; status=$?

@@ -1,0 +1,38 @@
+// Landmark inference on a 150k-triangle scan, operators included (goal ≤ 1 s on 2 cores), with
+// the split into resampling + operators, stage 1 and stage 2.
+#include "anatomy/phantom.h"
+#include "landmarks/landmarker.h"
+
+#include <benchmark/benchmark.h>
+
+namespace {
+using namespace cleftplate;
+
+void Landmarks150k(benchmark::State& state) {
+  PhantomOptions options;
+  options.diagnosis = {CleftType::Uclp, Side::Left};
+  options.triangles = 150000;
+  options.noise = 0.05;
+  options.random_pose = true;
+  options.cast_base = state.range(0) != 0;
+  const Phantom phantom = make_phantom(options);
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  StageTimings total;
+  int runs = 0;
+  for (auto _ : state) {
+    const LandmarkPrediction p = network.predict(phantom.scan);
+    total.operators += p.timings.operators;
+    total.stage1 += p.timings.stage1;
+    total.stage2 += p.timings.stage2;
+    ++runs;
+  }
+  state.counters["operators_ms"] = 1000 * total.operators / runs;
+  state.counters["stage1_ms"] = 1000 * total.stage1 / runs;
+  state.counters["stage2_ms"] = 1000 * total.stage2 / runs;
+  state.counters["triangles"] = phantom.scan.num_triangles();
+}
+BENCHMARK(Landmarks150k)->Arg(0)->Arg(1)->ArgName("cast")->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();

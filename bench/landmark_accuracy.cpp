@@ -1,0 +1,103 @@
+// Landmark network on held-out phantoms (seeds never used in training): every diagnosis, both
+// scan styles, random pose, noise, holes, sparse buccal data, full-resolution scans. Prints the
+// landmark error per diagnosis and per landmark for stage 1 and stage 2, and the type accuracy.
+//
+//   landmark_accuracy [--network FILE] [--scans N] [--triangles N]
+#include "anatomy/phantom.h"
+#include "landmarks/landmarker.h"
+#include "landmarks/training.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace {
+using namespace cleftplate;
+
+struct Errors {
+  std::vector<double> values;
+  void add(double v) { values.push_back(v); }
+  double mean() const {
+    double s = 0;
+    for (double v : values) s += v;
+    return values.empty() ? 0 : s / values.size();
+  }
+  double percentile(double q) const {
+    if (values.empty()) return 0;
+    std::vector<double> sorted = values;
+    std::sort(sorted.begin(), sorted.end());
+    return sorted[std::min(sorted.size() - 1, static_cast<size_t>(q * (sorted.size() - 1) + 0.5))];
+  }
+  double max() const { return values.empty() ? 0 : *std::max_element(values.begin(), values.end()); }
+};
+
+void print_row(const std::string& label, const Errors& stage1, const Errors& stage2) {
+  std::printf("| %-22s | %5zu | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f |\n", label.c_str(), stage2.values.size(),
+              stage1.mean(), stage1.percentile(0.95), stage1.max(), stage2.mean(), stage2.percentile(0.95), stage2.max());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string network_path = default_network_path();
+  int scans = 100, triangles = 150000;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--triangles")) triangles = std::atoi(argv[i + 1]);
+  }
+  const LandmarkNetwork network = LandmarkNetwork::load(network_path);
+  std::map<std::string, Errors> by_class1, by_class2, by_landmark1, by_landmark2;
+  Errors all1, all2, seconds;
+  int right = 0, coarse_right = 0, missing = 0;
+  std::map<std::string, std::pair<int, int>> accuracy;  // class → (right, total)
+  for (int i = 0; i < scans; ++i) {
+    // The training mix, at the full size of a clinical scan, on seeds of their own.
+    const PhantomOptions options = training_phantom_options(held_out_seed(i), i, triangles, triangles);
+    const Phantom phantom = make_phantom(options);
+    const std::string cls = class_name(class_of_diagnosis(phantom.diagnosis));
+    LandmarkPrediction p;
+    try {
+      p = network.predict(phantom.scan);
+    } catch (const std::exception& e) {
+      std::printf("scan %d (%s): failed: %s\n", i, cls.c_str(), e.what());
+      ++accuracy[cls].second;
+      continue;
+    }
+    seconds.add(p.timings.total);
+    const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
+    right += ok;
+    coarse_right += p.coarse_type == phantom.diagnosis.type;
+    accuracy[cls].first += ok;
+    ++accuracy[cls].second;
+    for (const auto& [name, truth] : phantom.landmarks) {
+      const auto it1 = p.coarse_landmarks.find(name), it2 = p.landmarks.find(name);
+      if (it2 == p.landmarks.end() || it1 == p.coarse_landmarks.end()) {
+        ++missing;
+        continue;
+      }
+      const double e1 = (it1->second - truth).norm(), e2 = (it2->second - truth).norm();
+      by_class1[cls].add(e1), by_class2[cls].add(e2);
+      by_landmark1[name].add(e1), by_landmark2[name].add(e2);
+      all1.add(e1), all2.add(e2);
+    }
+  }
+  std::printf("\n%d held-out phantoms of %d triangles; network %s\n", scans, triangles, network_path.c_str());
+  std::printf("type+side accuracy (stage 2): %.1f%% (%d/%d); type accuracy (stage 1): %.1f%%; landmarks missing "
+              "because of a wrong type: %d\n",
+              100.0 * right / scans, right, scans, 100.0 * coarse_right / scans, missing);
+  for (const auto& [cls, ra] : accuracy) std::printf("  %-10s %d/%d\n", cls.c_str(), ra.first, ra.second);
+  std::printf("inference: mean %.2f s, max %.2f s per scan\n\n", seconds.mean(), seconds.max());
+  std::printf("| %-22s | %5s | %6s | %6s | %6s | %6s | %6s | %6s |\n", "landmark errors (mm)", "n", "s1 mean", "s1 p95",
+              "s1 max", "s2 mean", "s2 p95", "s2 max");
+  std::printf("|%s|\n", std::string(94, '-').c_str());
+  for (const auto& [cls, e] : by_class2) print_row(cls, by_class1[cls], e);
+  for (const auto& [name, e] : by_landmark2) print_row(name, by_landmark1[name], e);
+  print_row("all", all1, all2);
+  return 0;
+}

@@ -1,0 +1,124 @@
+// `cleftplate landmarks` (prediction) and `cleftplate train` (the landmark network).
+#include "anatomy/phantom.h"
+#include "app/commands.h"
+#include "landmarks/landmarker.h"
+#include "landmarks/training.h"
+#include "mesh/error.h"
+#include "mesh/io.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+namespace cleftplate::app {
+namespace {
+
+nlohmann::json point_json(const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); }
+
+}  // namespace
+
+nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_per_unit) {
+  nlohmann::json j;
+  j["landmarks"] = nlohmann::json::object();
+  for (const auto& [name, point] : p.landmarks) j["landmarks"][name] = point_json(point / millimetres_per_unit);
+  j["cleft"] = {{"type", type_name(p.diagnosis.type)}, {"side", side_name(p.diagnosis.side)}};
+  j["confidence"] = p.confidence;
+  for (int c = 0; c < kDiagnosisClasses; ++c) j["class_probabilities"][class_name(c)] = p.class_probabilities[c];
+  for (const auto& [name, presence] : p.presence) j["presence"][name] = presence;
+  j["stage1"]["type"] = type_name(p.coarse_type);
+  j["stage1"]["confidence"] = p.coarse_confidence;
+  for (const auto& [name, point] : p.coarse_landmarks) j["stage1"]["landmarks"][name] = point_json(point / millimetres_per_unit);
+  j["timings_s"] = {{"operators", p.timings.operators}, {"stage1", p.timings.stage1}, {"stage2", p.timings.stage2},
+                    {"total", p.timings.total}};
+  return j;
+}
+
+Command add_landmarks_command(CLI::App& app) {
+  struct Arguments {
+    std::string scan, output, network, units = "auto";
+  };
+  auto args = std::make_shared<Arguments>();
+  CLI::App* cmd = app.add_subcommand("landmarks", "Predict the landmarks, cleft type and side of a scan.");
+  cmd->add_option("SCAN", args->scan, "scan file (STL, PLY, OBJ, OFF)")->required();
+  cmd->add_option("-o,--output", args->output, "landmark file to write (JSON); default: standard output");
+  cmd->add_option("--network", args->network, "weights written by 'cleftplate train' (default: the shipped ones)");
+  cmd->add_option("--units", args->units, "units of the scan: auto, mm, m, um")->check(CLI::IsMember({"auto", "mm", "m", "um"}));
+  return [args]() {
+    const LandmarkNetwork network = LandmarkNetwork::load(args->network.empty() ? default_network_path() : args->network);
+    const ScanInput input = load_scan(args->scan, args->units, "");
+    const LandmarkPrediction prediction = network.predict(input.scan);
+    const std::string text = prediction_json(prediction, input.millimetres_per_unit).dump(2) + "\n";
+    if (args->output.empty()) {
+      std::fputs(text.c_str(), stdout);
+    } else {
+      write_file_atomically(args->output, text);
+      std::printf("%s: %zu landmarks, %s (confidence %.3f), %.2f s\n", args->output.c_str(), prediction.landmarks.size(),
+                  class_name(class_of_diagnosis(prediction.diagnosis)).c_str(), prediction.confidence,
+                  prediction.timings.total);
+    }
+    return kSuccess;
+  };
+}
+
+Command add_train_command(CLI::App& app) {
+  auto options = std::make_shared<TrainingOptions>();
+  CLI::App* cmd = app.add_subcommand("train", "Train the landmark network on phantoms or on a folder of annotated scans.");
+  cmd->add_option("-o,--output", options->output, "weights file to write")->required();
+  cmd->add_option("--seed", options->seed, "seed of the phantoms, the data order and the initial weights");
+  cmd->add_option("--scans", options->train_scans, "training phantoms")->check(CLI::Range(2, 100000));
+  cmd->add_option("--validation", options->validation_scans, "validation phantoms")->check(CLI::Range(1, 10000));
+  cmd->add_option("--epochs", options->epochs, "passes over the training scans")->check(CLI::Range(1, 1000));
+  cmd->add_option("--learning-rate", options->learning_rate, "Adam step size")->check(CLI::Range(1e-6, 1.0));
+  cmd->add_option("--halving", options->halving_epochs, "epochs between halvings of the step size")->check(CLI::Range(1, 1000));
+  cmd->add_option("--width", options->width, "channels of each DiffusionNet block")->check(CLI::Range(8, 512));
+  cmd->add_option("--blocks", options->blocks, "DiffusionNet blocks")->check(CLI::Range(1, 16));
+  cmd->add_option("--min-triangles", options->min_triangles, "smallest phantom scan")->check(CLI::Range(2000, 2000000));
+  cmd->add_option("--max-triangles", options->max_triangles, "largest phantom scan")->check(CLI::Range(2000, 2000000));
+  cmd->add_option("--threads", options->threads, "CPU threads")->check(CLI::Range(1, 256));
+  cmd->add_option("--data", options->data_folder, "folder of scans with NAME.json landmark files, instead of phantoms")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_flag("--resume", options->resume, "continue from the checkpoint beside the output");
+  return [options]() {
+    options->progress = [](const std::string& line) {
+      std::printf("%s\n", line.c_str());
+      std::fflush(stdout);
+    };
+    const TrainingSummary summary = train_landmark_network(*options);
+    // The sidecar records how the weights were made, so that they can be made again.
+    std::string command = "cleftplate train -o " + options->output + " --seed " + std::to_string(options->seed);
+    if (options->data_folder.empty())
+      command += " --scans " + std::to_string(options->train_scans) + " --validation " + std::to_string(options->validation_scans) +
+                 " --min-triangles " + std::to_string(options->min_triangles) + " --max-triangles " +
+                 std::to_string(options->max_triangles);
+    else
+      command += " --data " + options->data_folder;
+    char rate[32];
+    std::snprintf(rate, sizeof rate, "%g", options->learning_rate);
+    command += " --epochs " + std::to_string(options->epochs) + " --learning-rate " + rate + " --halving " +
+               std::to_string(options->halving_epochs) + " --width " + std::to_string(options->width) + " --blocks " +
+               std::to_string(options->blocks) + " --threads " + std::to_string(options->threads);
+    nlohmann::json sidecar = {
+        {"command", command},
+        {"seed", options->seed},
+        {"phantom_generator_version", kPhantomGeneratorVersion},
+        {"data", options->data_folder.empty() ? "phantoms" : options->data_folder},
+        {"epochs", summary.epochs},
+        {"validation", {{"stage1_mean_error_mm", summary.stage1_error},
+                        {"stage2_mean_error_mm", summary.stage2_error},
+                        {"type_side_accuracy", summary.type_accuracy}}},
+        {"seconds", summary.seconds},
+        {"resumed_after_epoch", summary.resumed_after},
+    };
+    std::filesystem::path sidecar_path(options->output);
+    sidecar_path.replace_extension(".json");
+    write_file_atomically(sidecar_path.string(), sidecar.dump(2) + "\n");
+    std::printf("%s: trained in %.0f s; validation: stage 2 mean error %.2f mm, type+side %.1f%%; sidecar %s\n",
+                options->output.c_str(), summary.seconds, summary.stage2_error, 100 * summary.type_accuracy,
+                sidecar_path.string().c_str());
+    return kSuccess;
+  };
+}
+
+}  // namespace cleftplate::app

@@ -1,0 +1,335 @@
+#include "landmarks/landmarker.h"
+
+#include "anatomy/jaw_model.h"
+#include "landmarks/model.h"
+#include "mesh/error.h"
+#include "mesh/spatial.h"
+#include "mesh/topology.h"
+#include "registration/procrustes.h"
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+
+namespace cleftplate {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+const CleftDiagnosis kClasses[kDiagnosisClasses] = {
+    {CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right}, {CleftType::Bclp, Side::None},
+    {CleftType::Cp, Side::None},   {CleftType::Prs, Side::None}};
+
+/// The landmark of a probability map: the most probable vertex (outside `excluded` discs), then
+/// the probability-weighted mean of the vertices within `radius` mm of it along the surface, which
+/// is robust to a second mode elsewhere and resolves the peak finer than the vertex spacing.
+struct PeakFinder {
+  const Mesh& mesh;
+  std::vector<std::vector<int>> incident;
+
+  explicit PeakFinder(const Mesh& m) : mesh(m), incident(vertex_triangles(m)) {}
+
+  Eigen::Vector3d find(const Eigen::VectorXd& log_probability, const std::vector<Eigen::Vector3d>& excluded,
+                       double excluded_radius, double radius = 3.0) const {
+    int best = -1;
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
+      if (incident[v].empty()) continue;
+      bool allowed = true;
+      for (const auto& p : excluded) allowed = allowed && (mesh.vertex(v) - p).norm() > excluded_radius;
+      if (allowed && (best < 0 || log_probability[v] > log_probability[best])) best = v;
+    }
+    if (best < 0) throw InputError("the landmark network found no peak on the scan");
+    SurfacePoint source;
+    source.point = mesh.vertex(best);
+    source.triangle = incident[best].front();
+    const Eigen::VectorXd distance = geodesic_distances(mesh, source, radius);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double total = 0;
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
+      if (!std::isfinite(distance[v])) continue;
+      const double w = std::exp(log_probability[v] - log_probability[best]);
+      sum += w * mesh.vertex(v);
+      total += w;
+    }
+    return sum / total;
+  }
+};
+
+Eigen::VectorXd column(const torch::Tensor& matrix, int c) {
+  const torch::Tensor col = matrix.select(1, c).contiguous().to(torch::kDouble);
+  return Eigen::Map<const Eigen::VectorXd>(col.data_ptr<double>(), col.size(0));
+}
+
+std::vector<double> probabilities(const torch::Tensor& logits) {
+  const torch::Tensor p = torch::softmax(logits, 0).contiguous().to(torch::kDouble);
+  return std::vector<double>(p.data_ptr<double>(), p.data_ptr<double>() + p.size(0));
+}
+
+int argmax(const std::vector<double>& values) {
+  return static_cast<int>(std::max_element(values.begin(), values.end()) - values.begin());
+}
+
+/// Stage 1 maps → coarse landmarks, the sides from the scan's geometry (patient_left).
+Landmarks coarse_landmarks(const PeakFinder& peaks, const torch::Tensor& log_maps, const Eigen::VectorXd& mass,
+                           CleftType type) {
+  const Mesh& mesh = peaks.mesh;
+  const Eigen::VectorXd tuberosity_map = column(log_maps, 0), canine_map = column(log_maps, 1);
+  const Eigen::Vector3d incisal = peaks.find(column(log_maps, 2), {}, 0);
+  const Eigen::Vector3d t1 = peaks.find(tuberosity_map, {}, 0);
+  const Eigen::Vector3d t2 = peaks.find(tuberosity_map, {t1}, 12.0);
+  const Eigen::Vector3d c1 = peaks.find(canine_map, {}, 0);
+  const Eigen::Vector3d c2 = peaks.find(canine_map, {c1}, 10.0);
+  const Eigen::Vector3d middle = 0.5 * (t1 + t2);
+  const Eigen::Vector3d left = patient_left(incisal, t1, t2, (mesh.vertices.transpose() * mass) / mass.sum());
+  const auto left_of = [&](const Eigen::Vector3d& p) { return (p - middle).dot(left); };
+
+  Landmarks out;
+  out[landmark::kIncisal] = incisal;
+  out[landmark::kTuberosityLeft] = left_of(t1) > left_of(t2) ? t1 : t2;
+  out[landmark::kTuberosityRight] = left_of(t1) > left_of(t2) ? t2 : t1;
+  out[landmark::kCanineLeft] = left_of(c1) > left_of(c2) ? c1 : c2;
+  out[landmark::kCanineRight] = left_of(c1) > left_of(c2) ? c2 : c1;
+  const Eigen::VectorXd medial_map = column(log_maps, 3), lateral_map = column(log_maps, 4);
+  if (type == CleftType::Uclp) {
+    const Eigen::Vector3d medial = peaks.find(medial_map, {}, 0);
+    const Eigen::Vector3d lateral = peaks.find(lateral_map, {}, 0);
+    const bool on_left = left_of(medial) + left_of(lateral) > 0;
+    out[on_left ? landmark::kCleftLeftMedial : landmark::kCleftRightMedial] = medial;
+    out[on_left ? landmark::kCleftLeftLateral : landmark::kCleftRightLateral] = lateral;
+  } else if (type == CleftType::Bclp) {
+    const Eigen::Vector3d m1 = peaks.find(medial_map, {}, 0), m2 = peaks.find(medial_map, {m1}, 8.0);
+    const Eigen::Vector3d l1 = peaks.find(lateral_map, {}, 0), l2 = peaks.find(lateral_map, {l1}, 8.0);
+    out[landmark::kCleftLeftMedial] = left_of(m1) > left_of(m2) ? m1 : m2;
+    out[landmark::kCleftRightMedial] = left_of(m1) > left_of(m2) ? m2 : m1;
+    out[landmark::kCleftLeftLateral] = left_of(l1) > left_of(l2) ? l1 : l2;
+    out[landmark::kCleftRightLateral] = left_of(l1) > left_of(l2) ? l2 : l1;
+  } else {
+    out[landmark::kCleftApex] = peaks.find(column(log_maps, 5), {}, 0);
+  }
+  return out;
+}
+
+Eigen::Vector3d on_scan(const SurfaceLocator* locator, const Eigen::Vector3d& p) {
+  return locator ? locator->closest(p).point : p;
+}
+
+}  // namespace
+
+Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a,
+                             const Eigen::Vector3d& tuberosity_b, const Eigen::Vector3d& centroid) {
+  Eigen::Vector3d superior = (tuberosity_a - incisal).cross(tuberosity_b - incisal);
+  if (superior.norm() < 1e-9) throw InputError("the incisal and tuberosity landmarks lie on one line: is this a jaw?");
+  superior.normalize();
+  if (superior.dot(centroid - incisal) < 0) superior = -superior;
+  return (incisal - 0.5 * (tuberosity_a + tuberosity_b)).cross(superior).normalized();
+}
+
+CleftDiagnosis diagnosis_of_class(int index) { return kClasses[index]; }
+
+int class_of_diagnosis(const CleftDiagnosis& diagnosis) {
+  for (int c = 0; c < kDiagnosisClasses; ++c)
+    if (kClasses[c].type == diagnosis.type && (diagnosis.type != CleftType::Uclp || kClasses[c].side == diagnosis.side))
+      return c;
+  return 0;
+}
+
+std::string class_name(int index) {
+  const CleftDiagnosis d = kClasses[index];
+  return d.side == Side::None ? type_name(d.type) : std::string(type_name(d.type)) + "-" + side_name(d.side);
+}
+
+int coarse_group_of(const std::string& name) {
+  if (name == landmark::kTuberosityLeft || name == landmark::kTuberosityRight) return 0;
+  if (name == landmark::kCanineLeft || name == landmark::kCanineRight) return 1;
+  if (name == landmark::kIncisal) return 2;
+  if (name == landmark::kCleftLeftMedial || name == landmark::kCleftRightMedial) return 3;
+  if (name == landmark::kCleftLeftLateral || name == landmark::kCleftRightLateral) return 4;
+  if (name == landmark::kCleftApex) return 5;
+  return -1;
+}
+
+int coarse_group_count(const CleftDiagnosis& diagnosis, int group) {
+  int count = 0;
+  for (const auto& name : landmark_names(diagnosis)) count += coarse_group_of(name) == group;
+  return count;
+}
+
+const Landmarks& reference_landmarks(const CleftDiagnosis& diagnosis) {
+  static std::mutex mutex;
+  static std::map<int, Landmarks> cache;
+  std::lock_guard lock(mutex);
+  const int key = class_of_diagnosis(diagnosis);
+  auto it = cache.find(key);
+  if (it == cache.end()) it = cache.emplace(key, JawModel(mean_jaw(diagnosis_of_class(key))).landmarks()).first;
+  return it->second;
+}
+
+Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual) {
+  const Landmarks& reference = reference_landmarks(diagnosis);
+  std::vector<Eigen::Vector3d> source, target;
+  for (const char* name : {landmark::kTuberosityLeft, landmark::kTuberosityRight, landmark::kCanineLeft,
+                           landmark::kCanineRight, landmark::kIncisal}) {
+    source.push_back(coarse.at(name));
+    target.push_back(reference.at(name));
+  }
+  const SimilarityTransform fit = weighted_procrustes(source, target, std::vector<double>(source.size(), 1.0), false);
+  if (residual) {
+    double sum = 0;
+    for (size_t k = 0; k < source.size(); ++k) sum += (fit.apply(source[k]) - target[k]).squaredNorm();
+    *residual = std::sqrt(sum / source.size());
+  }
+  return fit.matrix();
+}
+
+LandmarkModel LandmarkModel::create(const ModelShape& shape) {
+  LandmarkModel model;
+  model.shape = shape;
+  model.stage1 = DiffusionNet(DiffusionNetOptions{kStage1Inputs, kStage1Outputs, shape.width, shape.blocks, shape.dropout});
+  model.stage2 = DiffusionNet(DiffusionNetOptions{kStage2Inputs, kStage2Outputs, shape.width, shape.blocks, shape.dropout});
+  return model;
+}
+
+void LandmarkModel::save(const std::string& path) const {
+  torch::serialize::OutputArchive archive, first, second;
+  stage1->save(first);
+  stage2->save(second);
+  archive.write("format", torch::tensor({kModelFormat}));
+  archive.write("shape", torch::tensor({shape.width, shape.blocks}));
+  archive.write("dropout", torch::tensor({shape.dropout}));
+  archive.write("stage1", first);
+  archive.write("stage2", second);
+  const std::string temporary = path + ".part";
+  archive.save_to(temporary);
+  std::filesystem::rename(temporary, path);
+}
+
+LandmarkModel LandmarkModel::load(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError("landmark network '" + path + "' not found");
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(path);
+    torch::Tensor format, shape_tensor, dropout;
+    archive.read("format", format);
+    if (format.item<int64_t>() != kModelFormat) throw InputError("landmark network '" + path + "' has an unknown format");
+    archive.read("shape", shape_tensor);
+    archive.read("dropout", dropout);
+    ModelShape shape{static_cast<int>(shape_tensor[0].item<int64_t>()), static_cast<int>(shape_tensor[1].item<int64_t>()),
+                     dropout.item<double>()};
+    LandmarkModel model = create(shape);
+    torch::serialize::InputArchive first, second;
+    archive.read("stage1", first);
+    archive.read("stage2", second);
+    model.stage1->load(first);
+    model.stage2->load(second);
+    model.set_training(false);
+    return model;
+  } catch (const c10::Error&) {
+    throw InputError("'" + path + "' is not a landmark network written by 'cleftplate train'");
+  }
+}
+
+void LandmarkModel::set_training(bool on) {
+  stage1->train(on);
+  stage2->train(on);
+}
+
+std::vector<torch::Tensor> LandmarkModel::parameters() const {
+  std::vector<torch::Tensor> all = stage1->parameters();
+  for (const auto& p : stage2->parameters()) all.push_back(p);
+  return all;
+}
+
+torch::Tensor stage1_input(const NetworkOperators& operators) { return to_tensor(operators.hks.array().log().matrix()); }
+
+torch::Tensor stage2_input(const NetworkOperators& operators, const Eigen::Matrix4d& scan_to_template) {
+  const Eigen::Matrix3d rotation = scan_to_template.topLeftCorner<3, 3>();
+  const Eigen::Vector3d translation = scan_to_template.topRightCorner<3, 1>();
+  const Eigen::MatrixXd xyz =
+      ((operators.mesh.vertices * rotation.transpose()).rowwise() + translation.transpose()) / kNetworkLength;
+  Eigen::MatrixXd features(xyz.rows(), kStage2Inputs);
+  features << xyz, operators.hks.array().log().matrix();
+  return to_tensor(features);
+}
+
+LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
+                                      const OperatorTensors& tensors, const Mesh* scan) {
+  torch::NoGradGuard no_grad;
+  const auto start = Clock::now();
+  LandmarkPrediction prediction;
+  const PeakFinder peaks(operators.mesh);
+  std::unique_ptr<SurfaceLocator> locator;
+  if (scan) locator = std::make_unique<SurfaceLocator>(*scan);
+
+  // Stage 1: pose-invariant.
+  DiffusionNet stage1 = model.stage1, stage2 = model.stage2;  // holders share the modules
+  const torch::Tensor out1 = stage1->forward(stage1_input(operators), tensors);
+  const torch::Tensor maps1 = spatial_log_softmax(out1.slice(1, 0, kCoarseGroups), tensors.mass);
+  const std::vector<double> type_p = probabilities(pooled(out1.slice(1, kCoarseGroups, kStage1Outputs), tensors.mass));
+  const int type_index = argmax(type_p);
+  prediction.coarse_type = static_cast<CleftType>(type_index);
+  prediction.coarse_confidence = type_p[type_index];
+  Landmarks coarse = coarse_landmarks(peaks, maps1, operators.mass, prediction.coarse_type);
+  CleftDiagnosis coarse_diagnosis{prediction.coarse_type, Side::None};
+  if (prediction.coarse_type == CleftType::Uclp)
+    coarse_diagnosis.side = coarse.count(landmark::kCleftLeftMedial) ? Side::Left : Side::Right;
+  prediction.scan_to_template = fit_to_template(coarse, coarse_diagnosis, &prediction.fit_residual);
+  for (const auto& [name, p] : coarse) prediction.coarse_landmarks[name] = on_scan(locator.get(), p);
+  prediction.timings.stage1 = seconds_since(start);
+
+  // Stage 2: xyz in the template frame.
+  const auto start2 = Clock::now();
+  const torch::Tensor out2 = stage2->forward(stage2_input(operators, prediction.scan_to_template), tensors);
+  const torch::Tensor maps2 = spatial_log_softmax(out2.slice(1, 0, kLandmarkCount), tensors.mass);
+  const torch::Tensor presence = torch::sigmoid(pooled(out2.slice(1, kLandmarkCount, 2 * kLandmarkCount), tensors.mass));
+  const std::vector<double> class_p =
+      probabilities(pooled(out2.slice(1, 2 * kLandmarkCount, kStage2Outputs), tensors.mass));
+  const int class_index = argmax(class_p);
+  prediction.diagnosis = kClasses[class_index];
+  prediction.confidence = class_p[class_index];
+  std::copy(class_p.begin(), class_p.end(), prediction.class_probabilities.begin());
+  const auto& names = all_landmark_names();
+  for (int c = 0; c < kLandmarkCount; ++c) prediction.presence[names[c]] = presence[c].item<double>();
+  for (int c = 0; c < kLandmarkCount; ++c)
+    prediction.all_landmarks[names[c]] = on_scan(locator.get(), peaks.find(column(maps2, c), {}, 0));
+  for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);
+  prediction.timings.stage2 = seconds_since(start2);
+  return prediction;
+}
+
+struct LandmarkNetwork::Impl {
+  LandmarkModel model;
+};
+
+LandmarkNetwork::LandmarkNetwork(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+LandmarkNetwork::LandmarkNetwork(LandmarkNetwork&&) noexcept = default;
+LandmarkNetwork& LandmarkNetwork::operator=(LandmarkNetwork&&) noexcept = default;
+LandmarkNetwork::~LandmarkNetwork() = default;
+
+LandmarkNetwork LandmarkNetwork::load(const std::string& path) {
+  return LandmarkNetwork(std::make_unique<Impl>(Impl{LandmarkModel::load(path)}));
+}
+
+LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, const Mesh* scan) const {
+  return run_landmark_model(impl_->model, operators, to_tensors(operators), scan);
+}
+
+LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan) const {
+  const auto start = Clock::now();
+  const NetworkOperators operators = compute_network_operators(scan);
+  const double operator_seconds = seconds_since(start);
+  LandmarkPrediction prediction = predict(operators, &scan);
+  prediction.timings.operators = operator_seconds;
+  prediction.timings.total = seconds_since(start);
+  return prediction;
+}
+
+std::string default_network_path() {
+  const char* assets = std::getenv("CLEFTPLATE_ASSETS");
+  const std::string root = assets && *assets ? assets : CLEFTPLATE_ASSET_DIR;
+  return root + "/landmarks/network.pt";
+}
+
+}  // namespace cleftplate

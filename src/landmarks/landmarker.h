@@ -1,0 +1,95 @@
+#pragma once
+// Landmarks, cleft type and side of a scan from the two-stage DiffusionNet landmark network.
+// Stage 1 sees pose-invariant features (HKS) and gives coarse landmarks without sides and the
+// cleft type; a rigid weighted Procrustes fit takes the scan into the template frame; stage 2 sees
+// xyz in that frame and gives every landmark, its presence, and the type with side.
+#include "anatomy/cleft.h"
+#include "landmarks/operators.h"
+#include "mesh/mesh.h"
+
+#include <array>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cleftplate {
+
+/// The five diagnoses the network tells apart, in the order of its type output.
+inline constexpr int kDiagnosisClasses = 5;
+CleftDiagnosis diagnosis_of_class(int index);  // 0 uclp-left, 1 uclp-right, 2 bclp, 3 cp, 4 prs
+int class_of_diagnosis(const CleftDiagnosis& diagnosis);
+std::string class_name(int index);  // "uclp-left", …
+
+/// The side-free landmark groups of stage 1.
+inline constexpr int kCoarseGroups = 6;  // tuberosity, canine, incisal, cleft medial, cleft lateral, apex
+int coarse_group_of(const std::string& landmark_name);  // −1 for none
+/// How many landmarks of a group a diagnosis has (0, 1 or 2).
+int coarse_group_count(const CleftDiagnosis& diagnosis, int group);
+
+/// Canonical-frame positions of the landmarks of a diagnosis on its mean jaw (the template's).
+const Landmarks& reference_landmarks(const CleftDiagnosis& diagnosis);
+
+struct StageTimings {
+  double operators = 0, stage1 = 0, stage2 = 0, total = 0;  // seconds
+};
+
+struct LandmarkPrediction {
+  Landmarks landmarks;                       // scan coordinates, on the scan surface
+  Landmarks all_landmarks;                   // every output channel's peak, for a diagnosis given by the user
+  std::map<std::string, double> presence;    // probability that each landmark exists, all names
+  CleftDiagnosis diagnosis;                  // stage 2's most probable type and side
+  double confidence = 0;                     // its probability
+  std::array<double, kDiagnosisClasses> class_probabilities{};
+  // Stage 1, for inspection and for the stage tables.
+  Landmarks coarse_landmarks;                // sides from the scan's geometry, scan coordinates
+  CleftType coarse_type = CleftType::Uclp;
+  double coarse_confidence = 0;
+  Eigen::Matrix4d scan_to_template = Eigen::Matrix4d::Identity();  // the rigid fit between the stages
+  double fit_residual = 0;                   // RMS distance of that fit, mm
+  StageTimings timings;
+};
+
+/// The trained network. Loading checks the file; prediction is deterministic and const
+/// (safe to run from several threads only with separate instances).
+class LandmarkNetwork {
+public:
+  /// Reads weights written by `cleftplate train`. Throws InputError when the file is missing or
+  /// is not a landmark network.
+  static LandmarkNetwork load(const std::string& path);
+  LandmarkNetwork(LandmarkNetwork&&) noexcept;
+  LandmarkNetwork& operator=(LandmarkNetwork&&) noexcept;
+  ~LandmarkNetwork();
+
+  /// Landmarks of a full-resolution scan (mm, any pose). Throws InputError when the scan cannot
+  /// carry a jaw (too small, fragmented, landmarks not found).
+  LandmarkPrediction predict(const Mesh& scan) const;
+  /// The same from operators already computed; landmarks are projected onto `scan` when given,
+  /// otherwise onto the resampled copy.
+  LandmarkPrediction predict(const NetworkOperators& operators, const Mesh* scan) const;
+
+  struct Impl;
+
+private:
+  explicit LandmarkNetwork(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+  friend struct LandmarkTrainerAccess;
+};
+
+/// The patient's left (unit) from three crest landmarks in any pose: the surface lies mostly
+/// superior to the plane of the incisal point and the tuberosities (the vault, the buccal slopes,
+/// a cast's base), which fixes superior; anterior points to the incisal point; left = anterior ×
+/// superior (DESIGN.md §2). `centroid` is the scan surface's area-weighted centroid. Throws
+/// InputError when the three points are collinear.
+Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a,
+                             const Eigen::Vector3d& tuberosity_b, const Eigen::Vector3d& centroid);
+
+/// One thread inside every tensor operation (torch's pool and OpenBLAS's, when it is the BLAS):
+/// for callers that run several networks in parallel threads, or where thread pools cost more
+/// than they give.
+void set_single_threaded_kernels();
+
+/// assets/landmarks/network.pt (CLEFTPLATE_ASSETS overrides the asset folder).
+std::string default_network_path();
+
+}  // namespace cleftplate

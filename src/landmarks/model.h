@@ -1,0 +1,51 @@
+#pragma once
+// The two DiffusionNets of the landmark network, their inputs and outputs, and their file.
+// Shared by inference (landmarker.cpp) and training (training.cpp).
+#include "landmarks/landmarker.h"
+#include "landmarks/network.h"
+
+#include <string>
+
+namespace cleftplate {
+
+inline constexpr int kStage1Inputs = 16;  // log HKS
+inline constexpr int kStage1Outputs = kCoarseGroups + 4;  // group maps, then 4 type logits
+inline constexpr int kLandmarkCount = 10;  // all_landmark_names()
+inline constexpr int kStage2Inputs = 3 + 16;  // xyz in the template frame, log HKS
+inline constexpr int kStage2Outputs = kLandmarkCount + kLandmarkCount + kDiagnosisClasses;  // maps, presence, class
+inline constexpr int kModelFormat = 1;
+
+struct ModelShape {
+  int width = 64;
+  int blocks = 4;
+  double dropout = 0.1;
+};
+
+struct LandmarkModel {
+  DiffusionNet stage1{nullptr};
+  DiffusionNet stage2{nullptr};
+  ModelShape shape;
+
+  static LandmarkModel create(const ModelShape& shape);
+  /// Writes both networks and the shape to one file (torch archive), atomically.
+  void save(const std::string& path) const;
+  /// Throws InputError when the file is missing or not a landmark network.
+  static LandmarkModel load(const std::string& path);
+  void set_training(bool on);
+  std::vector<torch::Tensor> parameters() const;
+};
+
+torch::Tensor stage1_input(const NetworkOperators& operators);
+/// xyz of the resampled vertices in the template frame (network units), then HKS.
+torch::Tensor stage2_input(const NetworkOperators& operators, const Eigen::Matrix4d& scan_to_template);
+
+/// The full two-stage prediction on computed operators (no gradient).
+LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
+                                      const OperatorTensors& tensors, const Mesh* scan);
+
+/// The rigid fit of stage 1: coarse landmarks (scan coordinates) onto the reference landmarks of
+/// `diagnosis` (tuberosities, canines, incisal). Returns scan → template.
+/// `residual`, if given, receives the RMS distance of the fit (mm).
+Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual = nullptr);
+
+}  // namespace cleftplate

@@ -1,0 +1,414 @@
+#include "landmarks/training.h"
+
+#include "anatomy/random.h"
+#include "landmarks/cleftmeter.h"
+#include "landmarks/model.h"
+#include "mesh/clean.h"
+#include "mesh/error.h"
+#include "mesh/io.h"
+#include "mesh/spatial.h"
+
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <thread>
+
+namespace cleftplate {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+/// One annotated scan, ready for the network.
+struct Sample {
+  NetworkOperators operators;
+  OperatorTensors tensors;
+  torch::Tensor flipped_grad_y;
+  torch::Tensor hks;
+  torch::Tensor target1, mask1;  // n × 6 distributions over the surface, 6
+  torch::Tensor target2, mask2;  // n × 10, 10
+  int type = 0;                  // stage 1 class (CleftType)
+  int diagnosis_class = 0;       // stage 2 class
+  CleftDiagnosis diagnosis;
+  Eigen::Matrix4d scan_to_template = Eigen::Matrix4d::Identity();  // from the true landmarks
+  Landmarks truth;               // scan coordinates
+  Mesh scan;                     // validation only: predictions are projected onto it
+};
+
+Sample make_sample(const Mesh& scan, const Landmarks& truth, const CleftDiagnosis& diagnosis, double sigma,
+                   bool keep_scan) {
+  Sample s;
+  s.operators = compute_network_operators(scan);
+  s.tensors = to_tensors(s.operators);
+  s.flipped_grad_y = -s.tensors.grad_y;
+  s.hks = stage1_input(s.operators);
+  const int n = s.operators.mesh.num_vertices();
+  Eigen::MatrixXd target1 = Eigen::MatrixXd::Zero(n, kCoarseGroups), target2 = Eigen::MatrixXd::Zero(n, kLandmarkCount);
+  Eigen::VectorXd mask1 = Eigen::VectorXd::Zero(kCoarseGroups), mask2 = Eigen::VectorXd::Zero(kLandmarkCount);
+  const SurfaceLocator locator(s.operators.mesh);
+  const auto& names = all_landmark_names();
+  for (int c = 0; c < kLandmarkCount; ++c) {
+    const auto it = truth.find(names[c]);
+    if (it == truth.end()) continue;
+    const Eigen::VectorXd distance = geodesic_distances(s.operators.mesh, locator.closest(it->second), 4 * sigma);
+    for (int v = 0; v < n; ++v)
+      if (std::isfinite(distance[v])) target2(v, c) = s.operators.mass[v] * std::exp(-0.5 * std::pow(distance[v] / sigma, 2));
+    const int group = coarse_group_of(names[c]);
+    target1.col(group) += target2.col(c);
+    mask2[c] = 1;
+    mask1[group] = 1;
+  }
+  for (int c = 0; c < kLandmarkCount; ++c)
+    if (mask2[c] > 0) target2.col(c) /= target2.col(c).sum();
+  for (int g = 0; g < kCoarseGroups; ++g)
+    if (mask1[g] > 0) target1.col(g) /= target1.col(g).sum();
+  s.target1 = to_tensor(target1);
+  s.target2 = to_tensor(target2);
+  s.mask1 = to_tensor(mask1).reshape({-1});
+  s.mask2 = to_tensor(mask2).reshape({-1});
+  s.type = static_cast<int>(diagnosis.type);
+  s.diagnosis = diagnosis;
+  s.diagnosis_class = class_of_diagnosis(diagnosis);
+  s.scan_to_template = fit_to_template(truth, diagnosis);
+  s.truth = truth;
+  if (keep_scan) s.scan = scan;
+  return s;
+}
+
+/// Builds samples [0, count) with `threads` workers; each sample depends only on its index.
+std::vector<Sample> build_samples(int count, int threads, const std::function<Sample(int)>& make,
+                                  const std::function<void(int)>& done) {
+  std::vector<Sample> samples(count);
+  std::atomic<int> next{0}, finished{0};
+  std::mutex error_mutex;
+  std::string error;
+  auto work = [&] {
+    for (int i = next++; i < count; i = next++) {
+      try {
+        samples[i] = make(i);
+      } catch (const std::exception& e) {
+        std::lock_guard lock(error_mutex);
+        if (error.empty()) error = e.what();
+      }
+      done(++finished);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < std::max(1, threads); ++t) pool.emplace_back(work);
+  for (auto& t : pool) t.join();
+  if (!error.empty()) throw InputError("a training scan failed: " + error);
+  return samples;
+}
+
+/// The diagnosis of an annotated scan: from its "cleft" entry, else from the landmarks it has
+/// (cp and prs cannot be told apart by landmarks, so they need the entry).
+CleftDiagnosis diagnosis_of_annotation(const nlohmann::json& j, const Landmarks& landmarks, const std::string& path) {
+  if (j.contains("cleft") && j["cleft"].is_object() && j["cleft"].contains("type")) {
+    const CleftType type = parse_type(j["cleft"]["type"].get<std::string>());
+    const std::string side = j["cleft"].value("side", std::string());
+    return make_diagnosis(type, parse_side(side));
+  }
+  const bool left = landmarks.count(landmark::kCleftLeftMedial) > 0, right = landmarks.count(landmark::kCleftRightMedial) > 0;
+  if (left && right) return make_diagnosis(CleftType::Bclp, Side::None);
+  if (left || right) return make_diagnosis(CleftType::Uclp, left ? Side::Left : Side::Right);
+  throw InputError("'" + path + "' has no \"cleft\": {\"type\": …} entry and its landmarks do not tell the type");
+}
+
+/// Scans of a folder with their annotations: NAME.json (a landmark or truth file), or a CleftMeter
+/// point file NAME.txt (with NAME.json holding only {"cleft": …} where the points cannot tell the
+/// type).
+std::vector<Sample> folder_samples(const std::string& folder, double sigma, int threads) {
+  std::vector<std::string> scans;
+  for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+    const auto ext = entry.path().extension().string();
+    if (ext != ".stl" && ext != ".ply" && ext != ".obj" && ext != ".off") continue;
+    auto json = entry.path(), txt = entry.path();
+    json.replace_extension(".json");
+    txt.replace_extension(".txt");
+    if (std::filesystem::exists(json) || std::filesystem::exists(txt)) scans.push_back(entry.path().string());
+  }
+  std::sort(scans.begin(), scans.end());
+  if (scans.size() < 2)
+    throw InputError("'" + folder + "' holds fewer than two scans with a NAME.json or NAME.txt (CleftMeter) annotation");
+  return build_samples(static_cast<int>(scans.size()), threads, [&](int i) {
+    Mesh scan = read_mesh(scans[i]);
+    clean(scan);
+    std::filesystem::path json = scans[i], txt = scans[i];
+    json.replace_extension(".json");
+    txt.replace_extension(".txt");
+    nlohmann::json stated = nlohmann::json::object();
+    if (std::filesystem::exists(json)) {
+      std::ifstream in(json);
+      stated = nlohmann::json::parse(in, nullptr, false);
+      if (stated.is_discarded()) throw InputError("'" + json.string() + "' is not JSON");
+    }
+    if (stated.contains("landmarks")) {
+      const Landmarks landmarks = read_landmarks(json.string());
+      return make_sample(scan, landmarks, diagnosis_of_annotation(stated, landmarks, json.string()), sigma, true);
+    }
+    if (!std::filesystem::exists(txt)) throw InputError("'" + json.string() + "' has no \"landmarks\"");
+    const CleftMeterPoints points = read_cleftmeter(txt.string(), scan);
+    CleftDiagnosis diagnosis = points.diagnosis;
+    if (stated.contains("cleft")) {
+      diagnosis = diagnosis_of_annotation(stated, points.landmarks, json.string());
+    } else if (!points.has_cleft_points) {
+      throw InputError("'" + txt.string() + "' has no cleft points (P, P'), so cp and prs cannot be told apart: add " +
+                       json.string() + " with {\"cleft\": {\"type\": \"cp\"}} or prs");
+    }
+    return make_sample(scan, points.landmarks, diagnosis, sigma, true);
+  }, [](int) {});
+}
+
+/// A small random rigid motion (about 4°, 1.5 mm): stage 1's error, so that stage 2 learns to
+/// correct it.
+Eigen::Matrix4d perturbation(Random& random) {
+  Eigen::Vector3d axis(random.normal(), random.normal(), random.normal());
+  axis.normalize();
+  const double angle = random.normal(0, 4.0) * M_PI / 180;
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+  for (int k = 0; k < 3; ++k) m(k, 3) = random.normal(0, 1.5);
+  return m;
+}
+
+torch::Tensor map_loss(const torch::Tensor& logits, const torch::Tensor& mass, const torch::Tensor& target,
+                       const torch::Tensor& mask) {
+  const torch::Tensor cross_entropy = -(target * spatial_log_softmax(logits, mass)).sum(0);
+  return (cross_entropy * mask).sum() / mask.sum().clamp_min(1);
+}
+
+/// Forward and backward of both stages on one scan; the gradients accumulate in `model`, whose
+/// gradients are zeroed first. Everything random comes from `seed`.
+double train_on(LandmarkModel& model, const Sample& s, std::uint64_t seed) {
+  Random random(seed);
+  for (const auto& p : model.parameters())
+    if (p.grad().defined()) p.mutable_grad().zero_();
+  model.stage1->set_dropout_seed(seed);
+  model.stage2->set_dropout_seed(seed ^ 0x5bd1e995ull);
+  OperatorTensors ops = s.tensors;
+  if (random.chance(0.5)) ops.grad_y = s.flipped_grad_y;
+  const torch::Tensor out1 = model.stage1->forward(s.hks, ops);
+  const torch::Tensor type_logits = pooled(out1.slice(1, kCoarseGroups, kStage1Outputs), ops.mass);
+  const torch::Tensor loss1 =
+      map_loss(out1.slice(1, 0, kCoarseGroups), ops.mass, s.target1, s.mask1) +
+      0.5 * torch::nn::functional::cross_entropy(type_logits.unsqueeze(0), torch::tensor({int64_t{s.type}}));
+  const Eigen::Matrix4d frame = perturbation(random) * s.scan_to_template;
+  const torch::Tensor out2 = model.stage2->forward(stage2_input(s.operators, frame), ops);
+  const torch::Tensor presence = pooled(out2.slice(1, kLandmarkCount, 2 * kLandmarkCount), ops.mass);
+  const torch::Tensor class_logits = pooled(out2.slice(1, 2 * kLandmarkCount, kStage2Outputs), ops.mass);
+  const torch::Tensor loss2 =
+      map_loss(out2.slice(1, 0, kLandmarkCount), ops.mass, s.target2, s.mask2) +
+      0.2 * torch::nn::functional::binary_cross_entropy_with_logits(presence, s.mask2) +
+      0.5 * torch::nn::functional::cross_entropy(class_logits.unsqueeze(0), torch::tensor({int64_t{s.diagnosis_class}}));
+  const torch::Tensor loss = loss1 + loss2;
+  loss.backward();
+  return loss.item<double>();
+}
+
+/// Copies the first replica's weights into the others.
+void synchronise(std::vector<LandmarkModel>& replicas) {
+  torch::NoGradGuard no_grad;
+  const auto master = replicas[0].parameters();
+  for (size_t r = 1; r < replicas.size(); ++r) {
+    const auto other = replicas[r].parameters();
+    for (size_t k = 0; k < master.size(); ++k) other[k].copy_(master[k]);
+  }
+}
+
+struct Evaluation {
+  double stage1_error = 0, stage2_error = 0, type_accuracy = 0, coarse_type_accuracy = 0;
+};
+
+Evaluation evaluate(const LandmarkModel& model, const std::vector<Sample>& samples) {
+  double sum1 = 0, sum2 = 0;
+  int count1 = 0, count2 = 0, right = 0, coarse_right = 0;
+  for (const auto& s : samples) {
+    LandmarkPrediction p;
+    try {
+      p = run_landmark_model(model, s.operators, s.tensors, s.scan.num_vertices() ? &s.scan : nullptr);
+    } catch (const InputError&) {
+      p.diagnosis = diagnosis_of_class((s.diagnosis_class + 1) % kDiagnosisClasses);  // a failure counts as wrong
+      p.coarse_type = static_cast<CleftType>((s.type + 1) % 4);
+    }
+    right += class_of_diagnosis(p.diagnosis) == s.diagnosis_class;
+    coarse_right += p.coarse_type == s.diagnosis.type;
+    for (const auto& [name, truth] : s.truth) {
+      // A landmark the prediction lacks (wrong type) counts with the error of the scan's extent.
+      const auto it2 = p.landmarks.find(name);
+      sum2 += it2 == p.landmarks.end() ? 20.0 : (it2->second - truth).norm();
+      ++count2;
+      const auto it1 = p.coarse_landmarks.find(name);
+      sum1 += it1 == p.coarse_landmarks.end() ? 20.0 : (it1->second - truth).norm();
+      ++count1;
+    }
+  }
+  Evaluation e;
+  e.stage1_error = sum1 / std::max(1, count1);
+  e.stage2_error = sum2 / std::max(1, count2);
+  e.type_accuracy = static_cast<double>(right) / std::max<size_t>(1, samples.size());
+  e.coarse_type_accuracy = static_cast<double>(coarse_right) / std::max<size_t>(1, samples.size());
+  return e;
+}
+
+std::string format(const char* pattern, auto... values) {
+  char line[512];
+  std::snprintf(line, sizeof line, pattern, values...);
+  return line;
+}
+
+}  // namespace
+
+std::uint64_t training_seed(std::uint64_t seed, int index) { return seed * 1000003ull + static_cast<std::uint64_t>(index); }
+std::uint64_t validation_seed(std::uint64_t seed, int index) { return 700000000ull + seed * 1009ull + index; }
+std::uint64_t held_out_seed(int index) { return 900000000ull + static_cast<std::uint64_t>(index); }
+
+PhantomOptions training_phantom_options(std::uint64_t seed, int index, int min_triangles, int max_triangles) {
+  Random random(seed ^ 0x9e3779b97f4a7c15ull);
+  PhantomOptions o;
+  o.seed = seed;
+  o.diagnosis = diagnosis_of_class(index % kDiagnosisClasses);
+  o.cast_base = random.chance(0.4);
+  if (!o.cast_base) {
+    o.sparse_buccal = random.chance(0.35);
+    o.holes = random.chance(0.35);
+  }
+  o.noise = random.chance(0.8) ? random.uniform(0.0, 0.08) : 0.0;
+  o.random_pose = true;
+  o.triangles = random.integer(min_triangles, max_triangles);
+  return o;
+}
+
+TrainingSummary train_landmark_network(const TrainingOptions& options) {
+  if (options.output.empty()) throw InputError("training needs an output path for the weights (-o)");
+  if (options.epochs < 1 || options.train_scans < 2 || options.validation_scans < 1)
+    throw InputError("training needs at least one epoch, two training scans and one validation scan");
+  if (options.min_triangles < 2000 || options.max_triangles < options.min_triangles)
+    throw InputError("the phantom triangle range is empty or below 2,000");
+  const auto start = Clock::now();
+  const auto say = [&](const std::string& line) {
+    if (options.progress) options.progress(line);
+  };
+  // One thread inside each operation: the workers run whole scans in parallel instead, which
+  // keeps the cores busy with useful work rather than with thread pools waiting on each other.
+  set_single_threaded_kernels();
+  torch::manual_seed(options.seed);
+
+  // Data.
+  std::vector<Sample> train, validation;
+  if (!options.data_folder.empty()) {
+    std::vector<Sample> all = folder_samples(options.data_folder, options.target_sigma, options.threads);
+    // Every fifth scan validates.
+    for (size_t i = 0; i < all.size(); ++i) (i % 5 == 4 ? validation : train).push_back(std::move(all[i]));
+    say(format("data: %zu training and %zu validation scans from %s", train.size(), validation.size(),
+               options.data_folder.c_str()));
+  } else {
+    const auto make = [&](std::uint64_t seed, int index, bool keep) {
+      const Phantom phantom =
+          make_phantom(training_phantom_options(seed, index, options.min_triangles, options.max_triangles));
+      return make_sample(phantom.scan, phantom.landmarks, phantom.diagnosis, options.target_sigma, keep);
+    };
+    const int total = options.train_scans + options.validation_scans;
+    const auto report = [&](int done) {
+      if (done % 50 == 0 || done == total)
+        say(format("data: %d/%d phantoms ready (%.0f s)", done, total, seconds_since(start)));
+    };
+    train = build_samples(options.train_scans, options.threads,
+                          [&](int i) { return make(training_seed(options.seed, i), i, false); }, report);
+    validation = build_samples(options.validation_scans, options.threads, [&](int i) {
+      return make(validation_seed(options.seed, i), i, true);
+    }, [&](int done) { report(options.train_scans + done); });
+  }
+
+  LandmarkModel model = LandmarkModel::create(ModelShape{options.width, options.blocks, options.dropout});
+  torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(options.learning_rate));
+  const std::string checkpoint = options.checkpoint.empty() ? options.output + ".checkpoint" : options.checkpoint;
+  int first_epoch = 0;
+  if (options.resume && std::filesystem::exists(checkpoint) && std::filesystem::exists(checkpoint + ".json")) {
+    const LandmarkModel saved = LandmarkModel::load(checkpoint);
+    {
+      torch::NoGradGuard no_grad;
+      const auto from = saved.parameters();
+      auto to = model.parameters();
+      if (from.size() != to.size()) throw InputError("the checkpoint '" + checkpoint + "' has another network shape");
+      for (size_t i = 0; i < to.size(); ++i) to[i].copy_(from[i]);
+    }
+    torch::load(optimizer, checkpoint + ".optimizer");
+    std::ifstream in(checkpoint + ".json");
+    first_epoch = nlohmann::json::parse(in).at("epochs_done").get<int>();
+    say(format("resumed from %s after epoch %d", checkpoint.c_str(), first_epoch));
+  }
+
+  const int workers = std::clamp(options.threads, 1, 8);
+  std::vector<LandmarkModel> replicas{model};
+  for (int r = 1; r < workers; ++r) replicas.push_back(LandmarkModel::create(model.shape));
+  synchronise(replicas);
+  const auto step_seed = [&](int epoch, size_t position) {
+    return options.seed * 0x9e3779b97f4a7c15ull + static_cast<std::uint64_t>(epoch) * 1000003ull + position;
+  };
+
+  TrainingSummary summary;
+  summary.resumed_after = first_epoch;
+  for (int epoch = first_epoch; epoch < options.epochs; ++epoch) {
+    const auto epoch_start = Clock::now();
+    // Everything random in an epoch derives from (seed, epoch), so a resumed run continues exactly.
+    Random random(options.seed * 104729 + epoch);
+    const double rate = options.learning_rate * std::pow(0.5, epoch / options.halving_epochs);
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(rate);
+    std::vector<int> order(train.size());
+    std::iota(order.begin(), order.end(), 0);
+    for (int i = static_cast<int>(order.size()) - 1; i > 0; --i) std::swap(order[i], order[random.integer(0, i)]);
+
+    // Data parallel: each worker runs one scan on its own replica; the gradients are averaged in
+    // a fixed order, so the result does not depend on thread timing.
+    for (auto& r : replicas) r.set_training(true);
+    double loss_sum = 0;
+    for (size_t at = 0; at < order.size(); at += replicas.size()) {
+      const size_t count = std::min(replicas.size(), order.size() - at);
+      std::vector<double> losses(count);
+      std::vector<std::thread> helpers;
+      for (size_t r = 1; r < count; ++r)
+        helpers.emplace_back([&, r] {
+          set_single_threaded_kernels();  // OpenMP's thread count is per thread
+          losses[r] = train_on(replicas[r], train[order[at + r]], step_seed(epoch, at + r));
+        });
+      losses[0] = train_on(replicas[0], train[order[at]], step_seed(epoch, at));
+      for (auto& h : helpers) h.join();
+      {
+        torch::NoGradGuard no_grad;
+        const auto master = replicas[0].parameters();
+        for (size_t r = 1; r < count; ++r) {
+          const auto other = replicas[r].parameters();
+          for (size_t k = 0; k < master.size(); ++k)
+            if (other[k].grad().defined()) master[k].mutable_grad().add_(other[k].grad());
+        }
+        if (count > 1)
+          for (const auto& p : master) p.mutable_grad().div_(static_cast<double>(count));
+      }
+      torch::nn::utils::clip_grad_norm_(replicas[0].parameters(), 5.0);
+      optimizer.step();
+      synchronise(replicas);
+      for (double l : losses) loss_sum += l;
+    }
+    model.set_training(false);
+    const Evaluation e = evaluate(model, validation);
+    summary = TrainingSummary{epoch + 1, first_epoch, e.stage1_error, e.stage2_error, e.type_accuracy, seconds_since(start)};
+    say(format("epoch %d/%d  loss %.3f  validation: stage 1 %.2f mm (type %.1f%%), stage 2 %.2f mm (type+side %.1f%%)  "
+               "lr %.2g  %.0f s (total %.0f s)",
+               epoch + 1, options.epochs, loss_sum / train.size(), e.stage1_error, 100 * e.coarse_type_accuracy,
+               e.stage2_error, 100 * e.type_accuracy, rate, seconds_since(epoch_start), seconds_since(start)));
+    model.save(checkpoint);
+    torch::save(optimizer, checkpoint + ".optimizer");
+    write_file_atomically(checkpoint + ".json", nlohmann::json{{"epochs_done", epoch + 1}}.dump() + "\n");
+  }
+  model.save(options.output);
+  summary.seconds = seconds_since(start);
+  return summary;
+}
+
+}  // namespace cleftplate

@@ -1,0 +1,140 @@
+#include "pipeline/design.h"
+
+#include "mesh/error.h"
+
+#include <chrono>
+#include <cstdio>
+
+namespace cleftplate {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+std::string diagnosis_text(const CleftDiagnosis& d) { return class_name(class_of_diagnosis(d)); }
+
+/// The diagnosis from given landmarks: the file's statement, else the cleft landmark names.
+CleftDiagnosis diagnosis_from_landmarks(const Landmarks& landmarks, std::string* source) {
+  *source = "landmark names";
+  const bool left = landmarks.count(landmark::kCleftLeftMedial) > 0, right = landmarks.count(landmark::kCleftRightMedial) > 0;
+  if (left && right) return {CleftType::Bclp, Side::None};
+  if (left) return {CleftType::Uclp, Side::Left};
+  if (right) return {CleftType::Uclp, Side::Right};
+  throw InputError("the cleft type cannot be told from the landmarks (cp or prs?): pass --type");
+}
+
+constexpr double kMaxFitResidual = 6.0;  // mm: stage-1 landmarks against the template's, RMS
+constexpr double kMinConfidence = 0.5;   // of the type and side
+
+}  // namespace
+
+bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why) {
+  char text[256];
+  if (p.fit_residual > kMaxFitResidual) {
+    std::snprintf(text, sizeof text, "its landmarks do not have the shape of a jaw's (%.1f mm from the template's)", p.fit_residual);
+    *why = text;
+    return false;
+  }
+  if (p.confidence < kMinConfidence) {
+    std::snprintf(text, sizeof text, "the cleft type is unclear (confidence %.2f)", p.confidence);
+    *why = text;
+    return false;
+  }
+  return true;
+}
+
+DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
+  const auto start = Clock::now();
+  const auto say = [&](const std::string& line) {
+    if (options.progress) options.progress(line);
+  };
+  if (options.plate.include_premaxilla && options.type && *options.type != CleftType::Bclp)
+    throw InputError("--include-premaxilla is for bilateral clefts (bclp) only");
+  DesignResult r;
+  char line[512];
+
+  // Landmarks and diagnosis.
+  auto stage = Clock::now();
+  if (options.landmarks) {
+    r.landmarks = *options.landmarks;
+    if (options.type) {
+      r.diagnosis_source = "given";
+      const Side side = *options.type == CleftType::Uclp ? options.side.value_or(Side::None) : Side::None;
+      r.diagnosis = make_diagnosis(*options.type, side);
+    } else if (options.landmark_diagnosis) {
+      r.diagnosis_source = "landmark file";
+      r.diagnosis = *options.landmark_diagnosis;
+    } else {
+      r.diagnosis = diagnosis_from_landmarks(r.landmarks, &r.diagnosis_source);
+    }
+  } else {
+    const LandmarkNetwork network =
+        LandmarkNetwork::load(options.network_path.empty() ? default_network_path() : options.network_path);
+    r.prediction = network.predict(scan);
+    const LandmarkPrediction& p = *r.prediction;
+    std::string why;
+    if (!looks_like_a_jaw(p, &why)) throw InputError("the scan does not look like an upper jaw: " + why);
+    r.diagnosis = p.diagnosis;
+    r.diagnosis_source = "network";
+    if (options.type) {
+      CleftDiagnosis given{*options.type, Side::None};
+      if (*options.type == CleftType::Uclp)
+        given.side = options.side.value_or(p.diagnosis.type == CleftType::Uclp ? p.diagnosis.side : Side::None);
+      given = make_diagnosis(given.type, given.side);
+      if (class_of_diagnosis(given) != class_of_diagnosis(p.diagnosis))
+        r.warnings.push_back("the given cleft type " + diagnosis_text(given) + " disagrees with the network's " +
+                             diagnosis_text(p.diagnosis) + " (confidence " + std::to_string(p.confidence).substr(0, 4) + ")");
+      r.diagnosis = given;
+      r.diagnosis_source = "given";
+    } else if (options.side && p.diagnosis.type == CleftType::Uclp && *options.side != p.diagnosis.side) {
+      r.warnings.push_back(std::string("the given side ") + side_name(*options.side) + " disagrees with the network's " +
+                           side_name(p.diagnosis.side));
+      r.diagnosis.side = *options.side;
+      r.diagnosis_source = "given";
+    }
+    for (const auto& name : landmark_names(r.diagnosis)) r.landmarks[name] = p.all_landmarks.at(name);
+  }
+  if (options.plate.include_premaxilla && r.diagnosis.type != CleftType::Bclp)
+    throw InputError("--include-premaxilla is for bilateral clefts (bclp) only, and this is " + diagnosis_text(r.diagnosis));
+  r.timings.landmarks = seconds_since(stage);
+  if (r.prediction)
+    std::snprintf(line, sizeof line, "[1/4] landmarks: %zu found, %s (confidence %.2f, %s) in %.2f s", r.landmarks.size(),
+                  diagnosis_text(r.diagnosis).c_str(), r.prediction->confidence, r.diagnosis_source.c_str(), r.timings.landmarks);
+  else
+    std::snprintf(line, sizeof line, "[1/4] landmarks: %zu given, %s (from the %s)", r.landmarks.size(),
+                  diagnosis_text(r.diagnosis).c_str(), r.diagnosis_source.c_str());
+  say(line);
+
+  // Registration.
+  stage = Clock::now();
+  r.templ = load_template(default_template_directory(), r.diagnosis);
+  const RegistrationResult registered = register_template(r.templ, scan, r.landmarks, options.registration);
+  r.registered = registered.registered;
+  r.timings.registration = seconds_since(stage);
+  std::snprintf(line, sizeof line, "[2/4] registered the %s template (%d solves) in %.2f s", type_name(r.diagnosis.type),
+                registered.nicp.iterations, r.timings.registration);
+  say(line);
+
+  // Plate (its printability checks run inside make_plate and are timed apart below).
+  stage = Clock::now();
+  r.plate = make_plate(r.templ, r.registered, scan, options.plate);
+  r.timings.plate = seconds_since(stage);
+  std::snprintf(line, sizeof line, "[3/4] plate cut, bridged and thickened in %.2f s", r.timings.plate);
+  say(line);
+
+  stage = Clock::now();
+  std::vector<int> ridge;
+  if (const auto* region = r.plate.intaglio.property("region"))
+    for (int v = 0; v < r.plate.intaglio.num_vertices(); ++v)
+      if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
+  r.fit = measure_fit(r.plate.intaglio, ridge, scan);
+  r.timings.checks = seconds_since(stage);
+  std::snprintf(line, sizeof line, "[4/4] plate %s; ridge fit median %.2f mm, p95 %.2f mm", r.plate.checks.printable ? "printable" : "NOT printable",
+                r.fit.median, r.fit.p95);
+  say(line);
+  if (!r.plate.checks.printable) r.warnings.push_back("the plate failed the printability checks: see plate.problems");
+  r.timings.total = seconds_since(start);
+  return r;
+}
+
+}  // namespace cleftplate

@@ -1,0 +1,53 @@
+#pragma once
+// The whole design of one plate from a scan: landmarks (given, or from the network), cleft type
+// and side, template, registration, plate, checks. Shared by `design`, `batch` and the server.
+#include "anatomy/cleft.h"
+#include "anatomy/template.h"
+#include "landmarks/landmarker.h"
+#include "plate/plate.h"
+#include "registration/register.h"
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cleftplate {
+
+struct DesignOptions {
+  std::optional<CleftType> type;  // given by the user; nullopt: from the landmarks or the network
+  std::optional<Side> side;       // uclp: given by the user
+  std::optional<Landmarks> landmarks;  // given landmarks (scan coordinates, mm); nullopt: predicted
+  std::optional<CleftDiagnosis> landmark_diagnosis;  // the diagnosis a landmark file states
+  std::string network_path;       // "" = the shipped network
+  RegistrationOptions registration;
+  PlateOptions plate;
+  std::function<void(const std::string&)> progress;  // one line per stage
+};
+
+struct DesignTimings {
+  double landmarks = 0, registration = 0, plate = 0, checks = 0, total = 0;  // seconds
+};
+
+struct DesignResult {
+  CleftDiagnosis diagnosis;
+  std::string diagnosis_source;      // "given", "landmark file", "landmark names", "network"
+  std::optional<LandmarkPrediction> prediction;  // when the network ran
+  Landmarks landmarks;               // those used, scan coordinates, mm
+  Template templ;                    // the template of the diagnosis
+  Mesh registered;                   // the template registered to the scan
+  Plate plate;
+  PlateFit fit;                      // ridge intaglio to scan
+  DesignTimings timings;
+  std::vector<std::string> warnings;
+};
+
+/// Designs a plate for `scan` (mm, cleaned). Throws InputError when the input cannot give a plate:
+/// not a jaw, landmarks missing, impossible options.
+DesignResult design_plate(const Mesh& scan, const DesignOptions& options);
+
+/// The landmark network's verdict on whether a scan is an upper jaw at all: the stage-1 landmarks
+/// must fit the template's within `max_fit_residual` mm (RMS) and the type must be clear.
+bool looks_like_a_jaw(const LandmarkPrediction& prediction, std::string* why);
+
+}  // namespace cleftplate

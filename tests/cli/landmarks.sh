@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# `cleftplate landmarks` and `cleftplate train` as a user runs them.
+set -u
+cleftplate=$1
+source "$(dirname "$0")/common.sh"
+
+# Prediction with the shipped network on a phantom in a random pose.
+"$cleftplate" phantom --type uclp --side right --seed 424242 --triangles 60000 --pose random --noise 0.03 \
+  -o "$work/scan.stl" --truth "$work/truth.json" >/dev/null
+"$cleftplate" landmarks "$work/scan.stl" -o "$work/predicted.json" >"$work/out"; status=$?
+expect "landmarks exits 0" '[ $status -eq 0 ]'
+expect "the type and side are found" 'grep -q "uclp-right" "$work/out"'
+# Every true landmark predicted within 3 mm (the network's mean on held-out phantoms is far lower).
+worst=$(python3 - "$work/truth.json" "$work/predicted.json" <<'PY'
+import json, math, sys
+truth = json.load(open(sys.argv[1]))["landmarks"]
+pred = json.load(open(sys.argv[2]))
+assert pred["cleft"] == {"type": "uclp", "side": "right"}, pred["cleft"]
+assert set(pred["landmarks"]) == set(truth), (sorted(pred["landmarks"]), sorted(truth))
+print(max(math.dist(truth[k], pred["landmarks"][k]) for k in truth))
+PY
+)
+expect "every landmark within 3 mm (worst $worst mm)" 'python3 -c "import sys; sys.exit(0 if float(\"$worst\") < 3 else 1)"'
+"$cleftplate" landmarks "$work/scan.stl" >"$work/stdout.json"; status=$?
+expect "without -o the JSON goes to standard output, the same landmarks" \
+  '[ $status -eq 0 ] && python3 -c "import json,sys; a=json.load(open(\"$work/stdout.json\")); b=json.load(open(\"$work/predicted.json\")); sys.exit(0 if a[\"landmarks\"]==b[\"landmarks\"] else 1)"'
+
+# Bad inputs: exit 1, one error line, nothing written.
+"$cleftplate" landmarks "$work/scan.stl" --network "$work/missing.pt" -o "$work/bad.json" 2>"$work/err"; status=$?
+expect "a missing network is refused" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/bad.json" ]'
+cp "$work/truth.json" "$work/fake.pt"
+"$cleftplate" landmarks "$work/scan.stl" --network "$work/fake.pt" -o "$work/bad.json" 2>"$work/err"; status=$?
+expect "a file that is not a network is refused" '[ $status -eq 1 ] && grep -q "not a landmark network" "$work/err"'
+printf 'solid tiny\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 10 0 0\nvertex 0 10 0\nendloop\nendfacet\nendsolid\n' >"$work/tiny.stl"
+"$cleftplate" landmarks "$work/tiny.stl" -o "$work/bad.json" 2>"$work/err"; status=$?
+expect "a triangle is not a jaw" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/bad.json" ]'
+
+# Training: a tiny run writes weights, a sidecar with the command, and resumes from its checkpoint.
+"$cleftplate" train -o "$work/net.pt" --scans 4 --validation 1 --epochs 1 --width 8 --blocks 1 \
+  --min-triangles 8000 --max-triangles 8000 >"$work/train.out"; status=$?
+expect "train exits 0" '[ $status -eq 0 ]'
+expect "train prints an epoch line with the validation error in mm" 'grep -q "^epoch 1/1 .*mm" "$work/train.out"'
+expect "the sidecar names the command, the seed and the generator version" \
+  'grep -q "\"command\": \"cleftplate train" "$work/net.json" && grep -q "\"seed\": 1" "$work/net.json" && grep -q "phantom_generator_version" "$work/net.json"'
+"$cleftplate" train -o "$work/net.pt" --scans 4 --validation 1 --epochs 2 --width 8 --blocks 1 \
+  --min-triangles 8000 --max-triangles 8000 --resume >"$work/resume.out"; status=$?
+expect "resume continues after the last finished epoch" '[ $status -eq 0 ] && grep -q "resumed" "$work/resume.out" && grep -q "^epoch 2/2" "$work/resume.out" && ! grep -q "^epoch 1/2" "$work/resume.out"'
+"$cleftplate" landmarks "$work/scan.stl" --network "$work/net.pt" -o "$work/small.json" >/dev/null 2>&1; status=$?
+expect "the weights it wrote load (an untrained network may still fail to find a jaw: exit 0 or 1)" '[ $status -eq 0 ] || [ $status -eq 1 ]'
+"$cleftplate" train -o "$work/net.pt" --scans 1 2>"$work/err"; status=$?
+expect "one training scan is refused as a usage error" '[ $status -eq 2 ]'
+finish

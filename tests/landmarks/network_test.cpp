@@ -1,0 +1,160 @@
+#include "landmarks/model.h"
+#include "landmarks/training.h"
+
+#include "anatomy/phantom.h"
+#include "mesh/error.h"
+#include "mesh/spatial.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+namespace cleftplate {
+namespace {
+
+NetworkOperators phantom_operators(CleftType type, std::uint64_t seed, Phantom* phantom_out = nullptr) {
+  PhantomOptions options;
+  options.diagnosis = make_diagnosis(type, type == CleftType::Uclp ? Side::Left : Side::None);
+  options.seed = seed;
+  options.triangles = 30000;
+  const Phantom phantom = make_phantom(options);
+  if (phantom_out) *phantom_out = phantom;
+  return compute_network_operators(phantom.scan);
+}
+
+TEST(LearnedDiffusion, DiffusesAnEigenfunctionByItsExponential) {
+  torch::set_num_threads(1);
+  const NetworkOperators ops = phantom_operators(CleftType::Cp, 2);
+  const OperatorTensors t = to_tensors(ops);
+  LearnedTimeDiffusion diffusion(2);
+  {
+    torch::NoGradGuard no_grad;
+    diffusion->times.copy_(torch::tensor({0.0f, 0.05f}));
+  }
+  // Two channels: the 6th eigenfunction itself (in network units).
+  const torch::Tensor phi = t.eigenvectors.select(1, 5).unsqueeze(1).repeat({1, 2});
+  const torch::Tensor out = diffusion(phi, t);
+  const double lambda = t.eigenvalues[5].item<double>();
+  EXPECT_LT((out.select(1, 0) - phi.select(1, 0)).abs().max().item<double>(), 1e-3 * phi.abs().max().item<double>());
+  EXPECT_LT((out.select(1, 1) - std::exp(-0.05 * lambda) * phi.select(1, 1)).abs().max().item<double>(),
+            1e-3 * phi.abs().max().item<double>());
+}
+
+TEST(DiffusionNet, TinyNetworkOverfitsOneLandmarkOnOneMesh) {
+  torch::set_num_threads(1);
+  torch::manual_seed(3);
+  Phantom phantom;
+  const NetworkOperators ops = phantom_operators(CleftType::Uclp, 5, &phantom);
+  const OperatorTensors t = to_tensors(ops);
+  const Eigen::Vector3d truth = phantom.landmarks.at(landmark::kCanineLeft);
+  // Target: a probability map 2 mm wide around the left canine; input: HKS only.
+  const SurfaceLocator locator(ops.mesh);
+  const Eigen::VectorXd d = geodesic_distances(ops.mesh, locator.closest(truth), 8.0);
+  Eigen::VectorXd target = Eigen::VectorXd::Zero(ops.mesh.num_vertices());
+  for (int v = 0; v < target.size(); ++v)
+    if (std::isfinite(d[v])) target[v] = ops.mass[v] * std::exp(-0.5 * d[v] * d[v] / 4.0);
+  target /= target.sum();
+  const torch::Tensor target_t = to_tensor(target);
+  DiffusionNet net(DiffusionNetOptions{16, 1, 16, 2, 0.0});
+  torch::optim::Adam optimizer(net->parameters(), torch::optim::AdamOptions(1e-2));
+  const torch::Tensor x = to_tensor(ops.hks);
+  double first_loss = 0, loss_value = 0;
+  for (int step = 0; step < 150; ++step) {
+    const torch::Tensor loss = -(target_t * spatial_log_softmax(net(x, t), t.mass)).sum();
+    optimizer.zero_grad();
+    loss.backward();
+    optimizer.step();
+    loss_value = loss.item<double>();
+    if (step == 0) first_loss = loss_value;
+  }
+  EXPECT_LT(loss_value, first_loss - 1.0);
+  torch::NoGradGuard no_grad;
+  net->eval();
+  const torch::Tensor logits = net(x, t).select(1, 0);
+  const int64_t best = logits.argmax().item<int64_t>();
+  EXPECT_LT((ops.mesh.vertex(static_cast<int>(best)) - truth).norm(), 2.0);  // mm
+}
+
+TEST(LandmarkModel, SaveLoadRoundTripGivesIdenticalOutputs) {
+  torch::set_num_threads(1);
+  torch::manual_seed(11);
+  const NetworkOperators ops = phantom_operators(CleftType::Bclp, 8);
+  const OperatorTensors t = to_tensors(ops);
+  LandmarkModel model = LandmarkModel::create(ModelShape{24, 2, 0.1});
+  model.set_training(false);
+  const std::string path = (std::filesystem::temp_directory_path() / "cleftplate_roundtrip.pt").string();
+  model.save(path);
+  LandmarkModel loaded = LandmarkModel::load(path);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = stage1_input(ops);
+  EXPECT_TRUE(torch::equal(model.stage1->forward(x, t), loaded.stage1->forward(x, t)));
+  const torch::Tensor x2 = stage2_input(ops, Eigen::Matrix4d::Identity());
+  EXPECT_TRUE(torch::equal(model.stage2->forward(x2, t), loaded.stage2->forward(x2, t)));
+  EXPECT_EQ(loaded.shape.width, 24);
+  std::filesystem::remove(path);
+}
+
+TEST(LandmarkModel, RefusesFilesThatAreNotNetworks) {
+  const std::string path = (std::filesystem::temp_directory_path() / "cleftplate_not_a_network.pt").string();
+  { std::ofstream(path) << "solid nothing\n"; }
+  EXPECT_THROW(LandmarkModel::load(path), InputError);
+  EXPECT_THROW(LandmarkModel::load(path + ".missing"), InputError);
+  std::filesystem::remove(path);
+}
+
+TEST(LandmarkGroups, EveryLandmarkHasAGroupAndCountsMatchTheDiagnosis) {
+  for (const auto& name : all_landmark_names()) EXPECT_GE(coarse_group_of(name), 0) << name;
+  EXPECT_EQ(coarse_group_count(make_diagnosis(CleftType::Bclp, Side::None), 3), 2);
+  EXPECT_EQ(coarse_group_count(make_diagnosis(CleftType::Uclp, Side::Right), 4), 1);
+  EXPECT_EQ(coarse_group_count(make_diagnosis(CleftType::Prs, Side::None), 5), 1);
+  for (int c = 0; c < kDiagnosisClasses; ++c) EXPECT_EQ(class_of_diagnosis(diagnosis_of_class(c)), c);
+}
+
+// The shipped weights on held-out phantoms (seeds outside every training and validation range),
+// one of each diagnosis, in the training mix of styles and artefacts.
+class ShippedNetwork : public ::testing::TestWithParam<int> {};
+
+TEST_P(ShippedNetwork, FindsTheDiagnosisAndTheLandmarksOfAHeldOutPhantom) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  const int expected = GetParam();
+  const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(1000 + expected), expected, 60000, 60000));
+  const LandmarkPrediction p = network.predict(phantom.scan);
+  EXPECT_EQ(class_name(class_of_diagnosis(p.diagnosis)), class_name(expected));
+  ASSERT_EQ(p.landmarks.size(), phantom.landmarks.size());
+  double sum = 0;
+  for (const auto& [name, truth] : phantom.landmarks) {
+    ASSERT_TRUE(p.landmarks.count(name)) << name;
+    const double error = (p.landmarks.at(name) - truth).norm();
+    EXPECT_LT(error, 4.0) << name;  // mm
+    sum += error;
+  }
+  EXPECT_LT(sum / phantom.landmarks.size(), 1.5);  // mm
+  EXPECT_GT(p.presence.at(landmark::kIncisal), 0.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Diagnoses, ShippedNetwork, ::testing::Range(0, kDiagnosisClasses),
+                         [](const auto& info) { return std::to_string(info.param) + "_" + [&] {
+                           std::string name = class_name(info.param);
+                           std::replace(name.begin(), name.end(), '-', '_');
+                           return name;
+                         }(); });
+
+TEST(ShippedNetworkInference, IsDeterministic) {
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  PhantomOptions options;
+  options.diagnosis = make_diagnosis(CleftType::Bclp, Side::None);
+  options.seed = 77;
+  options.triangles = 40000;
+  options.random_pose = true;
+  const Phantom phantom = make_phantom(options);
+  const LandmarkPrediction a = network.predict(phantom.scan), b = network.predict(phantom.scan);
+  ASSERT_EQ(a.landmarks.size(), b.landmarks.size());
+  for (const auto& [name, p] : a.landmarks) EXPECT_TRUE(p == b.landmarks.at(name)) << name;
+  EXPECT_EQ(a.confidence, b.confidence);
+}
+
+}  // namespace
+}  // namespace cleftplate

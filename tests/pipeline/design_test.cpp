@@ -1,0 +1,70 @@
+#include "pipeline/design.h"
+
+#include "anatomy/phantom.h"
+#include "landmarks/landmarker.h"
+#include "mesh/error.h"
+#include "support/cases.h"
+#include "support/shapes.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+namespace cleftplate {
+namespace {
+
+// The automatic design: the network's landmarks, type and side, then the plate, on casts of every
+// diagnosis in a random pose (seeds the network never saw), against the plate stage's criteria.
+class AutomaticDesign : public ::testing::TestWithParam<int> {};
+
+TEST_P(AutomaticDesign, NetworkLandmarksGiveAValidPlateOfTheRightType) {
+  set_single_threaded_kernels();
+  const CleftDiagnosis diagnosis = diagnosis_of_class(GetParam());
+  const Phantom phantom = make_phantom(testing::noisy_cast(diagnosis, 41, 50000));
+  const DesignResult r = design_plate(phantom.scan, DesignOptions{});
+  ASSERT_TRUE(r.prediction.has_value());
+  EXPECT_EQ(r.diagnosis_source, "network");
+  EXPECT_EQ(class_of_diagnosis(r.diagnosis), GetParam());
+  double sum = 0;
+  for (const auto& [name, truth] : phantom.landmarks) {
+    ASSERT_TRUE(r.landmarks.count(name)) << name;
+    sum += (r.landmarks.at(name) - truth).norm();
+  }
+  EXPECT_LT(sum / phantom.landmarks.size(), 1.5);  // mm
+  const PrintabilityReport& c = r.plate.checks;
+  EXPECT_TRUE(c.closed);
+  EXPECT_TRUE(c.edge_manifold && c.vertex_manifold);
+  EXPECT_TRUE(c.outward_oriented);
+  EXPECT_EQ(c.components, 1);
+  ASSERT_TRUE(c.thickness_mm.measured);
+  EXPECT_NEAR(c.thickness_mm.median, 2.0, 0.1);
+  EXPECT_LE(r.fit.median, 0.1);  // mm, ridge intaglio to scan
+  EXPECT_TRUE(r.warnings.empty() || !c.printable);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryDiagnosis, AutomaticDesign, ::testing::Range(0, kDiagnosisClasses), [](const auto& info) {
+  std::string name = class_name(info.param);
+  std::replace(name.begin(), name.end(), '-', '_');
+  return name;
+});
+
+TEST(AutomaticDesignInput, AGivenTypeThatDisagreesIsUsedWithAWarning) {
+  set_single_threaded_kernels();
+  const Phantom phantom = make_phantom(testing::noisy_cast({CleftType::Uclp, Side::Left}, 43, 40000));
+  DesignOptions options;
+  options.type = CleftType::Uclp;
+  options.side = Side::Right;
+  const DesignResult r = design_plate(phantom.scan, options);
+  EXPECT_EQ(r.diagnosis.side, Side::Right);
+  EXPECT_EQ(r.diagnosis_source, "given");
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.front().find("disagrees"), std::string::npos);
+}
+
+TEST(AutomaticDesignInput, ASphereIsNotAJaw) {
+  set_single_threaded_kernels();
+  EXPECT_THROW(design_plate(testing::icosphere(20.0, 5), DesignOptions{}), InputError);
+}
+
+}  // namespace
+}  // namespace cleftplate
