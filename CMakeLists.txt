@@ -96,9 +96,11 @@ add_executable(cleftplate
   src/app/inputs.cpp
   src/app/landmark_commands.cpp
   src/app/batch_command.cpp
+  src/app/report.cpp
 )
 target_link_libraries(cleftplate PRIVATE cleftplate_pipeline CLI11::CLI11)
-target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}"
+                           CLEFTPLATE_WEB_DIR="${CMAKE_SOURCE_DIR}/web")
 target_compile_options(cleftplate PRIVATE -Wall -Wextra)
 
 if(CLEFTPLATE_TESTS)

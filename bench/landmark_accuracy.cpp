@@ -2,7 +2,7 @@
 // scan styles, random pose, noise, holes, sparse buccal data, full-resolution scans. Prints the
 // landmark error per diagnosis and per landmark for stage 1 and stage 2, and the type accuracy.
 //
-//   landmark_accuracy [--network FILE] [--scans N] [--triangles N]
+//   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation]
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
 #include "landmarks/training.h"
@@ -46,10 +46,12 @@ void print_row(const std::string& label, const Errors& stage1, const Errors& sta
 int main(int argc, char** argv) {
   std::string network_path = default_network_path();
   int scans = 100, triangles = 150000;
+  bool validation = false;  // the training's validation seeds (seed 1) instead of held-out ones
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
     else if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--triangles")) triangles = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--seeds")) validation = !std::strcmp(argv[i + 1], "validation");
   }
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_landmark1, by_landmark2;
@@ -58,7 +60,8 @@ int main(int argc, char** argv) {
   std::map<std::string, std::pair<int, int>> accuracy;  // class → (right, total)
   for (int i = 0; i < scans; ++i) {
     // The training mix, at the full size of a clinical scan, on seeds of their own.
-    const PhantomOptions options = training_phantom_options(held_out_seed(i), i, triangles, triangles);
+    const PhantomOptions options =
+        training_phantom_options(validation ? validation_seed(1, i) : held_out_seed(i), i, triangles, triangles);
     const Phantom phantom = make_phantom(options);
     const std::string cls = class_name(class_of_diagnosis(phantom.diagnosis));
     LandmarkPrediction p;

@@ -2,6 +2,7 @@
 # Installs every Debian package cleftplate builds, tests or runs with (DESIGN.md §5).
 # Idempotent: packages already present are skipped, and `apt-get update` runs at most once.
 set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
 
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
@@ -24,8 +25,20 @@ for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 
+# The report's 3D view (three.js, pinned in web/package-lock.json) comes from npm; Debian's
+# nodejs and npm are installed only when the machine has no npm of its own.
+command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
+
+install_web() {
+  if [ ! -f "$root/web/node_modules/three/build/three.min.js" ]; then
+    echo "install-deps: npm ci (web front end)"
+    (cd "$root/web" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+  fi
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages present"
+  install_web
   exit 0
 fi
 
@@ -35,4 +48,5 @@ echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+install_web
 echo "install-deps: done"

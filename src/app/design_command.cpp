@@ -2,7 +2,7 @@
 #include "anatomy/phantom.h"
 #include "anatomy/template.h"
 #include "app/commands.h"
-#include "app/render.h"
+#include "app/report.h"
 #include "mesh/clean.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
@@ -42,44 +42,6 @@ std::optional<CleftDiagnosis> stated_diagnosis(const std::string& landmark_path)
   const CleftType t = parse_type(j["cleft"]["type"].get<std::string>());
   const auto& s = j["cleft"]["side"];
   return make_diagnosis(t, t == CleftType::Uclp && s.is_string() ? parse_side(s.get<std::string>()) : Side::None);
-}
-
-std::string base64(const std::string& bytes) {
-  static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  size_t i = 0;
-  for (; i + 2 < bytes.size(); i += 3) {
-    const unsigned v = (unsigned char)bytes[i] << 16 | (unsigned char)bytes[i + 1] << 8 | (unsigned char)bytes[i + 2];
-    for (int s = 18; s >= 0; s -= 6) out += table[(v >> s) & 63];
-  }
-  if (i < bytes.size()) {
-    unsigned v = (unsigned char)bytes[i] << 16;
-    if (i + 1 < bytes.size()) v |= (unsigned char)bytes[i + 1] << 8;
-    out += table[(v >> 18) & 63];
-    out += table[(v >> 12) & 63];
-    out += i + 1 < bytes.size() ? table[(v >> 6) & 63] : '=';
-    out += '=';
-  }
-  return out;
-}
-
-/// A first, self-contained report: still pictures of the plate on the scan and the numbers.
-std::string report_html(const nlohmann::json& report, const Mesh& scan, const Mesh& plate) {
-  std::string html = "<!doctype html><html><head><meta charset=\"utf-8\"><title>cleftplate report</title>"
-                     "<style>body{font-family:sans-serif;margin:2em}img{width:45%;margin:1%}"
-                     ".ok{color:#070}.bad{color:#b00}pre{background:#f4f4f4;padding:1em}</style></head><body>";
-  html += "<h1>cleftplate plate design</h1>";
-  const bool printable = report["plate"]["printable"].get<bool>();
-  html += std::string("<p class=\"") + (printable ? "ok\">Printable" : "bad\">NOT printable") + "</p>";
-  for (View view : {View::Below, View::Side}) {
-    RenderOptions options;
-    options.view = view;
-    options.width = options.height = 700;
-    const Image image = render_overlay({&scan, &plate}, {{215, 195, 180}, {90, 140, 220}}, options);
-    html += "<img alt=\"plate on scan\" src=\"data:image/png;base64," + base64(encode_png(image)) + "\">";
-  }
-  html += "<pre>" + report.dump(2) + "</pre></body></html>\n";
-  return html;
 }
 
 }  // namespace
@@ -173,7 +135,11 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   std::filesystem::create_directories(output);
   write_mesh(solid, output + "/plate.stl");
   write_file_atomically(output + "/report.json", report.dump(2) + "\n");
-  write_file_atomically(output + "/report.html", report_html(report, scan_out, solid));
+  Mesh intaglio = plate.intaglio;
+  intaglio.vertices /= to_mm;
+  ReportMeshes meshes{&scan_out, &solid, &intaglio, {}};
+  for (const auto& [name, p] : result.landmarks) meshes.landmarks[name] = p / to_mm;
+  write_file_atomically(output + "/report.html", report_html(report, meshes));
   return report;
 }
 

@@ -45,7 +45,7 @@ struct PeakFinder {
     SurfacePoint source;
     source.point = mesh.vertex(best);
     source.triangle = incident[best].front();
-    const Eigen::VectorXd distance = geodesic_distances(mesh, source, radius);
+    const Eigen::VectorXd distance = geodesic_distances(mesh, incident, source, radius);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double total = 0;
     for (int v = 0; v < mesh.num_vertices(); ++v) {

@@ -314,6 +314,11 @@ double triangle_update(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const
 }  // namespace
 
 Eigen::VectorXd geodesic_distances(const Mesh& mesh, const SurfacePoint& source, double max_distance) {
+  return geodesic_distances(mesh, vertex_triangles(mesh), source, max_distance);
+}
+
+Eigen::VectorXd geodesic_distances(const Mesh& mesh, const std::vector<std::vector<int>>& incident,
+                                   const SurfacePoint& source, double max_distance) {
   const int n = mesh.num_vertices();
   const double infinity = std::numeric_limits<double>::infinity();
   Eigen::VectorXd distance = Eigen::VectorXd::Constant(n, infinity);
@@ -330,7 +335,6 @@ Eigen::VectorXd geodesic_distances(const Mesh& mesh, const SurfacePoint& source,
     const int v = mesh.triangles(source.triangle, k);
     offer(v, (mesh.vertex(v) - source.point).norm());
   }
-  const auto incident = vertex_triangles(mesh);
   while (!queue.empty()) {
     const auto [d, v] = queue.top();
     queue.pop();

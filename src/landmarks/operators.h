@@ -58,6 +58,10 @@ std::vector<double> default_hks_times();
 /// edges, started from the corners of the point's triangle. Vertices further than `max_distance`
 /// get +∞.
 Eigen::VectorXd geodesic_distances(const Mesh& mesh, const SurfacePoint& source, double max_distance);
+/// The same with the per-vertex incident triangles (vertex_triangles(mesh)) computed once by the
+/// caller, for many sources on one mesh.
+Eigen::VectorXd geodesic_distances(const Mesh& mesh, const std::vector<std::vector<int>>& incident,
+                                   const SurfacePoint& source, double max_distance);
 
 /// Everything the network needs of one scan.
 struct NetworkOperators {

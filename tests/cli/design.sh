@@ -12,6 +12,10 @@ expect "progress is reported per stage" '[ $(grep -c "^\[[0-9]/4\]" "$work/progr
 for key in version input cleft landmarks parameters plate timings_s warnings fit_mm thickness_mm self_intersections; do
   expect "report.json has $key" 'grep -q "\"$key\"" "$work/out/report.json"'
 done
+expect "report.html is self-contained: no script or style loaded from elsewhere" '! grep -qE "<script[^>]* src=|<link[^>]* href=" "$work/out/report.html"'
+expect "report.html carries three.js, the 3D view, the fit and thickness maps and still pictures" \
+  'grep -q "REVISION" "$work/out/report.html" && grep -q "id=\"report-data\"" "$work/out/report.html" && grep -q "value=\"fit\"" "$work/out/report.html" && grep -q "value=\"thickness\"" "$work/out/report.html" && [ $(grep -o "data:image/png;base64" "$work/out/report.html" | wc -l) -eq 2 ]'
+expect "report.html shows the checks in colour" 'grep -q "class=\"ok\"" "$work/out/report.html"'
 expect "the type came from the truth file" 'grep -q "\"type\": \"cp\"" "$work/out/report.json"'
 "$cleftplate" check "$work/out/plate.stl" >/dev/null; status=$?
 expect "check agrees: the plate is printable" '[ $status -eq 0 ]'

@@ -35,16 +35,20 @@ printf 'solid tiny\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 10 0 0\
 "$cleftplate" landmarks "$work/tiny.stl" -o "$work/bad.json" 2>"$work/err"; status=$?
 expect "a triangle is not a jaw" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/bad.json" ]'
 
-# Training: a tiny run writes weights, a sidecar with the command, and resumes from its checkpoint.
-"$cleftplate" train -o "$work/net.pt" --scans 4 --validation 1 --epochs 1 --width 8 --blocks 1 \
-  --min-triangles 8000 --max-triangles 8000 >"$work/train.out"; status=$?
+# Training: a tiny run writes weights and a sidecar with the command; a run cut after one epoch
+# and resumed gives the very same weights as one that ran through (deterministic for a seed).
+tiny="--scans 4 --validation 1 --width 8 --blocks 1 --min-triangles 8000 --max-triangles 8000"
+mkdir -p "$work/a" "$work/b"
+"$cleftplate" train -o "$work/a/net.pt" $tiny --epochs 2 >"$work/train.out"; status=$?
 expect "train exits 0" '[ $status -eq 0 ]'
-expect "train prints an epoch line with the validation error in mm" 'grep -q "^epoch 1/1 .*mm" "$work/train.out"'
+expect "train prints an epoch line with the validation error in mm" 'grep -q "^epoch 2/2 .*mm" "$work/train.out"'
 expect "the sidecar names the command, the seed and the generator version" \
-  'grep -q "\"command\": \"cleftplate train" "$work/net.json" && grep -q "\"seed\": 1" "$work/net.json" && grep -q "phantom_generator_version" "$work/net.json"'
-"$cleftplate" train -o "$work/net.pt" --scans 4 --validation 1 --epochs 2 --width 8 --blocks 1 \
-  --min-triangles 8000 --max-triangles 8000 --resume >"$work/resume.out"; status=$?
+  'grep -q "\"command\": \"cleftplate train" "$work/a/net.json" && grep -q "\"seed\": 1" "$work/a/net.json" && grep -q "phantom_generator_version" "$work/a/net.json"'
+"$cleftplate" train -o "$work/b/net.pt" $tiny --epochs 1 >/dev/null
+"$cleftplate" train -o "$work/b/net.pt" $tiny --epochs 2 --resume >"$work/resume.out"; status=$?
 expect "resume continues after the last finished epoch" '[ $status -eq 0 ] && grep -q "resumed" "$work/resume.out" && grep -q "^epoch 2/2" "$work/resume.out" && ! grep -q "^epoch 1/2" "$work/resume.out"'
+expect "interrupted and resumed, the weights are byte for byte those of the uninterrupted run" 'cmp -s "$work/a/net.pt" "$work/b/net.pt"'
+cp "$work/a/net.pt" "$work/net.pt"
 "$cleftplate" landmarks "$work/scan.stl" --network "$work/net.pt" -o "$work/small.json" >/dev/null 2>&1; status=$?
 expect "the weights it wrote load (an untrained network may still fail to find a jaw: exit 0 or 1)" '[ $status -eq 0 ] || [ $status -eq 1 ]'
 "$cleftplate" train -o "$work/net.pt" --scans 1 2>"$work/err"; status=$?

@@ -1,0 +1,33 @@
+#pragma once
+// report.html: one self-contained page (opens offline from disk) with an interactive 3D view of
+// scan, plate and landmarks (three.js inlined), fit and thickness maps with colour scales in mm,
+// the diagnosis, parameters, checks and timings, and still pictures for print.
+#include "anatomy/cleft.h"
+#include "mesh/mesh.h"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace cleftplate::app {
+
+struct ReportMeshes {
+  const Mesh* scan = nullptr;      // output units
+  const Mesh* plate = nullptr;     // the closed solid, output units
+  const Mesh* intaglio = nullptr;  // the tissue side, output units
+  Landmarks landmarks;             // output units
+};
+
+/// The page for a design's report.json. The interactive view needs three.js from the web front
+/// end's packages (web/node_modules, installed by scripts/install-deps.sh); without it the page
+/// says so and keeps everything else.
+std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes);
+
+/// Per-vertex wall thickness of a closed, outward-oriented mesh: the distance along the inward
+/// normal to the opposite side (0 where the ray finds nothing).
+std::vector<double> vertex_thickness(const Mesh& solid);
+
+/// Per-vertex distance (mm) to the closest point of `surface`.
+std::vector<double> distance_to(const Mesh& mesh, const Mesh& surface);
+
+}  // namespace cleftplate::app
