@@ -2,6 +2,7 @@
 
 #include <Eigen/CholmodSupport>
 
+#include <mutex>
 #include <vector>
 
 namespace cleftplate {
@@ -30,6 +31,10 @@ bool SparseCholesky::factorize(const Eigen::SparseMatrix<double>& a) {
                     std::equal(m.outerIndexPtr(), m.outerIndexPtr() + m.outerSize() + 1, impl_->outer.begin(), impl_->outer.end()) &&
                     std::equal(m.innerIndexPtr(), m.innerIndexPtr() + m.nonZeros(), impl_->inner.begin(), impl_->inner.end());
   if (!same) {
+    // METIS keeps its random state in globals: two orderings computed at once in two threads would
+    // interfere and give orderings (and round-off) that depend on thread timing.
+    static std::mutex metis;
+    std::lock_guard lock(metis);
     impl_->solver.analyzePattern(m);
     impl_->outer.assign(m.outerIndexPtr(), m.outerIndexPtr() + m.outerSize() + 1);
     impl_->inner.assign(m.innerIndexPtr(), m.innerIndexPtr() + m.nonZeros());
