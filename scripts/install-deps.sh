@@ -18,6 +18,7 @@ packages=(
   libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libcpp-httplib-dev
   libsqlite3-dev                      # case store of the web GUI
   libgtest-dev libgmock-dev libbenchmark-dev
+  chromium                            # browser tests of report.html
 )
 
 missing=()

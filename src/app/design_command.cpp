@@ -139,6 +139,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   intaglio.vertices /= to_mm;
   ReportMeshes meshes{&scan_out, &solid, &intaglio, {}};
   for (const auto& [name, p] : result.landmarks) meshes.landmarks[name] = p / to_mm;
+  meshes.scan_to_canonical = result.scan_to_canonical.rotation;
   write_file_atomically(output + "/report.html", report_html(report, meshes));
   return report;
 }

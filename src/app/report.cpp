@@ -5,6 +5,7 @@
 #include "mesh/geometry.h"
 #include "mesh/spatial.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -124,7 +125,7 @@ const char* kViewer = R"JS(
     const g = new THREE.BufferGeometry();
     g.setAttribute('position', new THREE.Float32BufferAttribute(m.v, 3));
     g.setIndex(m.f);
-    if (m.value) {
+    if (m.value && lo !== undefined) {
       const c = [];
       for (const v of m.value) c.push(...colour((v - lo) / (hi - lo)));
       g.setAttribute('color', new THREE.Float32BufferAttribute(c, 3));
@@ -192,7 +193,8 @@ const char* kViewer = R"JS(
   }
   function draw() { renderer.render(scene, camera); }
   for (const input of document.querySelectorAll('#controls input')) input.addEventListener('change', show);
-  pivot.rotation.x = 0.3;
+  const m = data.view;
+  pivot.quaternion.setFromRotationMatrix(new THREE.Matrix4().set(m[0], m[1], m[2], 0, m[3], m[4], m[5], 0, m[6], m[7], m[8], 0, 0, 0, 0, 1));
   show();
 })();
 )JS";
@@ -253,7 +255,7 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
   html += row("manifold", plate["manifold"].get<bool>() ? "yes" : "no", plate["manifold"].get<bool>());
   const int crossings = plate["self_intersections"].get<int>();
   html += row("self-intersections", std::to_string(crossings), crossings == 0);
-  if (t.is_object() && t.value("measured", false)) {
+  if (t.is_object() && t.contains("median") && t.contains("p5")) {
     const double p5 = t["p5"].get<double>(), median = t["median"].get<double>();
     html += row("thickness p5 / median", number(p5) + " / " + number(median) + " mm (asked " + number(thickness_wanted) + ")",
                 p5 >= 0.85 * thickness_wanted && std::abs(median - thickness_wanted) <= 0.1 * thickness_wanted);
@@ -281,6 +283,13 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
   nlohmann::json marks = nlohmann::json::object();
   for (const auto& [name, p] : meshes.landmarks) marks[name] = {p.x(), p.y(), p.z()};
   data += ",\"landmarks\":" + marks.dump();
+  // The view from below (the tissue side, as the clinician sees the palate): canonical frame, then
+  // a half turn about y so that −z faces the camera, anterior up and the patient's left on the left.
+  const Eigen::Matrix3d below = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix() * meshes.scan_to_canonical;
+  data += ",\"view\":[";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) data += (r || c ? "," : "") + number(below(r, c), "%.6f");
+  data += "]";
   data += ",\"scales\":{\"fit\":[0,0.5],\"thickness\":[" + number(0.5 * thickness_wanted) + "," + number(1.5 * thickness_wanted) + "]}}";
   html += "<div id=\"interactive\"><h2>3D view</h2><p id=\"controls\">"
           "<label><input type=\"radio\" name=\"mode\" value=\"plate\" checked> plate</label> "
@@ -296,11 +305,17 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
 
   // Still pictures for print.
   html += "<h2>The plate on the scan</h2><div class=\"pictures\">";
+  // The pictures assume the canonical frame: the meshes are turned into it first.
+  Mesh scan_view = *meshes.scan, plate_view = *meshes.plate;
+  Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+  turn.topLeftCorner<3, 3>() = meshes.scan_to_canonical;
+  transform(scan_view, turn);
+  transform(plate_view, turn);
   for (View view : {View::Below, View::Side}) {
     RenderOptions options;
     options.view = view;
     options.width = options.height = 700;
-    const Image image = render_overlay({meshes.scan, meshes.plate}, {{215, 195, 180}, {90, 140, 220}}, options);
+    const Image image = render_overlay({&scan_view, &plate_view}, {{215, 195, 180}, {90, 140, 220}}, options);
     html += std::string("<img alt=\"plate on scan, ") + (view == View::Below ? "from below" : "from the side") +
             "\" src=\"data:image/png;base64," + base64(encode_png(image)) + "\">";
   }

@@ -16,6 +16,7 @@ struct ReportMeshes {
   const Mesh* plate = nullptr;     // the closed solid, output units
   const Mesh* intaglio = nullptr;  // the tissue side, output units
   Landmarks landmarks;             // output units
+  Eigen::Matrix3d scan_to_canonical = Eigen::Matrix3d::Identity();  // orients the views (DESIGN §2 frame)
 };
 
 /// The page for a design's report.json. The interactive view needs three.js from the web front

@@ -1,6 +1,7 @@
 #include "pipeline/design.h"
 
 #include "mesh/error.h"
+#include "registration/procrustes.h"
 
 #include <chrono>
 #include <cstdio>
@@ -104,6 +105,17 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     std::snprintf(line, sizeof line, "[1/4] landmarks: %zu given, %s (from the %s)", r.landmarks.size(),
                   diagnosis_text(r.diagnosis).c_str(), r.diagnosis_source.c_str());
   say(line);
+
+  {
+    // The frame for views: the landmarks fitted rigidly to the template's (scan → canonical).
+    std::vector<Eigen::Vector3d> source, target;
+    for (const auto& [name, p] : reference_landmarks(r.diagnosis))
+      if (r.landmarks.count(name)) {
+        source.push_back(r.landmarks.at(name));
+        target.push_back(p);
+      }
+    r.scan_to_canonical = weighted_procrustes(source, target, std::vector<double>(source.size(), 1.0), false);
+  }
 
   // Registration.
   stage = Clock::now();

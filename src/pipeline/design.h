@@ -38,6 +38,7 @@ struct DesignResult {
   Mesh registered;                   // the template registered to the scan
   Plate plate;
   PlateFit fit;                      // ridge intaglio to scan
+  SimilarityTransform scan_to_canonical;  // rigid, from the landmarks: orients views and pictures
   DesignTimings timings;
   std::vector<std::string> warnings;
 };

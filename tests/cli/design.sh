@@ -15,6 +15,11 @@ done
 expect "report.html is self-contained: no script or style loaded from elsewhere" '! grep -qE "<script[^>]* src=|<link[^>]* href=" "$work/out/report.html"'
 expect "report.html carries three.js, the 3D view, the fit and thickness maps and still pictures" \
   'grep -q "REVISION" "$work/out/report.html" && grep -q "id=\"report-data\"" "$work/out/report.html" && grep -q "value=\"fit\"" "$work/out/report.html" && grep -q "value=\"thickness\"" "$work/out/report.html" && [ $(grep -o "data:image/png;base64" "$work/out/report.html" | wc -l) -eq 2 ]'
+# The page as a browser runs it (Debian's chromium, software WebGL): no script error, a drawn view.
+chromium --headless --no-sandbox --enable-unsafe-swiftshader --use-angle=swiftshader --enable-logging=stderr --v=0 \
+  --virtual-time-budget=5000 --dump-dom "file://$work/out/report.html" >"$work/dom.html" 2>"$work/console"
+expect "report.html runs in a browser without a script error" '[ -s "$work/dom.html" ] && ! grep -q "Uncaught" "$work/console"'
+expect "the 3D view drew into its canvas" 'grep -q "<canvas data-engine=\"three.js" "$work/dom.html"'
 expect "report.html shows the checks in colour" 'grep -q "class=\"ok\"" "$work/out/report.html"'
 expect "the type came from the truth file" 'grep -q "\"type\": \"cp\"" "$work/out/report.json"'
 "$cleftplate" check "$work/out/plate.stl" >/dev/null; status=$?
