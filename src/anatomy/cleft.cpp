@@ -100,4 +100,11 @@ const char* region_name(Region region) {
   return "outside";
 }
 
+std::optional<CleftDiagnosis> diagnosis_from_landmark_names(const Landmarks& landmarks) {
+  const bool left = landmarks.count(landmark::kCleftLeftMedial) > 0, right = landmarks.count(landmark::kCleftRightMedial) > 0;
+  if (left && right) return CleftDiagnosis{CleftType::Bclp, Side::None};
+  if (left || right) return CleftDiagnosis{CleftType::Uclp, left ? Side::Left : Side::Right};
+  return std::nullopt;
+}
+
 }  // namespace cleftplate

@@ -50,6 +50,10 @@ std::vector<std::string> landmark_names(const CleftDiagnosis& diagnosis);
 /// Named points, millimetres.
 using Landmarks = std::map<std::string, Eigen::Vector3d>;
 
+/// The diagnosis the cleft landmarks' names imply: bclp with both sides' cleft points, uclp of
+/// that side with one side's; nullopt without cleft points (cp and prs look alike by name).
+std::optional<CleftDiagnosis> diagnosis_from_landmark_names(const Landmarks& landmarks);
+
 /// Landmark names swapped left ↔ right (for mirroring).
 std::string mirrored_landmark_name(const std::string& name);
 

@@ -448,4 +448,13 @@ Landmarks read_landmarks(const std::string& path) {
   return landmarks;
 }
 
+std::optional<CleftDiagnosis> stated_diagnosis(const nlohmann::json& file) {
+  if (!file.is_object() || !file.contains("cleft") || !file["cleft"].is_object() || !file["cleft"].contains("type") ||
+      !file["cleft"]["type"].is_string())
+    return std::nullopt;
+  const CleftType type = parse_type(file["cleft"]["type"].get<std::string>());
+  const auto& side = file["cleft"]["side"];
+  return make_diagnosis(type, type == CleftType::Uclp && side.is_string() ? parse_side(side.get<std::string>()) : Side::None);
+}
+
 }  // namespace cleftplate

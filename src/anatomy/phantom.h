@@ -8,6 +8,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstdint>
+#include <optional>
 
 namespace cleftplate {
 
@@ -49,6 +50,10 @@ nlohmann::json truth_json(const Phantom& phantom, const PhantomOptions& options)
 
 /// Landmarks as the landmark-file JSON object {"landmarks": {name: [x, y, z]}}.
 nlohmann::json landmarks_json(const Landmarks& landmarks);
+
+/// The diagnosis a landmark or truth file states in its "cleft" entry ({"type": …, "side": …}), if
+/// it has one; throws InputError for an unknown type or side.
+std::optional<CleftDiagnosis> stated_diagnosis(const nlohmann::json& file);
 
 /// Reads a landmark or truth file; throws InputError when it is not one.
 Landmarks read_landmarks(const std::string& path);

@@ -32,16 +32,12 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-/// The diagnosis a landmark or truth file states in its "cleft" entry, if it does.
-std::optional<CleftDiagnosis> stated_diagnosis(const std::string& landmark_path) {
-  std::ifstream file(landmark_path);
+/// The diagnosis the landmark file at `path` states, if it does.
+std::optional<CleftDiagnosis> stated_diagnosis_of(const std::string& path) {
+  std::ifstream file(path);
   std::stringstream text;
   text << file.rdbuf();
-  const nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
-  if (!j.is_object() || !j.contains("cleft") || !j["cleft"].is_object() || !j["cleft"].contains("type")) return std::nullopt;
-  const CleftType t = parse_type(j["cleft"]["type"].get<std::string>());
-  const auto& s = j["cleft"]["side"];
-  return make_diagnosis(t, t == CleftType::Uclp && s.is_string() ? parse_side(s.get<std::string>()) : Side::None);
+  return stated_diagnosis(nlohmann::json::parse(text.str(), nullptr, false));
 }
 
 }  // namespace
@@ -78,7 +74,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   if (args.side != "auto") options.side = parse_side(args.side);
   if (!landmark_path.empty()) {
     options.landmarks = input.landmarks;
-    options.landmark_diagnosis = stated_diagnosis(landmark_path);
+    options.landmark_diagnosis = stated_diagnosis_of(landmark_path);
   }
   options.network_path = args.network;
   options.registration.buccal_extension = args.buccal_extension;

@@ -109,14 +109,8 @@ std::vector<Sample> build_samples(int count, int threads, const std::function<Sa
 /// The diagnosis of an annotated scan: from its "cleft" entry, else from the landmarks it has
 /// (cp and prs cannot be told apart by landmarks, so they need the entry).
 CleftDiagnosis diagnosis_of_annotation(const nlohmann::json& j, const Landmarks& landmarks, const std::string& path) {
-  if (j.contains("cleft") && j["cleft"].is_object() && j["cleft"].contains("type")) {
-    const CleftType type = parse_type(j["cleft"]["type"].get<std::string>());
-    const std::string side = j["cleft"].value("side", std::string());
-    return make_diagnosis(type, parse_side(side));
-  }
-  const bool left = landmarks.count(landmark::kCleftLeftMedial) > 0, right = landmarks.count(landmark::kCleftRightMedial) > 0;
-  if (left && right) return make_diagnosis(CleftType::Bclp, Side::None);
-  if (left || right) return make_diagnosis(CleftType::Uclp, left ? Side::Left : Side::Right);
+  if (const auto stated = stated_diagnosis(j)) return *stated;
+  if (const auto named = diagnosis_from_landmark_names(landmarks)) return *named;
   throw InputError("'" + path + "' has no \"cleft\": {\"type\": …} entry and its landmarks do not tell the type");
 }
 

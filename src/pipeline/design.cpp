@@ -14,16 +14,6 @@ double seconds_since(Clock::time_point start) { return std::chrono::duration<dou
 
 std::string diagnosis_text(const CleftDiagnosis& d) { return class_name(class_of_diagnosis(d)); }
 
-/// The diagnosis from given landmarks: the file's statement, else the cleft landmark names.
-CleftDiagnosis diagnosis_from_landmarks(const Landmarks& landmarks, std::string* source) {
-  *source = "landmark names";
-  const bool left = landmarks.count(landmark::kCleftLeftMedial) > 0, right = landmarks.count(landmark::kCleftRightMedial) > 0;
-  if (left && right) return {CleftType::Bclp, Side::None};
-  if (left) return {CleftType::Uclp, Side::Left};
-  if (right) return {CleftType::Uclp, Side::Right};
-  throw InputError("the cleft type cannot be told from the landmarks (cp or prs?): pass --type");
-}
-
 constexpr double kMaxFitResidual = 6.0;  // mm: stage-1 landmarks against the template's, RMS
 constexpr double kMinConfidence = 0.5;   // of the type and side
 
@@ -66,7 +56,10 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       r.diagnosis_source = "landmark file";
       r.diagnosis = *options.landmark_diagnosis;
     } else {
-      r.diagnosis = diagnosis_from_landmarks(r.landmarks, &r.diagnosis_source);
+      r.diagnosis_source = "landmark names";
+      const auto named = diagnosis_from_landmark_names(r.landmarks);
+      if (!named) throw InputError("the cleft type cannot be told from the landmarks (cp or prs?): pass --type");
+      r.diagnosis = *named;
     }
   } else {
     const LandmarkNetwork network =
