@@ -15,6 +15,9 @@ namespace cleftplate {
 
 namespace {
 
+constexpr double kReach = 0.5;        // mm: tissue this close to the intaglio is what it rests on
+constexpr double kPenetrationTolerance = 0.02;  // mm: scan points may stand this far through the intaglio
+
 /// A unit direction field averaged with its neighbours `iterations` times (only at the vertices
 /// `where` marks, if given): offset directions that do not cross each other over small bumps.
 void smooth_directions(Vertices& n, const std::vector<std::vector<int>>& neighbours, int iterations,
@@ -99,12 +102,92 @@ void smooth_outline(Mesh& surface, const Mesh& registered, int iterations) {
   }
 }
 
+/// The scan as the plate stage queries it: closest points and the normal facing the oral side.
+struct Tissue {
+  const Mesh& scan;
+  SurfaceLocator locator;
+  Vertices normals;
+  double facing = 1;  // +1 when the scan's normals face the oral side
+
+  explicit Tissue(const Mesh& s)
+      : scan(s), locator(s), normals(vertex_normals(s, NormalWeighting::Area)), points(s.vertices) {}
+
+  PointIndex points;  // the scan's vertices
+
+  /// The scan vertices within `reach` of the surface `m` (a superset: within reach of a corner
+  /// plus the corner's longest edge), in increasing order.
+  std::vector<int> points_near(const Mesh& m, double reach) const {
+    std::vector<double> longest(m.num_vertices(), 0.0);
+    for (int f = 0; f < m.num_triangles(); ++f)
+      for (int c = 0; c < 3; ++c) {
+        const int a = m.triangles(f, c), b = m.triangles(f, (c + 1) % 3);
+        const double l = (m.vertex(a) - m.vertex(b)).norm();
+        longest[a] = std::max(longest[a], l);
+        longest[b] = std::max(longest[b], l);
+      }
+    std::vector<char> flag(scan.num_vertices(), 0);
+    for (int v = 0; v < m.num_vertices(); ++v)
+      for (const auto& hit : points.within(m.vertex(v), longest[v] + reach)) flag[hit.index] = 1;
+    std::vector<int> near;
+    for (int p = 0; p < scan.num_vertices(); ++p)
+      if (flag[p]) near.push_back(p);
+    return near;
+  }
+
+  /// Signed distance of p from the tissue surface, positive on the oral side, and the closest point.
+  double oral_distance(const Eigen::Vector3d& p, Eigen::Vector3d* closest = nullptr) const {
+    const SurfacePoint hit = locator.closest(p);
+    if (closest) *closest = hit.point;
+    return (p - hit.point).dot(facing * interpolated_normal(scan, normals, hit));
+  }
+};
+
 /// The closed shell from its two sides: the intaglio reversed (facing the tissue), the polished
 /// side, and along every outline loop a rounded rim (a half circle from one side to the other).
 struct Shell {
   const Mesh* surface;  // topology of both sides
   std::vector<std::vector<int>> loops;
   int segments;
+  const Tissue* tissue;  // the rim keeps off it
+
+  /// How far the rim may bulge beyond the outline at each loop vertex, as a fraction of the half
+  /// thickness: the largest of 1, ¾, ½, ¼, ⅛ at which no rim point enters the tissue, then the
+  /// smallest within two neighbours along the loop, so that the rim narrows smoothly.
+  std::vector<double> bulges(const std::vector<int>& loop, const Vertices& intaglio, const Vertices& polished) const {
+    const int k = static_cast<int>(loop.size());
+    std::vector<double> fraction(k, 1.0);
+    for (int i = 0; i < k; ++i) {
+      for (double f : {1.0, 0.75, 0.5, 0.25, 0.125}) {
+        fraction[i] = f;
+        bool clear = true;
+        for (int s = 1; s < segments && clear; ++s) clear = tissue->oral_distance(rim_point(loop, i, s, intaglio, polished, f)) >= 0;
+        if (clear) break;
+      }
+    }
+    std::vector<double> smooth(k);
+    for (int i = 0; i < k; ++i) {
+      smooth[i] = fraction[i];
+      for (int j = -2; j <= 2; ++j) smooth[i] = std::min(smooth[i], fraction[((i + j) % k + k) % k]);
+    }
+    return smooth;
+  }
+
+  /// Point s of the half circle (flattened outward to `bulge`) from loop vertex i's intaglio
+  /// point to its polished point.
+  Eigen::Vector3d rim_point(const std::vector<int>& loop, int i, int s, const Vertices& intaglio, const Vertices& polished,
+                            double bulge) const {
+    const int k = static_cast<int>(loop.size());
+    const int v = loop[i];
+    const Eigen::Vector3d a = intaglio.row(v).transpose(), b = polished.row(v).transpose();
+    const Eigen::Vector3d d = (b - a).normalized();
+    const Eigen::Vector3d tangent = (intaglio.row(loop[(i + 1) % k]) - intaglio.row(loop[(i + k - 1) % k])).transpose().normalized();
+    // The surface lies to the left of its boundary, seen from the normal side: outward is right.
+    Eigen::Vector3d outward = tangent.cross(d);
+    outward = (outward - outward.dot(d) * d).normalized();
+    const double radius = 0.5 * (b - a).norm();
+    const double angle = M_PI * s / segments;
+    return 0.5 * (a + b) + radius * (-std::cos(angle) * d + bulge * std::sin(angle) * outward);
+  }
 
   Mesh build(const Vertices& intaglio, const Vertices& polished) const {
     const int n = surface->num_vertices();
@@ -120,22 +203,13 @@ struct Shell {
     for (const auto& loop : loops) {
       const int k = static_cast<int>(loop.size());
       std::vector<std::vector<int>> ring(segments + 1, std::vector<int>(k));
+      const std::vector<double> bulge = tissue ? bulges(loop, intaglio, polished) : std::vector<double>(k, 1.0);
       for (int i = 0; i < k; ++i) {
-        const int v = loop[i];
-        const Eigen::Vector3d a = intaglio.row(v).transpose(), b = polished.row(v).transpose();
-        const Eigen::Vector3d d = (b - a).normalized();
-        const Eigen::Vector3d tangent = (intaglio.row(loop[(i + 1) % k]) - intaglio.row(loop[(i + k - 1) % k])).transpose().normalized();
-        // The surface lies to the left of its boundary, seen from the normal side: outward is right.
-        Eigen::Vector3d outward = tangent.cross(d);
-        outward = (outward - outward.dot(d) * d).normalized();
-        ring[0][i] = v;
-        ring[segments][i] = v + n;
-        const Eigen::Vector3d middle = 0.5 * (a + b);
-        const double radius = 0.5 * (b - a).norm();
+        ring[0][i] = loop[i];
+        ring[segments][i] = loop[i] + n;
         for (int s = 1; s < segments; ++s) {
-          const double angle = M_PI * s / segments;
           ring[s][i] = static_cast<int>(vertices.size());
-          vertices.push_back(middle + radius * (-std::cos(angle) * d + std::sin(angle) * outward));
+          vertices.push_back(rim_point(loop, i, s, intaglio, polished, bulge[i]));
         }
       }
       for (int s = 0; s < segments; ++s)
@@ -166,34 +240,72 @@ void grow(std::vector<char>& set, const std::vector<std::vector<int>>& neighbour
   }
 }
 
-/// The scan as the plate stage queries it: closest points and the normal facing the oral side.
-struct Tissue {
-  const Mesh& scan;
-  SurfaceLocator locator;
-  Vertices normals;
-  double facing = 1;  // +1 when the scan's normals face the oral side
-
-  explicit Tissue(const Mesh& s) : scan(s), locator(s), normals(vertex_normals(s, NormalWeighting::Area)) {}
-
-  /// Signed distance of p from the tissue surface, positive on the oral side, and the closest point.
-  double oral_distance(const Eigen::Vector3d& p, Eigen::Vector3d* closest = nullptr) const {
-    const SurfacePoint hit = locator.closest(p);
-    if (closest) *closest = hit.point;
-    return (p - hit.point).dot(facing * interpolated_normal(scan, normals, hit));
+/// How far scan points stand through the surface's triangles towards the oral side (mm), as the
+/// largest depth over each vertex's incident triangles; only triangles that `counts` accepts, only
+/// scan points among `near` within `reach` of the surface and beneath it (their closest point lies
+/// nearly straight below them: tissue beyond the outline or across the vestibule is not what the
+/// plate rests on).
+template <typename Counts>
+std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& near, const Tissue& tissue, double reach,
+                                   const Counts& counts) {
+  const SurfaceLocator on_plate(current);
+  const Vertices oral = triangle_normals(current);
+  std::vector<double> depth(current.num_vertices(), 0.0);
+  for (int p : near) {
+    const SurfacePoint hit = on_plate.closest(tissue.scan.vertex(p));
+    if (hit.distance > reach || !counts(hit.triangle)) continue;
+    const double d = (tissue.scan.vertex(p) - hit.point).dot(oral.row(hit.triangle).transpose());
+    if (d <= 0 || d < 0.8 * hit.distance) continue;
+    for (int c = 0; c < 3; ++c) depth[current.triangles(hit.triangle, c)] = std::max(depth[current.triangles(hit.triangle, c)], d);
   }
-};
+  return depth;
+}
+
+/// Lifts the `movable` corners of the triangles `counts` accepts along their oral normals until no
+/// scan point among `near` stands through them by more than `tolerance` (a few passes).
+template <typename Counts>
+void lift_clear(Vertices& positions, const Mesh& surface, const std::vector<int>& near, const Tissue& tissue, double reach,
+                double tolerance, const std::vector<char>& movable, const Counts& counts) {
+  Mesh current = surface;
+  for (int pass = 0; pass < 4; ++pass) {
+    current.vertices = positions;
+    const Vertices oral = vertex_normals(current, NormalWeighting::Angle);
+    const std::vector<double> through = tissue_through(current, near, tissue, reach, counts);
+    bool lifted = false;
+    for (int v = 0; v < current.num_vertices(); ++v)
+      if (movable[v] && through[v] > tolerance) {
+        positions.row(v) += through[v] * oral.row(v);
+        lifted = true;
+      }
+    if (!lifted) break;
+  }
+}
 
 /// One-sided fairing (DESIGN §4: the bridge "must stay on the oral side and never dip into the
-/// cleft"): where the faired bridge lies closer than `clearance` to the tissue, or inside it, it is
-/// pushed out along its oral normal, and the push is spread smoothly over the rest of the bridge
-/// (a biharmonic fill of the displacement, zero where the bridge meets the plate).
+/// cleft"): where the faired bridge lies closer than `clearance` to the tissue, or inside it, or
+/// where tissue stands through its triangles, it is pushed out along its oral normal, and the push
+/// is spread smoothly over the rest of the bridge (a biharmonic fill of the displacement, zero
+/// where the bridge meets the plate).
 Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::vector<char>& bridge,
                           const std::vector<char>& on_outline, const Tissue& tissue, double clearance) {
   const int n = surface.num_vertices();
-  for (int pass = 0; pass < 6; ++pass) {
+  auto on_bridge = [&](int f) {
+    return bridge[surface.triangles(f, 0)] || bridge[surface.triangles(f, 1)] || bridge[surface.triangles(f, 2)];
+  };
+  std::vector<int> near;
+  {
+    std::vector<int> kept;
+    for (int f = 0; f < surface.num_triangles(); ++f)
+      if (on_bridge(f)) kept.push_back(f);
+    Mesh placed = surface;
+    placed.vertices = positions;
+    near = tissue.points_near(submesh_by_triangles(placed, kept), 2 * kReach);
+  }
+  for (int pass = 0; pass < 8; ++pass) {
     Mesh current = surface;
     current.vertices = positions;
     const Vertices oral = vertex_normals(current, NormalWeighting::Area);
+    const std::vector<double> through = tissue_through(current, near, tissue, kReach, on_bridge);
     Eigen::MatrixXd push = Eigen::MatrixXd::Zero(n, 3);
     // Bridge vertices on the outline can be pushed but are no unknowns of the spreading fill.
     std::vector<char> spread(n, 0);
@@ -202,8 +314,9 @@ Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::ve
     for (int v = 0; v < n; ++v) {
       if (!bridge[v]) continue;
       const double d = tissue.oral_distance(positions.row(v).transpose());
-      if (d >= clearance) continue;
-      push.row(v) = (clearance - d) * oral.row(v);
+      const double need = std::max(clearance - d, through[v] > 0 ? through[v] + clearance : 0.0);
+      if (need <= 0.005) continue;
+      push.row(v) = need * oral.row(v);
       spread[v] = 0;
       ++pushed;
     }
@@ -231,6 +344,29 @@ void untangle_on_tissue(Vertices& positions, const std::vector<char>& fold, cons
     }
     positions = next;
   }
+}
+
+/// Seats the tissue side on the scan: each listed vertex within `reach` of the tissue moves onto it,
+/// then the intaglio is lifted off wherever scan points (noise, a convex crest between plate
+/// vertices) stand through its triangles, so that the plate nowhere enters the tissue by more than
+/// `tolerance`. Only triangles whose corners are all seated are lifted.
+void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<char>& seated, const Tissue& tissue,
+                    double reach, double tolerance) {
+  const int n = surface.num_vertices();
+  // Along the tissue normal only, onto the tissue's tangent plane: no vertex slides along the
+  // surface, so seating folds nothing.
+  for (int v = 0; v < n; ++v) {
+    if (!seated[v]) continue;
+    const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
+    if (hit.distance > reach) continue;
+    const Eigen::Vector3d normal = interpolated_normal(tissue.scan, tissue.normals, hit);
+    positions.row(v) -= (positions.row(v) - hit.point.transpose()).dot(normal) * normal.transpose();
+  }
+  Mesh current = surface;
+  current.vertices = positions;
+  lift_clear(positions, surface, tissue.points_near(current, reach), tissue, reach, tolerance, seated, [&](int f) {
+    return seated[surface.triangles(f, 0)] && seated[surface.triangles(f, 1)] && seated[surface.triangles(f, 2)];
+  });
 }
 
 }  // namespace
@@ -274,10 +410,15 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
     tissue.facing = agreement >= 0 ? 1.0 : -1.0;
   }
+  // The intaglio: the bridge faired over the cleft, the rest seated on the tissue.
   auto fair = [&] {
-    return keep_bridge_oral(surface,
-                            biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform),
-                            faired, on_boundary, tissue, options.bridge_clearance);
+    Vertices positions =
+        keep_bridge_oral(surface, biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform),
+                         faired, on_boundary, tissue, options.bridge_clearance);
+    std::vector<char> seated(n);
+    for (int v = 0; v < n; ++v) seated[v] = !faired[v];
+    seat_on_tissue(positions, surface, seated, tissue, kReach, kPenetrationTolerance);
+    return positions;
   };
   surface.vertices = fair();
 
@@ -289,7 +430,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   std::vector<char> movable = interior(std::vector<char>(n, 1));
   smooth_polished(polished, intaglio, directions, options.thickness, neighbours, movable, options.polished_smoothing);
 
-  Shell shell{&surface, boundary_loops(surface), std::max(2, options.rim_segments)};
+  Shell shell{&surface, boundary_loops(surface), std::max(2, options.rim_segments), &tissue};
   Mesh solid = shell.build(intaglio, polished);
   orient_consistently(solid);
   if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
@@ -309,18 +450,25 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   for (int round = 0; round < 12; ++round) {
     const SelfIntersections found = find_self_intersections(solid);
     if (found.pairs.empty()) break;
-    std::vector<char> intaglio_fold(n, 0), polished_fold(n, 0);
+    std::vector<char> intaglio_fold(n, 0), polished_fold(n, 0), rim_fold(n, 0);
     for (const auto& [a, b] : found.pairs)
       for (int f : {a, b})
         for (int c = 0; c < 3; ++c) {
           const int v = solid.triangles(f, c);
           if (v < n) intaglio_fold[v] = 1;
           else if (v < 2 * n) polished_fold[v - n] = 1;
-          else polished_fold[rim_base[v]] = 1;
+          else polished_fold[rim_base[v]] = rim_fold[rim_base[v]] = 1;
         }
     bool changed = false;
-    if (std::count(intaglio_fold.begin(), intaglio_fold.end(), 1)) {
+    const bool rim_folds = std::count(rim_fold.begin(), rim_fold.end(), 1) > 0;
+    if (std::count(intaglio_fold.begin(), intaglio_fold.end(), 1) || rim_folds) {
       grow(intaglio_fold, neighbours, 2);
+      // A rim folding on itself stands on a tight bend of the outline: the outline is smoothed
+      // there, like the outline of a folding intaglio.
+      for (int v = 0; v < n; ++v) intaglio_fold[v] = intaglio_fold[v] || rim_fold[v];
+      grow(rim_fold, neighbours, 3);
+      std::vector<char> outline_fold(n, 0);
+      for (int v = 0; v < n; ++v) outline_fold[v] = on_boundary[v] && (intaglio_fold[v] || rim_fold[v]);
       // Folds on the tissue are smoothed out on the scan; folds at the bridge widen the bridge,
       // inside the plate only (near the outline a thin-plate fill has too little to hold on to).
       std::vector<char> on_tissue(n, 0), at_bridge(n, 0);
@@ -331,6 +479,16 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         (touches_bridge ? at_bridge : on_tissue)[v] = 1;
       }
       untangle_on_tissue(registered_positions, on_tissue, neighbours, tissue, 6);
+      // Folds at the outline are smoothed along it.
+      for (int k = 0; k < 3; ++k)
+        for (const auto& loop : shell.loops) {
+          const int m = static_cast<int>(loop.size());
+          const Vertices before = registered_positions;
+          for (int i = 0; i < m; ++i)
+            if (outline_fold[loop[i]])
+              registered_positions.row(loop[i]) =
+                  0.5 * before.row(loop[i]) + 0.25 * (before.row(loop[(i + 1) % m]) + before.row(loop[(i + m - 1) % m]));
+        }
       for (int v = 0; v < n; ++v) faired[v] = faired[v] || (at_bridge[v] && !near_outline[v]);
       surface.vertices = fair();
       intaglio = surface.vertices;
@@ -358,29 +516,37 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
 PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan) {
   PlateFit fit;
   if (vertices.empty()) return fit;
-  const SurfaceLocator locator(scan);
-  const Vertices scan_normals = vertex_normals(scan, NormalWeighting::Area);
+  Tissue tissue(scan);
   const Vertices plate_normals = vertex_normals(intaglio, NormalWeighting::Area);
   std::vector<SurfacePoint> hits;
-  std::vector<Eigen::Vector3d> normals;
   int agree = 0;
   for (int v : vertices) {
-    hits.push_back(locator.closest(intaglio.vertex(v)));
-    normals.push_back(interpolated_normal(scan, scan_normals, hits.back()));
-    agree += normals.back().dot(plate_normals.row(v).transpose()) >= 0 ? 1 : -1;
+    hits.push_back(tissue.locator.closest(intaglio.vertex(v)));
+    agree += interpolated_normal(scan, tissue.normals, hits.back()).dot(plate_normals.row(v).transpose()) >= 0 ? 1 : -1;
   }
   // The scan may face either way round: its facing is decided once, by the majority.
-  const double facing = agree >= 0 ? 1.0 : -1.0;
+  tissue.facing = agree >= 0 ? 1.0 : -1.0;
   std::vector<double> distances;
   for (size_t k = 0; k < vertices.size(); ++k) {
-    const Eigen::Vector3d p = intaglio.vertex(vertices[k]);
     distances.push_back(hits[k].distance);
     // Inside the tissue: behind the scan surface as seen from the oral side.
-    fit.max_penetration = std::max(fit.max_penetration, -(p - hits[k].point).dot(facing * normals[k]));
+    fit.max_penetration = std::max(fit.max_penetration, -tissue.oral_distance(intaglio.vertex(vertices[k])));
   }
   std::sort(distances.begin(), distances.end());
   fit.median = distances[distances.size() / 2];
   fit.p95 = distances[distances.size() * 95 / 100];
+
+  // The other way round: scan points that stand through the intaglio between its vertices, over
+  // the triangles of the listed vertices away from the outline.
+  std::vector<char> counted(intaglio.num_vertices(), 0);
+  const auto outline = boundary_vertices(intaglio);
+  for (int v : vertices) counted[v] = !outline[v];
+  constexpr double kMeasuredReach = 1.0;
+  const std::vector<double> through =
+      tissue_through(intaglio, tissue.points_near(intaglio, kMeasuredReach), tissue, kMeasuredReach, [&](int f) {
+        return counted[intaglio.triangles(f, 0)] && counted[intaglio.triangles(f, 1)] && counted[intaglio.triangles(f, 2)];
+      });
+  fit.max_penetration = std::max(fit.max_penetration, *std::max_element(through.begin(), through.end()));
   return fit;
 }
 
