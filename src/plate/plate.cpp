@@ -506,6 +506,30 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     orient_consistently(solid);
     if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
   }
+  // Thin tissue (the vomer's edge) that the bridge's smooth pushes left standing through it
+  // between its vertices is cleared directly, both sides moved alike; kept only when the shell
+  // stays free of self-intersections.
+  if (find_self_intersections(solid).pairs.empty()) {
+    auto all_bridge = [&](int f) {
+      return faired[surface.triangles(f, 0)] && faired[surface.triangles(f, 1)] && faired[surface.triangles(f, 2)];
+    };
+    std::vector<int> bridge_triangles;
+    for (int f = 0; f < surface.num_triangles(); ++f)
+      if (all_bridge(f)) bridge_triangles.push_back(f);
+    Vertices cleared = surface.vertices;
+    lift_clear(cleared, surface, tissue.points_near(submesh_by_triangles(surface, bridge_triangles), kReach), tissue, kReach,
+               0.0, faired, all_bridge);
+    const Vertices moved = cleared - surface.vertices;
+    Mesh candidate = shell.build(intaglio + moved, polished + moved);
+    orient_consistently(candidate);
+    if (signed_volume(candidate) < 0) candidate.triangles.col(1).swap(candidate.triangles.col(2));
+    if (moved.cwiseAbs().maxCoeff() > 0 && find_self_intersections(candidate).pairs.empty()) {
+      surface.vertices = cleared;
+      intaglio += moved;
+      polished += moved;
+      solid = candidate;
+    }
+  }
   plate.solid = solid;
   plate.intaglio = surface;
   plate.intaglio.vertices = intaglio;

@@ -1,6 +1,8 @@
 #include "plate/plate.h"
 
+#include "anatomy/jaw_model.h"
 #include "anatomy/phantom.h"
+#include "mesh/topology.h"
 #include "registration/register.h"
 #include "support/cases.h"
 
@@ -51,6 +53,12 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   ASSERT_FALSE(bridge.empty());
   const PlateFit bridge_fit = measure_fit(plate.intaglio, bridge, phantom.scan);
   EXPECT_LE(bridge_fit.max_penetration, 0.05);
+  // The outline covers the truth crest from tuberosity to tuberosity (the premaxilla's part when
+  // the plate is set with it). The goal is 98 %; today's bclp plates reach 94 % (without the
+  // premaxilla: the lateral crests' ends beside the clefts) and 97 % (with it).
+  const double crest = testing::crest_coverage(phantom, plate.intaglio, c.premaxilla);
+  EXPECT_GE(crest, c.diagnosis.type != CleftType::Bclp ? 0.98 : c.premaxilla ? 0.97 : 0.93);
+  std::printf("[ plate ] %s%s: crest coverage %.1f %%\n", type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", 100 * crest);
   std::printf("[ plate ] %s%s: printable %d, %d self-intersections, thickness p5 %.2f median %.2f mm, ridge fit median %.3f "
               "p95 %.3f, deepest penetration %.3f mm (bridge %.3f mm)\n",
               type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", r.printable, r.self_intersections,
@@ -69,6 +77,54 @@ INSTANTIATE_TEST_SUITE_P(EveryType, PlateOnCast,
                            return std::string(type_name(info.param.diagnosis.type)) + "_" + side_name(info.param.diagnosis.side) +
                                   (info.param.premaxilla ? "_premaxilla" : "");
                          });
+
+TEST(Plate, CoversThePremaxillaOnlyWhenAsked) {
+  const testing::RegisteredPhantom c = testing::register_phantom(testing::noisy_cast({CleftType::Bclp, Side::None}, 31));
+  double with = 0, without = 0;
+  for (bool include : {true, false}) {
+    PlateOptions options;
+    options.include_premaxilla = include;
+    const Plate plate = make_plate(c.t, c.registration.registered, c.phantom.scan, options);
+    EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
+    (include ? with : without) = testing::region_coverage(c.phantom, plate.intaglio, Region::Premaxilla);
+  }
+  std::printf("[ plate ] premaxilla beneath the plate: %.1f %% with --include-premaxilla, %.1f %% without\n", 100 * with,
+              100 * without);
+  // Its oral face lies beneath the plate, not all of its labial face up to the lip (92.7 % here).
+  EXPECT_GE(with, 0.85);
+  EXPECT_LE(without, 0.1);
+}
+
+// The buccal extension Δd moves the plate's buccal border outwards, step by step.
+TEST(Plate, BuccalExtensionMovesTheBorderOut) {
+  const Phantom phantom = make_phantom(testing::noisy_cast({CleftType::Uclp, Side::Left}, 31));
+  const Template t = load_template(default_template_directory(), phantom.diagnosis);
+  const JawModel model(phantom.jaw);
+  std::vector<double> reach;
+  for (double extension : {0.0, 1.0, 2.0}) {
+    RegistrationOptions registration;
+    registration.buccal_extension = extension;
+    const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks, registration);
+    const Plate plate = make_plate(t, registered.registered, phantom.scan);
+    EXPECT_TRUE(plate.checks.printable);
+    // Mean distance from the crest of the outline's buccal part (more than 1 mm buccal of the crest).
+    const auto outline = boundary_vertices(plate.intaglio);
+    double sum = 0;
+    int count = 0;
+    for (int v = 0; v < plate.intaglio.num_vertices(); ++v) {
+      if (!outline[v]) continue;
+      const double d = crest_distance(phantom, model, plate.intaglio.vertex(v));
+      if (d <= 1.0) continue;
+      sum += d;
+      ++count;
+    }
+    ASSERT_GT(count, 50);
+    reach.push_back(sum / count);
+  }
+  std::printf("[ plate ] buccal border %.2f, %.2f, %.2f mm from the crest for Δd = 0, 1, 2 mm\n", reach[0], reach[1], reach[2]);
+  EXPECT_GT(reach[1] - reach[0], 0.15);
+  EXPECT_GT(reach[2] - reach[1], 0.15);
+}
 
 TEST(Plate, ThicknessFollowsTheOption) {
   PhantomOptions options;

@@ -1,6 +1,10 @@
 #include "support/cases.h"
 
 #include "anatomy/jaw_model.h"
+#include "mesh/spatial.h"
+#include "mesh/topology.h"
+
+#include <array>
 
 namespace cleftplate::testing {
 
@@ -28,6 +32,78 @@ double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& regis
   double sum = 0;
   for (int v : t.buccal_handles) sum += crest_distance(phantom, model, registered.vertex(v));
   return sum / static_cast<double>(t.buccal_handles.size());
+}
+
+namespace {
+
+/// Whether scan points lie beneath a plate's intaglio: closest point within 2 mm and off the outline.
+class Beneath {
+public:
+  explicit Beneath(const Mesh& intaglio) : intaglio_(intaglio), locator_(intaglio) {
+    const EdgeTopology topology = edge_topology(intaglio);
+    for (int e = 0; e < static_cast<int>(topology.edges.size()); ++e)
+      if (topology.is_boundary(e)) outline_.push_back({topology.edges[e][0], topology.edges[e][1]});
+  }
+
+  bool operator()(const Eigen::Vector3d& p) const {
+    const SurfacePoint hit = locator_.closest(p);
+    if (hit.distance > 2.0) return false;
+    for (const auto& [a, b] : outline_) {
+      const Eigen::Vector3d u = intaglio_.vertex(a), v = intaglio_.vertex(b);
+      const double t = std::clamp((hit.point - u).dot(v - u) / (v - u).squaredNorm(), 0.0, 1.0);
+      if ((hit.point - (u + t * (v - u))).norm() < 1e-3) return false;
+    }
+    return true;
+  }
+
+private:
+  const Mesh& intaglio_;
+  SurfaceLocator locator_;
+  std::vector<std::array<int, 2>> outline_;
+};
+
+Eigen::Vector3d canonical_point(const Phantom& phantom, const Eigen::Vector3d& p) {
+  const Eigen::Matrix4d inverse = phantom.pose.inverse();
+  return inverse.topLeftCorner<3, 3>() * p + inverse.topRightCorner<3, 1>();
+}
+
+}  // namespace
+
+double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla) {
+  const JawModel model(phantom.jaw);
+  const Beneath beneath(intaglio);
+  const auto* region = phantom.scan.property("region");
+  constexpr int kBins = 200;
+  std::vector<int> points(kBins, 0), covered(kBins, 0);
+  for (int v = 0; v < phantom.scan.num_vertices(); ++v) {
+    const Region r = static_cast<Region>(static_cast<int>(region->values[v]));
+    if (r != Region::Ridge && !(r == Region::Premaxilla && with_premaxilla)) continue;
+    const JawSample sample = model.sample(canonical_point(phantom, phantom.scan.vertex(v)).head<2>());
+    // The arch parameter is clamped to 0 and 1 behind the tuberosities.
+    if (std::abs(sample.buccal_distance) > 0.3 || sample.arch_parameter <= 0 || sample.arch_parameter >= 1) continue;
+    const int bin = std::min(kBins - 1, static_cast<int>(sample.arch_parameter * kBins));
+    ++points[bin];
+    covered[bin] += beneath(phantom.scan.vertex(v));
+  }
+  int crest = 0, under = 0;
+  for (int b = 0; b < kBins; ++b) {
+    if (!points[b]) continue;
+    ++crest;
+    under += 2 * covered[b] > points[b];
+  }
+  return crest ? static_cast<double>(under) / crest : 0.0;
+}
+
+double region_coverage(const Phantom& phantom, const Mesh& intaglio, Region wanted) {
+  const Beneath beneath(intaglio);
+  const auto* region = phantom.scan.property("region");
+  int points = 0, covered = 0;
+  for (int v = 0; v < phantom.scan.num_vertices(); ++v) {
+    if (static_cast<Region>(static_cast<int>(region->values[v])) != wanted) continue;
+    ++points;
+    covered += beneath(phantom.scan.vertex(v));
+  }
+  return points ? static_cast<double>(covered) / points : 0.0;
 }
 
 }  // namespace cleftplate::testing

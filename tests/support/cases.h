@@ -23,4 +23,14 @@ PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, i
 /// (mm): how far the plate border reaches up the buccal slope.
 double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& registered);
 
+/// Share of the truth ridge crest, tuberosity to tuberosity, that the plate covers: the scan's
+/// points within 0.3 mm of the crest (ridge and premaxilla) in 200 bins of the arch parameter; a
+/// bin is covered when most of its points lie beneath the intaglio (their closest intaglio point
+/// within 2 mm and not on its outline). Bins with no crest points (the cleft) do not count, nor,
+/// unless `with_premaxilla`, the premaxilla's.
+double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla = true);
+
+/// Share of the scan's points of a region that lie beneath the intaglio (as for the crest).
+double region_coverage(const Phantom& phantom, const Mesh& intaglio, Region region);
+
 }  // namespace cleftplate::testing
