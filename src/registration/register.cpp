@@ -35,7 +35,11 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   problem.landmarks = pairs;
   if (const auto* stiffness = source.property("stiffness")) problem.stiffness = stiffness->values;
   problem.no_data.assign(source.num_vertices(), 0);
-  for (int v = 0; v < source.num_vertices(); ++v) problem.no_data[v] = t.region(v) == Region::Cleft;
+  // With an extension, the template beyond the plate border has moved out with the handles:
+  // matched to the scan it would pull the extension back, so it follows by stiffness alone.
+  for (int v = 0; v < source.num_vertices(); ++v)
+    problem.no_data[v] =
+        t.region(v) == Region::Cleft || (options.buccal_extension != 0 && t.region(v) == Region::Outside);
   result.nicp = nicp(problem, options.nicp);
   result.registered = source;
   result.registered.vertices = result.nicp.vertices;
