@@ -49,6 +49,7 @@ add_library(cleftplate_core STATIC
   src/mesh/sparse_cholesky.cpp
   src/plate/printability.cpp
   src/plate/plate.cpp
+  src/plate/nasal_stent.cpp
   src/anatomy/cleft.cpp
   src/anatomy/jaw_model.cpp
   src/anatomy/phantom.cpp

@@ -21,6 +21,7 @@ add_executable(cleftplate_tests
   registration/arap_test.cpp
   registration/register_test.cpp
   plate/plate_test.cpp
+  plate/nasal_stent_test.cpp
   landmarks/operators_test.cpp
 )
 target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)

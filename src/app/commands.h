@@ -28,6 +28,8 @@ struct DesignArguments {
   std::string type = "auto", side = "auto", units = "auto", network;
   double buccal_extension = 0, thickness = 2.0, angle_threshold = 0.95;
   bool include_premaxilla = false, nasal_stent = false, no_angle_filter = false;
+  std::string stent_side = "cleft";  // bclp: left, right or both (cleft); uclp: the cleft's side
+  double stent_length = 12.0, stent_elevation = 55.0, stent_diameter = 3.0, stent_bulb = 6.0;
 };
 void add_design_options(CLI::App* cmd, DesignArguments& args);
 /// Designs one plate and writes OUTPUT/plate.stl, report.json, report.html; returns the report.

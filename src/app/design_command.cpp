@@ -48,7 +48,13 @@ void add_design_options(CLI::App* cmd, DesignArguments& args) {
   cmd->add_option("--buccal-extension", args.buccal_extension, "extend the buccal border by Δd mm")->check(CLI::Range(0.0, 5.0));
   cmd->add_flag("--include-premaxilla", args.include_premaxilla, "bclp: the plate covers the premaxilla");
   cmd->add_option("--thickness", args.thickness, "plate thickness, mm")->check(CLI::Range(1.5, 3.0));
-  cmd->add_flag("--nasal-stent", args.nasal_stent, "add a nasal stent");
+  cmd->add_flag("--nasal-stent", args.nasal_stent, "add a nasal stent beside the cleft (uclp, bclp)");
+  cmd->add_option("--stent-side", args.stent_side, "bclp: the nasal stent's side: left, right, or cleft (both)")
+      ->check(CLI::IsMember({"cleft", "left", "right"}));
+  cmd->add_option("--stent-length", args.stent_length, "nasal stent: length to the bulb's centre, mm");
+  cmd->add_option("--stent-elevation", args.stent_elevation, "nasal stent: rise above the occlusal plane, degrees");
+  cmd->add_option("--stent-diameter", args.stent_diameter, "nasal stent: tube diameter, mm (2.5-6)");
+  cmd->add_option("--stent-bulb", args.stent_bulb, "nasal stent: bulb diameter, mm");
   cmd->add_flag("--no-angle-filter", args.no_angle_filter, "switch off NICP's angular constraint");
   cmd->add_option("--angle-threshold", args.angle_threshold, "NICP angular constraint threshold")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--units", args.units, "units of the scan: auto, mm, m, um")->check(CLI::IsMember({"auto", "mm", "m", "um"}));
@@ -58,7 +64,16 @@ void add_design_options(CLI::App* cmd, DesignArguments& args) {
 nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
                           const std::string& output, const std::function<void(const std::string&)>& progress) {
   const auto start = Clock::now();
-  if (args.nasal_stent) throw InputError("the nasal stent is not available yet: leave out --nasal-stent");
+  std::optional<NasalStentRequest> stent;
+  if (args.nasal_stent) {
+    stent.emplace();
+    stent->shape.length = args.stent_length;
+    stent->shape.elevation = args.stent_elevation;
+    stent->shape.tube_diameter = args.stent_diameter;
+    stent->shape.bulb_diameter = args.stent_bulb;
+    if (args.stent_side != "cleft") stent->side = parse_side(args.stent_side);
+    check_nasal_stent_options(stent->shape);  // before the scan is read
+  }
 
   auto stage = Clock::now();
   const ScanInput input = load_scan(scan_path, args.units, landmark_path);
@@ -82,6 +97,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   options.registration.nicp.angle_threshold = args.angle_threshold;
   options.plate.thickness = args.thickness;
   options.plate.include_premaxilla = args.include_premaxilla;
+  options.nasal_stent = stent;
   options.progress = progress;
   const DesignResult result = design_plate(scan, options);
   const CleftDiagnosis diagnosis = result.diagnosis;
@@ -105,9 +121,17 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   for (const auto& [name, p] : result.landmarks) points[name] = {p.x() / to_mm, p.y() / to_mm, p.z() / to_mm};
   report["landmarks"] = points;
   report["parameters"] = {{"buccal_extension_mm", args.buccal_extension}, {"thickness_mm", args.thickness},
-                          {"include_premaxilla", args.include_premaxilla}, {"nasal_stent", false},
+                          {"include_premaxilla", args.include_premaxilla}, {"nasal_stent", args.nasal_stent},
                           {"angle_filter", !args.no_angle_filter}, {"angle_threshold", args.angle_threshold},
                           {"units", args.units}, {"neighbourhood", options.registration.neighbourhood}};
+  if (args.nasal_stent) {
+    nlohmann::json sides = nlohmann::json::array();
+    for (Side side : result.nasal_stents) sides.push_back(side_name(side));
+    report["parameters"]["nasal_stent_parameters"] = {
+        {"side", args.stent_side},          {"length_mm", args.stent_length},     {"elevation_deg", args.stent_elevation},
+        {"tube_diameter_mm", args.stent_diameter}, {"bulb_diameter_mm", args.stent_bulb}};
+    report["nasal_stent"] = {{"sides", sides}, {"volume_mm3", result.stent_volume_mm3}};
+  }
   nlohmann::json checks = to_json(plate.checks);
   report["plate"] = {{"path", "plate.stl"},
                      {"printable", plate.checks.printable},
@@ -117,7 +141,8 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
                      {"volume_mm3", plate.checks.volume_mm3},
                      {"area_mm2", plate.checks.area_mm2},
                      {"thickness_mm", checks["thickness_mm"]},
-                     {"fit_mm", {{"median", fit.median}, {"p95", fit.p95}, {"max_penetration", fit.max_penetration}}},
+                     {"fit_mm", {{"median", fit.median}, {"p95", fit.p95}, {"max_penetration", fit.max_penetration},
+                                 {"vertices_over_gaps", fit.over_gaps}}},
                      {"problems", plate.checks.problems}};
   const DesignTimings& tm = result.timings;
   report["timings_s"] = {{"load", load_s}, {"landmarks", tm.landmarks}, {"registration", tm.registration}, {"plate", tm.plate},

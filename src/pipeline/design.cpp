@@ -34,6 +34,61 @@ bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why) {
   return true;
 }
 
+namespace {
+
+/// The sides that get a stent: a nasal stent needs a cleft of the lip and ridge.
+std::vector<Side> nasal_stent_sides(const CleftDiagnosis& diagnosis, const NasalStentRequest& request) {
+  check_nasal_stent_options(request.shape);
+  if (diagnosis.type == CleftType::Uclp) {
+    if (request.side && *request.side != diagnosis.side)
+      throw InputError(std::string("the nasal stent goes on the cleft's side, and this cleft is on the ") +
+                       side_name(diagnosis.side));
+    return {diagnosis.side};
+  }
+  if (diagnosis.type == CleftType::Bclp) {
+    if (request.side) return {*request.side};
+    return {Side::Left, Side::Right};
+  }
+  throw InputError("a nasal stent is for clefts of the lip and ridge (uclp, bclp), and this is " + diagnosis_text(diagnosis));
+}
+
+/// Fuses a stent onto the plate on each side, beside that side's cleft landmarks. A plate that
+/// is not printable gets none (a union needs a sound solid); either way the checks say so.
+void add_nasal_stents(DesignResult& r, const std::vector<Side>& sides, const NasalStentOptions& shape) {
+  if (!r.plate.checks.printable) {
+    r.warnings.push_back("no nasal stent: the plate itself failed the printability checks");
+    return;
+  }
+  const SimilarityTransform to_scan = r.scan_to_canonical.inverse();
+  const Eigen::Vector3d anterior = to_scan.rotation * Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d superior = to_scan.rotation * Eigen::Vector3d::UnitZ();
+  const double volume = r.plate.checks.volume_mm3;
+  Mesh solid = r.plate.solid;
+  try {
+    for (Side side : sides) {
+      const bool left = side == Side::Left;
+      const auto medial = r.landmarks.find(left ? landmark::kCleftLeftMedial : landmark::kCleftRightMedial);
+      const auto lateral = r.landmarks.find(left ? landmark::kCleftLeftLateral : landmark::kCleftRightLateral);
+      if (medial == r.landmarks.end() || lateral == r.landmarks.end())
+        throw InputError(std::string("the ") + side_name(side) + " cleft's ridge landmarks are missing");
+      const NasalStentSite site = nasal_stent_site(solid, medial->second, lateral->second, anterior, superior);
+      solid = fuse_union(solid, make_nasal_stent(site, shape));
+      r.nasal_stents.push_back(side);
+    }
+  } catch (const InputError& e) {
+    r.nasal_stents.clear();
+    r.warnings.push_back(std::string("no nasal stent: ") + e.what());
+    r.plate.checks.printable = false;
+    r.plate.checks.problems.push_back(std::string("the nasal stent could not be added: ") + e.what());
+    return;
+  }
+  r.plate.solid = solid;
+  r.plate.checks = check_printability(solid);
+  r.stent_volume_mm3 = r.plate.checks.volume_mm3 - volume;
+}
+
+}  // namespace
+
 DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   const auto start = Clock::now();
   const auto say = [&](const std::string& line) {
@@ -90,6 +145,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   }
   if (options.plate.include_premaxilla && r.diagnosis.type != CleftType::Bclp)
     throw InputError("--include-premaxilla is for bilateral clefts (bclp) only, and this is " + diagnosis_text(r.diagnosis));
+  const std::vector<Side> stent_sides = options.nasal_stent ? nasal_stent_sides(r.diagnosis, *options.nasal_stent) : std::vector<Side>{};
   r.timings.landmarks = seconds_since(stage);
   if (r.prediction)
     std::snprintf(line, sizeof line, "[1/4] landmarks: %zu found, %s (confidence %.2f, %s) in %.2f s", r.landmarks.size(),
@@ -123,6 +179,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   // Plate (its printability checks run inside make_plate and are timed apart below).
   stage = Clock::now();
   r.plate = make_plate(r.templ, r.registered, scan, options.plate);
+  if (!stent_sides.empty()) add_nasal_stents(r, stent_sides, options.nasal_stent->shape);
   r.timings.plate = seconds_since(stage);
   std::snprintf(line, sizeof line, "[3/4] plate cut, bridged and thickened in %.2f s", r.timings.plate);
   say(line);

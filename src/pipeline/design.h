@@ -4,6 +4,7 @@
 #include "anatomy/cleft.h"
 #include "anatomy/template.h"
 #include "landmarks/landmarker.h"
+#include "plate/nasal_stent.h"
 #include "plate/plate.h"
 #include "registration/register.h"
 
@@ -14,6 +15,12 @@
 
 namespace cleftplate {
 
+/// A nasal stent on the plate's anterior flange, beside the cleft.
+struct NasalStentRequest {
+  NasalStentOptions shape;
+  std::optional<Side> side;  // bclp: that side only (default: both); uclp: must be the cleft's side
+};
+
 struct DesignOptions {
   std::optional<CleftType> type;  // given by the user; nullopt: from the landmarks or the network
   std::optional<Side> side;       // uclp: given by the user
@@ -22,6 +29,7 @@ struct DesignOptions {
   std::string network_path;       // "" = the shipped network
   RegistrationOptions registration;
   PlateOptions plate;
+  std::optional<NasalStentRequest> nasal_stent;
   std::function<void(const std::string&)> progress;  // one line per stage
 };
 
@@ -38,6 +46,8 @@ struct DesignResult {
   Mesh registered;                   // the template registered to the scan
   Plate plate;
   PlateFit fit;                      // ridge intaglio to scan
+  std::vector<Side> nasal_stents;    // the sides that got a stent
+  double stent_volume_mm3 = 0;       // volume the stents added to the plate
   SimilarityTransform scan_to_canonical;  // rigid, from the landmarks: orients views and pictures
   DesignTimings timings;
   std::vector<std::string> warnings;

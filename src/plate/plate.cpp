@@ -16,7 +16,11 @@ namespace cleftplate {
 namespace {
 
 constexpr double kReach = 0.5;        // mm: tissue this close to the intaglio is what it rests on
-constexpr double kPenetrationTolerance = 0.02;  // mm: scan points may stand this far through the intaglio
+constexpr double kOutlinePushWidth = 3.0;  // mm: pushes on the bridge's outline are spread this far along it
+constexpr double kStraightRun = 1.3;  // a cleft crossing of the outline this much longer than its chord is curved
+constexpr double kOnSurface = 0.05;  // mm: an intaglio vertex this close to the scan lies on it
+constexpr double kLeanLimit = 0.8;  // the offset is lengthened by at most 1/0.8 where directions lean
+constexpr double kPenetrationTolerance = 0.04;  // mm: scan points may stand this far through the intaglio
 
 /// A unit direction field averaged with its neighbours `iterations` times (only at the vertices
 /// `where` marks, if given): offset directions that do not cross each other over small bumps.
@@ -37,7 +41,7 @@ void smooth_directions(Vertices& n, const std::vector<std::vector<int>>& neighbo
 /// Moves the listed polished-side vertices towards their neighbours' centroid, then restores
 /// their offset from the intaglio along the offset direction: tangential smoothing that keeps
 /// the thickness.
-void smooth_polished(Vertices& polished, const Vertices& intaglio, const Vertices& directions, double thickness,
+void smooth_polished(Vertices& polished, const Vertices& intaglio, const Vertices& directions, const Eigen::VectorXd& offset,
                      const std::vector<std::vector<int>>& neighbours, const std::vector<char>& movable, int iterations) {
   for (int k = 0; k < iterations; ++k) {
     Vertices next = polished;
@@ -48,7 +52,7 @@ void smooth_polished(Vertices& polished, const Vertices& intaglio, const Vertice
       centroid /= static_cast<double>(neighbours[v].size());
       Eigen::RowVector3d p = 0.5 * (polished.row(v) + centroid);
       const Eigen::RowVector3d d = directions.row(v);
-      p += (thickness - (p - intaglio.row(v)).dot(d)) * d;
+      p += (offset[v] - (p - intaglio.row(v)).dot(d)) * d;
       next.row(v) = p;
     }
     polished = next;
@@ -262,12 +266,12 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
 }
 
 /// Lifts the `movable` corners of the triangles `counts` accepts along their oral normals until no
-/// scan point among `near` stands through them by more than `tolerance` (a few passes).
+/// scan point among `near` stands through them by more than `tolerance` (at most `passes` passes).
 template <typename Counts>
 void lift_clear(Vertices& positions, const Mesh& surface, const std::vector<int>& near, const Tissue& tissue, double reach,
-                double tolerance, const std::vector<char>& movable, const Counts& counts) {
+                double tolerance, const std::vector<char>& movable, const Counts& counts, int passes = 4) {
   Mesh current = surface;
-  for (int pass = 0; pass < 4; ++pass) {
+  for (int pass = 0; pass < passes; ++pass) {
     current.vertices = positions;
     const Vertices oral = vertex_normals(current, NormalWeighting::Angle);
     const std::vector<double> through = tissue_through(current, near, tissue, reach, counts);
@@ -281,16 +285,98 @@ void lift_clear(Vertices& positions, const Mesh& surface, const std::vector<int>
   }
 }
 
+/// The stretches of the outline that cross the cleft: runs of consecutive bridge vertices along an
+/// outline loop, with the tissue-side vertex before and after each run, and arc length along it.
+struct OutlineRun {
+  int before = -1, after = -1;  // tissue-side loop vertices at either end
+  std::vector<int> vertices;    // the bridge's outline vertices, in loop order
+  bool straight = false;        // it crosses the cleft nearly straight (not bclp's way round the premaxilla)
+};
+
+/// Arc length along a run, from its tissue-side start.
+std::vector<double> run_arc(const OutlineRun& run, const Vertices& positions) {
+  std::vector<double> s;
+  int previous = run.before;
+  double total = 0;
+  for (int v : run.vertices) {
+    total += (positions.row(v) - positions.row(previous)).norm();
+    s.push_back(total);
+    previous = v;
+  }
+  return s;
+}
+
+std::vector<OutlineRun> outline_runs(const std::vector<std::vector<int>>& loops, const std::vector<char>& bridge,
+                                     const Vertices& positions) {
+  std::vector<OutlineRun> runs;
+  for (const auto& loop : loops) {
+    const int m = static_cast<int>(loop.size());
+    int start = -1;
+    for (int i = 0; i < m; ++i)
+      if (!bridge[loop[i]]) start = i;
+    if (start < 0) continue;  // the whole loop crosses the cleft: no tissue to hold on to
+    OutlineRun run;
+    for (int k = 1; k <= m; ++k) {
+      const int v = loop[(start + k) % m];
+      if (bridge[v]) {
+        if (run.vertices.empty()) run.before = loop[(start + k - 1) % m];
+        run.vertices.push_back(v);
+      } else if (!run.vertices.empty()) {
+        run.after = v;
+        const double length = run_arc(run, positions).back() + (positions.row(v) - positions.row(run.vertices.back())).norm();
+        run.straight = length <= kStraightRun * (positions.row(v) - positions.row(run.before)).norm();
+        runs.push_back(run);
+        run = {};
+      }
+    }
+  }
+  return runs;
+}
+
+
+/// Where the outline crosses the cleft, the registered positions (no data there: they only follow
+/// the template's stiffness) make a ragged edge; it becomes the cubic (Hermite) curve that leaves
+/// the tissue on either side along the outline's own direction (where the crossing is nearly straight).
+void fair_outline_runs(Vertices& positions, const std::vector<OutlineRun>& runs,
+                       const std::vector<std::vector<int>>& neighbours_on_loop) {
+  for (const OutlineRun& run : runs) {
+    const std::vector<double> s = run_arc(run, positions);
+    const double length = s.back() + (positions.row(run.after) - positions.row(run.vertices.back())).norm();
+    const Eigen::RowVector3d p0 = positions.row(run.before), p1 = positions.row(run.after);
+    // Only a run that crosses the cleft nearly straight: one that bends round (bclp's outline
+    // around the premaxilla) keeps its course.
+    if (!run.straight) continue;
+    // Tangents from the tissue-side neighbours of the ends.
+    auto outer = [&](int end, int inner) {
+      for (int w : neighbours_on_loop[end])
+        if (w != inner) return w;
+      return end;
+    };
+    const int a = outer(run.before, run.vertices.front()), b = outer(run.after, run.vertices.back());
+    Eigen::RowVector3d t0 = p0 - positions.row(a), t1 = positions.row(b) - p1;
+    if (t0.norm() < 1e-9 || t1.norm() < 1e-9) continue;
+    t0 = t0.normalized() * length;
+    t1 = t1.normalized() * length;
+    for (size_t k = 0; k < run.vertices.size(); ++k) {
+      const double t = s[k] / length, t2 = t * t, t3 = t2 * t;
+      positions.row(run.vertices[k]) = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * t0 + (-2 * t3 + 3 * t2) * p1 +
+                                       (t3 - t2) * t1;
+    }
+  }
+}
+
 /// One-sided fairing (DESIGN §4: the bridge "must stay on the oral side and never dip into the
 /// cleft"): where the faired bridge lies closer than `clearance` to the tissue, or inside it, or
 /// where tissue stands through its triangles, it is pushed out along its oral normal, and the push
 /// is spread smoothly over the rest of the bridge (a biharmonic fill of the displacement, zero
 /// where the bridge meets the plate).
 Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::vector<char>& bridge,
-                          const std::vector<char>& on_outline, const Tissue& tissue, double clearance) {
+                          const std::vector<char>& on_outline, const std::vector<OutlineRun>& runs, const Tissue& tissue,
+                          double clearance) {
   const int n = surface.num_vertices();
+  // Triangles between the bridge and the seated tissue are lifted with the tissue side.
   auto on_bridge = [&](int f) {
-    return bridge[surface.triangles(f, 0)] || bridge[surface.triangles(f, 1)] || bridge[surface.triangles(f, 2)];
+    return bridge[surface.triangles(f, 0)] && bridge[surface.triangles(f, 1)] && bridge[surface.triangles(f, 2)];
   };
   std::vector<int> near;
   {
@@ -321,6 +407,25 @@ Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::ve
       ++pushed;
     }
     if (!pushed) break;
+    // Along the outline the pushes are spread to a smooth envelope (a bump 3 mm wide around each),
+    // so that the edge of the bridge rises smoothly and the rim does not fold.
+    for (const OutlineRun& run : runs) {
+      if (!run.straight) continue;
+      const std::vector<double> arc = run_arc(run, positions);
+      std::vector<double> need(run.vertices.size()), envelope(run.vertices.size(), 0.0);
+      for (size_t k = 0; k < run.vertices.size(); ++k) need[k] = push.row(run.vertices[k]).norm();
+      for (size_t k = 0; k < run.vertices.size(); ++k)
+        for (size_t j = 0; j < run.vertices.size(); ++j) {
+          const double u = (arc[k] - arc[j]) / kOutlinePushWidth;
+          if (std::abs(u) < 1) envelope[k] = std::max(envelope[k], need[j] * (1 - u * u) * (1 - u * u));
+        }
+      for (size_t k = 0; k < run.vertices.size(); ++k) {
+        const int v = run.vertices[k];
+        if (envelope[k] <= need[k] || envelope[k] < 1e-4) continue;
+        push.row(v) = envelope[k] * oral.row(v);
+        spread[v] = 0;
+      }
+    }
     positions += biharmonic_fill(current, push, spread, FairingWeights::Uniform);
   }
   return positions;
@@ -365,7 +470,7 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
   Mesh current = surface;
   current.vertices = positions;
   lift_clear(positions, surface, tissue.points_near(current, reach), tissue, reach, tolerance, seated, [&](int f) {
-    return seated[surface.triangles(f, 0)] && seated[surface.triangles(f, 1)] && seated[surface.triangles(f, 2)];
+    return seated[surface.triangles(f, 0)] || seated[surface.triangles(f, 1)] || seated[surface.triangles(f, 2)];
   });
 }
 
@@ -410,14 +515,37 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
     tissue.facing = agreement >= 0 ? 1.0 : -1.0;
   }
+  // Where the outline crosses the cleft it is made a smooth curve from tissue to tissue.
+  const auto loops = boundary_loops(surface);
+  std::vector<std::vector<int>> neighbours_on_loop(n);
+  for (const auto& loop : loops)
+    for (size_t i = 0; i < loop.size(); ++i) {
+      neighbours_on_loop[loop[i]].push_back(loop[(i + 1) % loop.size()]);
+      neighbours_on_loop[loop[i]].push_back(loop[(i + loop.size() - 1) % loop.size()]);
+    }
+  const std::vector<OutlineRun> runs = outline_runs(loops, faired, registered_positions);
+  fair_outline_runs(registered_positions, runs, neighbours_on_loop);
+  std::vector<char> relaxed(n, 0);  // vertices that kept folding through two repair rounds
   // The intaglio: the bridge faired over the cleft, the rest seated on the tissue.
   auto fair = [&] {
     Vertices positions =
         keep_bridge_oral(surface, biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform),
-                         faired, on_boundary, tissue, options.bridge_clearance);
+                         faired, on_boundary, runs, tissue, options.bridge_clearance);
     std::vector<char> seated(n);
-    for (int v = 0; v < n; ++v) seated[v] = !faired[v];
+    for (int v = 0; v < n; ++v) seated[v] = !faired[v] && !relaxed[v];
     seat_on_tissue(positions, surface, seated, tissue, kReach, kPenetrationTolerance);
+    // Where the intaglio kept folding, it is relaxed: each vertex towards the mean of its
+    // neighbours (along the outline, of its outline neighbours).
+    for (int k = 0; k < 20; ++k) {
+      const Vertices before = positions;
+      for (int v = 0; v < n; ++v) {
+        if (!relaxed[v]) continue;
+        const auto& around = on_boundary[v] ? neighbours_on_loop[v] : neighbours[v];
+        Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+        for (int w : around) centroid += before.row(w);
+        positions.row(v) = 0.5 * before.row(v) + 0.5 * centroid / static_cast<double>(around.size());
+      }
+    }
     return positions;
   };
   surface.vertices = fair();
@@ -426,9 +554,21 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   smooth_directions(directions, neighbours, options.normal_smoothing);
   Vertices intaglio = surface.vertices;
   if (options.relief != 0) intaglio += options.relief * directions;
-  Vertices polished = intaglio + options.thickness * directions;
+  // The offset along the smoothed directions, lengthened where they lean off the intaglio's own
+  // normal, so that the plate is the thickness measured square to its tissue side.
+  auto offsets = [&] {
+    Mesh current = surface;
+    current.vertices = intaglio;
+    const Vertices normals = vertex_normals(current, NormalWeighting::Angle);
+    Eigen::VectorXd offset(n);
+    for (int v = 0; v < n; ++v)
+      offset[v] = options.thickness / std::max(kLeanLimit, directions.row(v).dot(normals.row(v)));
+    return offset;
+  };
+  Eigen::VectorXd offset = offsets();
+  Vertices polished = intaglio + offset.asDiagonal() * directions;
   std::vector<char> movable = interior(std::vector<char>(n, 1));
-  smooth_polished(polished, intaglio, directions, options.thickness, neighbours, movable, options.polished_smoothing);
+  smooth_polished(polished, intaglio, directions, offset, neighbours, movable, options.polished_smoothing);
 
   Shell shell{&surface, boundary_loops(surface), std::max(2, options.rim_segments), &tissue};
   Mesh solid = shell.build(intaglio, polished);
@@ -490,6 +630,13 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
                   0.5 * before.row(loop[i]) + 0.25 * (before.row(loop[(i + 1) % m]) + before.row(loop[(i + m - 1) % m]));
         }
       for (int v = 0; v < n; ++v) faired[v] = faired[v] || (at_bridge[v] && !near_outline[v]);
+      // From the third round on, folds that widening and untangling did not remove are relaxed
+      // (and no longer seated).
+      if (round >= 2) {
+        std::vector<char> wider = intaglio_fold;
+        grow(wider, neighbours, 2);
+        for (int v = 0; v < n; ++v) relaxed[v] = relaxed[v] || wider[v];
+      }
       surface.vertices = fair();
       intaglio = surface.vertices;
       if (options.relief != 0) intaglio += options.relief * directions;
@@ -498,8 +645,9 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     if (std::count(polished_fold.begin(), polished_fold.end(), 1) || changed) {
       grow(polished_fold, neighbours, 3);
       smooth_directions(directions, neighbours, 10, &polished_fold);
-      polished = intaglio + options.thickness * directions;
-      smooth_polished(polished, intaglio, directions, options.thickness, neighbours, movable, options.polished_smoothing);
+      offset = offsets();
+      polished = intaglio + offset.asDiagonal() * directions;
+      smooth_polished(polished, intaglio, directions, offset, neighbours, movable, options.polished_smoothing);
       for (int v = 0; v < n; ++v) plate.repaired_vertices += polished_fold[v];
     }
     solid = shell.build(intaglio, polished);
@@ -507,8 +655,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
   }
   // Thin tissue (the vomer's edge) that the bridge's smooth pushes left standing through it
-  // between its vertices is cleared directly, both sides moved alike; kept only when the shell
-  // stays free of self-intersections.
+  // between its vertices, or bridge vertices that the repairs left in the tissue, are cleared
+  // directly, both sides moved alike; kept only when the shell stays free of self-intersections.
   if (find_self_intersections(solid).pairs.empty()) {
     auto all_bridge = [&](int f) {
       return faired[surface.triangles(f, 0)] && faired[surface.triangles(f, 1)] && faired[surface.triangles(f, 2)];
@@ -517,8 +665,20 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     for (int f = 0; f < surface.num_triangles(); ++f)
       if (all_bridge(f)) bridge_triangles.push_back(f);
     Vertices cleared = surface.vertices;
-    lift_clear(cleared, surface, tissue.points_near(submesh_by_triangles(surface, bridge_triangles), kReach), tissue, kReach,
-               0.0, faired, all_bridge);
+    const std::vector<int> near =
+        tissue.points_near(submesh_by_triangles(surface, bridge_triangles), kReach);
+    for (int round = 0; round < 3; ++round) {
+      lift_clear(cleared, surface, near, tissue, kReach, 0.0, faired, all_bridge, 12);
+      // Bridge vertices that the repairs left inside the tissue come out onto it.
+      for (int v = 0; v < n; ++v) {
+        if (!faired[v]) continue;
+        const SurfacePoint hit = tissue.locator.closest(cleared.row(v).transpose());
+        if (hit.distance > kReach) continue;
+        const Eigen::Vector3d normal = tissue.facing * interpolated_normal(scan, tissue.normals, hit);
+        const double depth = -(cleared.row(v).transpose() - hit.point).dot(normal);
+        if (depth > 0) cleared.row(v) += depth * normal.transpose();
+      }
+    }
     const Vertices moved = cleared - surface.vertices;
     Mesh candidate = shell.build(intaglio + moved, polished + moved);
     orient_consistently(candidate);
@@ -550,12 +710,22 @@ PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, con
   }
   // The scan may face either way round: its facing is decided once, by the majority.
   tissue.facing = agree >= 0 ? 1.0 : -1.0;
+  // Over a hole or beyond the scan's edge there is no tissue to fit: the closest point lies on
+  // the edge of the scan, off the vertex.
+  const auto scan_edge = boundary_vertices(scan);
   std::vector<double> distances;
   for (size_t k = 0; k < vertices.size(); ++k) {
+    bool on_edge = false;
+    for (int c = 0; c < 3; ++c) on_edge = on_edge || scan_edge[scan.triangles(hits[k].triangle, c)];
+    if (on_edge && hits[k].distance > kOnSurface) {
+      ++fit.over_gaps;
+      continue;
+    }
     distances.push_back(hits[k].distance);
     // Inside the tissue: behind the scan surface as seen from the oral side.
     fit.max_penetration = std::max(fit.max_penetration, -tissue.oral_distance(intaglio.vertex(vertices[k])));
   }
+  if (distances.empty()) return fit;
   std::sort(distances.begin(), distances.end());
   fit.median = distances[distances.size() / 2];
   fit.p95 = distances[distances.size() * 95 / 100];

@@ -34,9 +34,11 @@ struct Plate {
 Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options = {});
 
 /// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,
-/// and the deepest point where the intaglio lies inside the tissue (mm, ≥ 0).
+/// and the deepest point where the intaglio lies inside the tissue or the tissue stands through
+/// it (mm, ≥ 0). Vertices over holes in the scan or beyond its edge are counted apart.
 struct PlateFit {
   double median = 0, p95 = 0, max_penetration = 0;
+  int over_gaps = 0;  // listed vertices over a hole or beyond the scan's edge: not measured
 };
 PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan);
 

@@ -31,7 +31,28 @@ expect "the landmark stage reports its confidence" 'grep -q "^\[1/4\] landmarks:
 "$cleftplate" design "$(dirname "$0")/../../assets/demo/shell.stl" -o "$work/none" 2>"$work/err"; status=$?
 expect "a hollow sphere is not a jaw: exit 1 and one error line, nothing written" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/none" ]'
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --nasal-stent -o "$work/stent" 2>"$work/err"; status=$?
-expect "the nasal stent is refused for now, nothing written" '[ $status -eq 1 ] && [ ! -e "$work/stent" ]'
+expect "a nasal stent on a cleft palate (no cleft of the lip) is refused, nothing written" \
+  '[ $status -eq 1 ] && grep -q "uclp, bclp" "$work/err" && [ ! -e "$work/stent" ]'
+"$cleftplate" phantom --type uclp --side right --cast-base --seed 33 --pose random --triangles 40000 \
+  -o "$work/uclp.stl" --truth "$work/uclp.json" >/dev/null
+"$cleftplate" design "$work/uclp.stl" --landmarks "$work/uclp.json" -o "$work/plain" >/dev/null 2>&1
+"$cleftplate" design "$work/uclp.stl" --landmarks "$work/uclp.json" --nasal-stent --stent-length 14 -o "$work/stent" \
+  >/dev/null 2>"$work/progress"; status=$?
+expect "a uclp plate with a nasal stent is printable (exit 0)" '[ $status -eq 0 ]'
+expect "the stent is on the cleft side, its parameters in the report" \
+  'python3 -c "
+import json,sys
+r=json.load(open(\"$work/stent/report.json\")); plain=json.load(open(\"$work/plain/report.json\"))
+s=r[\"nasal_stent\"]; p=r[\"parameters\"][\"nasal_stent_parameters\"]
+gain=r[\"plate\"][\"volume_mm3\"]-plain[\"plate\"][\"volume_mm3\"]
+sys.exit(0 if s[\"sides\"]==[\"right\"] and p[\"length_mm\"]==14 and 100<gain<300 and r[\"parameters\"][\"nasal_stent\"] else 1)"'
+"$cleftplate" check "$work/stent/plate.stl" >/dev/null; status=$?
+expect "check agrees: the plate with its stent is printable" '[ $status -eq 0 ]'
+"$cleftplate" design "$work/uclp.stl" --landmarks "$work/uclp.json" --nasal-stent --stent-diameter 2 -o "$work/thin" 2>"$work/err"; status=$?
+expect "a stent thinner than 2.5 mm is refused with the range, nothing written" \
+  '[ $status -eq 1 ] && grep -q "2.5" "$work/err" && [ ! -e "$work/thin" ]'
+"$cleftplate" design "$work/uclp.stl" --landmarks "$work/uclp.json" --nasal-stent --stent-side left -o "$work/wrong" 2>"$work/err"; status=$?
+expect "a uclp stent on the side without the cleft is refused" '[ $status -eq 1 ] && grep -q "cleft" "$work/err"'
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --include-premaxilla -o "$work/pm" 2>"$work/err"; status=$?
 expect "--include-premaxilla on a cp scan is refused" '[ $status -eq 1 ] && grep -q "bclp" "$work/err"'
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --thickness 7 -o "$work/thick" 2>/dev/null; status=$?

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 
 namespace cleftplate {
 namespace {
@@ -39,8 +40,18 @@ TEST_P(AutomaticDesign, NetworkLandmarksGiveAValidPlateOfTheRightType) {
   EXPECT_EQ(c.components, 1);
   ASSERT_TRUE(c.thickness_mm.measured);
   EXPECT_NEAR(c.thickness_mm.median, 2.0, 0.1);
+  EXPECT_TRUE(c.printable) << (c.problems.empty() ? "" : c.problems.front());
+  EXPECT_EQ(c.self_intersections, 0);
+  // Thickness within ±10 % over at least 95 % of the area: the area-weighted 5th percentile.
+  EXPECT_GE(c.thickness_mm.p5, 1.8);
   EXPECT_LE(r.fit.median, 0.1);  // mm, ridge intaglio to scan
-  EXPECT_TRUE(r.warnings.empty() || !c.printable);
+  EXPECT_LE(r.fit.max_penetration, 0.05);
+  // The crest, tuberosity to tuberosity (bclp without the premaxilla: see the plate tests).
+  const double crest = testing::crest_coverage(phantom, r.plate.intaglio, false);
+  EXPECT_GE(crest, diagnosis.type == CleftType::Bclp ? 0.93 : 0.98);
+  EXPECT_TRUE(r.warnings.empty());
+  std::printf("[ design ] %s: printable %d, thickness p5 %.2f mm, fit median %.3f mm, deepest %.3f mm, crest %.1f %%\n",
+              class_name(GetParam()).c_str(), c.printable, c.thickness_mm.p5, r.fit.median, r.fit.max_penetration, 100 * crest);
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryDiagnosis, AutomaticDesign, ::testing::Range(0, kDiagnosisClasses), [](const auto& info) {
