@@ -8,6 +8,8 @@
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -254,14 +256,22 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
                                    const Counts& counts) {
   const SurfaceLocator on_plate(current);
   const Vertices oral = triangle_normals(current);
+  // The closest points in parallel (the locator's queries are thread-safe), then the maxima in
+  // order: the same result on any number of threads.
+  const int m = static_cast<int>(near.size());
+  std::vector<std::pair<int, double>> through(m, {-1, 0.0});  // triangle, depth
+  tbb::parallel_for(0, m, [&](int k) {
+    const Eigen::Vector3d p = tissue.scan.vertex(near[k]);
+    const SurfacePoint hit = on_plate.closest(p);
+    if (hit.distance > reach || !counts(hit.triangle)) return;
+    const double d = (p - hit.point).dot(oral.row(hit.triangle).transpose());
+    if (d <= 0 || d < 0.8 * hit.distance) return;
+    through[k] = {hit.triangle, d};
+  });
   std::vector<double> depth(current.num_vertices(), 0.0);
-  for (int p : near) {
-    const SurfacePoint hit = on_plate.closest(tissue.scan.vertex(p));
-    if (hit.distance > reach || !counts(hit.triangle)) continue;
-    const double d = (tissue.scan.vertex(p) - hit.point).dot(oral.row(hit.triangle).transpose());
-    if (d <= 0 || d < 0.8 * hit.distance) continue;
-    for (int c = 0; c < 3; ++c) depth[current.triangles(hit.triangle, c)] = std::max(depth[current.triangles(hit.triangle, c)], d);
-  }
+  for (const auto& [triangle, d] : through)
+    if (triangle >= 0)
+      for (int c = 0; c < 3; ++c) depth[current.triangles(triangle, c)] = std::max(depth[current.triangles(triangle, c)], d);
   return depth;
 }
 
