@@ -94,7 +94,7 @@ TEST(Plate, CoversThePremaxillaOnlyWhenAsked) {
   }
   std::printf("[ plate ] premaxilla beneath the plate: %.1f %% with --include-premaxilla, %.1f %% without\n", 100 * with,
               100 * without);
-  // Its oral face lies beneath the plate, not all of its labial face up to the lip (92.7 % here).
+  // Its oral face lies beneath the plate, not all of its labial face up to the lip (92.9 % here).
   EXPECT_GE(with, 0.85);
   EXPECT_LE(without, 0.1);
 }
@@ -139,8 +139,8 @@ TEST(Plate, BuccalExtensionMovesTheBorderOut) {
     moved.push_back(sum / static_cast<double>(buccal.size()));
   }
   std::printf("[ plate ] buccal border moved %.2f mm for Δd = 1 mm, %.2f mm for Δd = 2 mm\n", moved[0], moved[1]);
-  // About Δd for 1 mm (0.75 mm); 2 mm reaches the vestibular fold, about 1.5 mm beyond this
-  // border, where the tissue turns and the border stops (0.89 mm).
+  // About Δd for 1 mm (0.78 mm); 2 mm reaches the vestibular fold, about 1.5 mm beyond this
+  // border, where the tissue turns and the border stops (0.94 mm).
   EXPECT_GT(moved[0], 0.6);
   EXPECT_GT(moved[1], moved[0] + 0.1);
 }
