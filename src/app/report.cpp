@@ -323,7 +323,14 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
 
   // Parameters, landmarks, timings.
   html += "<div class=\"columns\"><div><h2>Parameters</h2><table>";
-  for (const auto& [name, v] : report["parameters"].items()) html += row(name, v.dump());
+  for (const auto& [name, v] : report["parameters"].items()) {
+    if (!v.is_object()) {
+      html += row(name, v.dump());
+      continue;
+    }
+    // A group of parameters (the nasal stent's): one row each, under the group's name.
+    for (const auto& [part, w] : v.items()) html += row(name + "." + part, w.dump());
+  }
   html += "</table></div><div><h2>Stage timings</h2><table>";
   for (const auto& [name, v] : report["timings_s"].items()) html += row(name, number(v.get<double>()) + " s");
   html += "</table></div><div><h2>Landmarks</h2><table>";

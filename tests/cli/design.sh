@@ -46,6 +46,7 @@ r=json.load(open(\"$work/stent/report.json\")); plain=json.load(open(\"$work/pla
 s=r[\"nasal_stent\"]; p=r[\"parameters\"][\"nasal_stent_parameters\"]
 gain=r[\"plate\"][\"volume_mm3\"]-plain[\"plate\"][\"volume_mm3\"]
 sys.exit(0 if s[\"sides\"]==[\"right\"] and p[\"length_mm\"]==14 and 100<gain<300 and r[\"parameters\"][\"nasal_stent\"] else 1)"'
+expect "report.html lists the stent's parameters one by one" 'grep -q "nasal_stent_parameters.length_mm</th><td>14" "$work/stent/report.html"'
 "$cleftplate" check "$work/stent/plate.stl" >/dev/null; status=$?
 expect "check agrees: the plate with its stent is printable" '[ $status -eq 0 ]'
 "$cleftplate" design "$work/uclp.stl" --landmarks "$work/uclp.json" --nasal-stent --stent-diameter 2 -o "$work/thin" 2>"$work/err"; status=$?
