@@ -24,6 +24,11 @@ constexpr double kOnSurface = 0.05;  // mm: an intaglio vertex this close to the
 constexpr double kLeanLimit = 0.8;  // the offset is lengthened by at most 1/0.8 where directions lean
 constexpr double kPenetrationTolerance = 0.04;  // mm: scan points may stand this far through the intaglio
 
+/// Whether all three corners of triangle f are marked.
+bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
+  return marked[mesh.triangles(f, 0)] && marked[mesh.triangles(f, 1)] && marked[mesh.triangles(f, 2)];
+}
+
 /// A unit direction field averaged with its neighbours `iterations` times (only at the vertices
 /// `where` marks, if given): offset directions that do not cross each other over small bumps.
 void smooth_directions(Vertices& n, const std::vector<std::vector<int>>& neighbours, int iterations,
@@ -140,6 +145,16 @@ struct Tissue {
     return near;
   }
 
+  /// p moved along the tissue normal onto the tangent plane at its closest tissue point (with
+  /// `inside_only`, only when it lies inside the tissue); a point farther than `reach` stays.
+  Eigen::Vector3d onto_tissue(const Eigen::Vector3d& p, double reach, bool inside_only) const {
+    const SurfacePoint hit = locator.closest(p);
+    if (hit.distance > reach) return p;
+    const Eigen::Vector3d oral = facing * interpolated_normal(scan, normals, hit);
+    const double d = (p - hit.point).dot(oral);
+    return inside_only && d >= 0 ? p : Eigen::Vector3d(p - d * oral);
+  }
+
   /// Signed distance of p from the tissue surface, positive on the oral side, and the closest point.
   double oral_distance(const Eigen::Vector3d& p, Eigen::Vector3d* closest = nullptr) const {
     const SurfacePoint hit = locator.closest(p);
@@ -149,7 +164,8 @@ struct Tissue {
 };
 
 /// The closed shell from its two sides: the intaglio reversed (facing the tissue), the polished
-/// side, and along every outline loop a rounded rim (a half circle from one side to the other).
+/// side, and along every outline loop a rounded rim (a half circle from one side to the other);
+/// outward oriented.
 struct Shell {
   const Mesh* surface;  // topology of both sides
   std::vector<std::vector<int>> loops;
@@ -230,6 +246,8 @@ struct Shell {
     for (size_t i = 0; i < vertices.size(); ++i) solid.vertices.row(i) = vertices[i].transpose();
     solid.triangles.resize(static_cast<Eigen::Index>(triangles.size()), 3);
     for (size_t i = 0; i < triangles.size(); ++i) solid.triangles.row(i) = triangles[i].transpose();
+    orient_consistently(solid);
+    if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
     return solid;
   }
 
@@ -386,7 +404,7 @@ Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::ve
   const int n = surface.num_vertices();
   // Triangles between the bridge and the seated tissue are lifted with the tissue side.
   auto on_bridge = [&](int f) {
-    return bridge[surface.triangles(f, 0)] && bridge[surface.triangles(f, 1)] && bridge[surface.triangles(f, 2)];
+    return all_corners(surface, f, bridge);
   };
   std::vector<int> near;
   {
@@ -470,13 +488,8 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
   const int n = surface.num_vertices();
   // Along the tissue normal only, onto the tissue's tangent plane: no vertex slides along the
   // surface, so seating folds nothing.
-  for (int v = 0; v < n; ++v) {
-    if (!seated[v]) continue;
-    const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
-    if (hit.distance > reach) continue;
-    const Eigen::Vector3d normal = interpolated_normal(tissue.scan, tissue.normals, hit);
-    positions.row(v) -= (positions.row(v) - hit.point.transpose()).dot(normal) * normal.transpose();
-  }
+  for (int v = 0; v < n; ++v)
+    if (seated[v]) positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), reach, false).transpose();
   Mesh current = surface;
   current.vertices = positions;
   lift_clear(positions, surface, tissue.points_near(current, reach), tissue, reach, tolerance, seated, [&](int f) {
@@ -582,8 +595,6 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
 
   Shell shell{&surface, boundary_loops(surface), std::max(2, options.rim_segments), &tissue};
   Mesh solid = shell.build(intaglio, polished);
-  orient_consistently(solid);
-  if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
 
   // The outline vertex each rim vertex stands on (the shell's topology never changes).
   std::vector<int> rim_base(solid.num_vertices(), -1);
@@ -661,15 +672,13 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       for (int v = 0; v < n; ++v) plate.repaired_vertices += polished_fold[v];
     }
     solid = shell.build(intaglio, polished);
-    orient_consistently(solid);
-    if (signed_volume(solid) < 0) solid.triangles.col(1).swap(solid.triangles.col(2));
   }
   // Thin tissue (the vomer's edge) that the bridge's smooth pushes left standing through it
   // between its vertices, or bridge vertices that the repairs left in the tissue, are cleared
   // directly, both sides moved alike; kept only when the shell stays free of self-intersections.
   if (find_self_intersections(solid).pairs.empty()) {
     auto all_bridge = [&](int f) {
-      return faired[surface.triangles(f, 0)] && faired[surface.triangles(f, 1)] && faired[surface.triangles(f, 2)];
+      return all_corners(surface, f, faired);
     };
     std::vector<int> bridge_triangles;
     for (int f = 0; f < surface.num_triangles(); ++f)
@@ -680,19 +689,11 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     for (int round = 0; round < 3; ++round) {
       lift_clear(cleared, surface, near, tissue, kReach, 0.0, faired, all_bridge, 12);
       // Bridge vertices that the repairs left inside the tissue come out onto it.
-      for (int v = 0; v < n; ++v) {
-        if (!faired[v]) continue;
-        const SurfacePoint hit = tissue.locator.closest(cleared.row(v).transpose());
-        if (hit.distance > kReach) continue;
-        const Eigen::Vector3d normal = tissue.facing * interpolated_normal(scan, tissue.normals, hit);
-        const double depth = -(cleared.row(v).transpose() - hit.point).dot(normal);
-        if (depth > 0) cleared.row(v) += depth * normal.transpose();
-      }
+      for (int v = 0; v < n; ++v)
+        if (faired[v]) cleared.row(v) = tissue.onto_tissue(cleared.row(v).transpose(), kReach, true).transpose();
     }
     const Vertices moved = cleared - surface.vertices;
-    Mesh candidate = shell.build(intaglio + moved, polished + moved);
-    orient_consistently(candidate);
-    if (signed_volume(candidate) < 0) candidate.triangles.col(1).swap(candidate.triangles.col(2));
+    const Mesh candidate = shell.build(intaglio + moved, polished + moved);
     if (moved.cwiseAbs().maxCoeff() > 0 && find_self_intersections(candidate).pairs.empty()) {
       surface.vertices = cleared;
       intaglio += moved;
@@ -748,7 +749,7 @@ PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, con
   constexpr double kMeasuredReach = 1.0;
   const std::vector<double> through =
       tissue_through(intaglio, tissue.points_near(intaglio, kMeasuredReach), tissue, kMeasuredReach, [&](int f) {
-        return counted[intaglio.triangles(f, 0)] && counted[intaglio.triangles(f, 1)] && counted[intaglio.triangles(f, 2)];
+        return all_corners(intaglio, f, counted);
       });
   fit.max_penetration = std::max(fit.max_penetration, *std::max_element(through.begin(), through.end()));
   return fit;
