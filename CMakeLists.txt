@@ -88,8 +88,11 @@ add_library(cleftplate_pipeline STATIC src/pipeline/design.cpp)
 target_link_libraries(cleftplate_pipeline PUBLIC cleftplate_landmarks)
 target_compile_options(cleftplate_pipeline PRIVATE -Wall -Wextra)
 
-add_executable(cleftplate
-  src/app/main.cpp
+# The commands, the report and the web GUI's server, as a library the tests link too.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+add_library(cleftplate_app STATIC
   src/app/check_command.cpp
   src/app/anatomy_commands.cpp
   src/app/register_command.cpp
@@ -98,10 +101,35 @@ add_executable(cleftplate
   src/app/landmark_commands.cpp
   src/app/batch_command.cpp
   src/app/report.cpp
+  src/app/case_store.cpp
+  src/app/server.cpp
+  src/app/serve_command.cpp
 )
-target_link_libraries(cleftplate PRIVATE cleftplate_pipeline CLI11::CLI11)
-target_compile_definitions(cleftplate PRIVATE CLEFTPLATE_VERSION="${PROJECT_VERSION}"
-                           CLEFTPLATE_WEB_DIR="${CMAKE_SOURCE_DIR}/web")
+target_link_libraries(cleftplate_app PUBLIC cleftplate_pipeline CLI11::CLI11 PRIVATE PkgConfig::HTTPLIB PkgConfig::SQLITE3)
+target_compile_definitions(cleftplate_app PUBLIC CLEFTPLATE_VERSION="${PROJECT_VERSION}"
+                           CLEFTPLATE_WEB_DIR="${CMAKE_SOURCE_DIR}/web"
+                           CLEFTPLATE_WEB_DIST="${CMAKE_BINARY_DIR}/web-dist")
+target_compile_options(cleftplate_app PRIVATE -Wall -Wextra)
+
+# The web GUI's front end, built by vite into the build tree, where `cleftplate serve` finds it.
+# Needs web/node_modules (scripts/install-deps.sh installs them); without them the server runs
+# with its API only and says so.
+find_program(NPM_PROGRAM npm)
+if(NPM_PROGRAM AND EXISTS "${CMAKE_SOURCE_DIR}/web/node_modules/vite")
+  file(GLOB WEB_SOURCES CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/web/src/*")
+  add_custom_command(
+    OUTPUT "${CMAKE_BINARY_DIR}/web-dist/index.html"
+    COMMAND "${NPM_PROGRAM}" run --silent build -- --outDir "${CMAKE_BINARY_DIR}/web-dist" --emptyOutDir --logLevel warn
+    DEPENDS web/index.html web/vite.config.js web/package-lock.json ${WEB_SOURCES}
+    WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}/web"
+    COMMENT "Building the web GUI (vite)")
+  add_custom_target(web_gui ALL DEPENDS "${CMAKE_BINARY_DIR}/web-dist/index.html")
+else()
+  message(STATUS "web/node_modules missing: the web GUI's front end is not built (scripts/install-deps.sh installs it)")
+endif()
+
+add_executable(cleftplate src/app/main.cpp)
+target_link_libraries(cleftplate PRIVATE cleftplate_app)
 target_compile_options(cleftplate PRIVATE -Wall -Wextra)
 
 if(CLEFTPLATE_TESTS)

@@ -47,3 +47,8 @@ add_test(NAME cli.register COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/register
 add_test(NAME cli.batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/batch.sh $<TARGET_FILE:cleftplate>)
 add_test(NAME cli.landmarks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/landmarks.sh $<TARGET_FILE:cleftplate>)
 add_test(NAME cli.design COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/design.sh $<TARGET_FILE:cleftplate>)
+
+# The web GUI's server as a process, and the GUI itself in Debian's chromium.
+add_test(NAME cli.serve COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve.sh $<TARGET_FILE:cleftplate>)
+add_test(NAME web.gui COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/gui.sh $<TARGET_FILE:cleftplate>
+                              ${CMAKE_BINARY_DIR}/Testing/artifacts)

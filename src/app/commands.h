@@ -32,10 +32,12 @@ struct DesignArguments {
   double stent_length = 12.0, stent_elevation = 55.0, stent_diameter = 3.0, stent_bulb = 6.0;
 };
 void add_design_options(CLI::App* cmd, DesignArguments& args);
-/// Designs one plate and writes OUTPUT/plate.stl, report.json, report.html; returns the report.
-/// `landmark_path` "" = the network's landmarks. Throws InputError for unusable input.
+/// Designs one plate and writes OUTPUT/plate.stl, report.json, report.html (and view.json, the 3D
+/// view's data, `with_view`); returns the report. `landmark_path` "" = the network's landmarks.
+/// Throws InputError for unusable input.
 nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
-                          const std::string& output, const std::function<void(const std::string&)>& progress);
+                          const std::string& output, const std::function<void(const std::string&)>& progress,
+                          bool with_view = false);
 
 /// The body a subcommand runs once its options are parsed.
 using Command = std::function<int()>;
@@ -49,5 +51,6 @@ Command add_design_command(CLI::App& app);
 Command add_landmarks_command(CLI::App& app);
 Command add_train_command(CLI::App& app);
 Command add_batch_command(CLI::App& app);
+Command add_serve_command(CLI::App& app);
 
 }  // namespace cleftplate::app

@@ -62,7 +62,8 @@ void add_design_options(CLI::App* cmd, DesignArguments& args) {
 }
 
 nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
-                          const std::string& output, const std::function<void(const std::string&)>& progress) {
+                          const std::string& output, const std::function<void(const std::string&)>& progress,
+                          bool with_view) {
   const auto start = Clock::now();
   std::optional<NasalStentRequest> stent;
   if (args.nasal_stent) {
@@ -161,7 +162,9 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   ReportMeshes meshes{&scan_out, &solid, &intaglio, {}};
   for (const auto& [name, p] : result.landmarks) meshes.landmarks[name] = p / to_mm;
   meshes.scan_to_canonical = result.scan_to_canonical.rotation;
-  write_file_atomically(output + "/report.html", report_html(report, meshes));
+  const std::string view = view_json(report, meshes);
+  if (with_view) write_file_atomically(output + "/view.json", view);
+  write_file_atomically(output + "/report.html", report_html(report, meshes, view));
   return report;
 }
 

@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
   remember(add_landmarks_command(app));
   remember(add_train_command(app));
   remember(add_batch_command(app));
+  remember(add_serve_command(app));
 
   std::string help_topic;
   CLI::App* help = app.add_subcommand("help", "Show the options of a command, or this overview.");

@@ -75,6 +75,13 @@ void append_mesh(std::string& out, const Mesh& mesh, const std::vector<double>* 
   out += "}";
 }
 
+/// The scan as the 3D views draw it. Large scans are shown as an evenly resampled copy: pages stay
+/// a few MB, the view the same.
+void append_scan(std::string& out, const Mesh& scan) {
+  if (scan.num_triangles() <= 80000) return append_mesh(out, scan);
+  append_mesh(out, resample_for_network(scan, ResampleOptions{40000, 60}));
+}
+
 std::string three_js() {
   const char* dir = std::getenv("CLEFTPLATE_WEB");
   const std::string path = std::string(dir && *dir ? dir : CLEFTPLATE_WEB_DIR) + "/node_modules/three/build/three.min.js";
@@ -221,7 +228,37 @@ std::vector<double> distance_to(const Mesh& mesh, const Mesh& surface) {
   return distance;
 }
 
-std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes) {
+std::string scan_view_json(const Mesh& scan) {
+  std::string data = "{\"scan\":";
+  append_scan(data, scan);
+  return data + "}";
+}
+
+std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) {
+  const double thickness_wanted = report["parameters"]["thickness_mm"].get<double>();
+  const std::vector<double> thickness = vertex_thickness(*meshes.plate);
+  const std::vector<double> distance = distance_to(*meshes.intaglio, *meshes.scan);
+  std::string data = "{\"scan\":";
+  append_scan(data, *meshes.scan);
+  data += ",\"plate\":";
+  append_mesh(data, *meshes.plate, &thickness);
+  data += ",\"intaglio\":";
+  append_mesh(data, *meshes.intaglio, &distance);
+  nlohmann::json marks = nlohmann::json::object();
+  for (const auto& [name, p] : meshes.landmarks) marks[name] = {p.x(), p.y(), p.z()};
+  data += ",\"landmarks\":" + marks.dump();
+  // The view from below (the tissue side, as the clinician sees the palate): canonical frame, then
+  // a half turn about y so that −z faces the camera, anterior up and the patient's left on the left.
+  const Eigen::Matrix3d below = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix() * meshes.scan_to_canonical;
+  data += ",\"view\":[";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) data += (r || c ? "," : "") + number(below(r, c), "%.6f");
+  data += "]";
+  data += ",\"scales\":{\"fit\":[0,0.5],\"thickness\":[" + number(0.5 * thickness_wanted) + "," + number(1.5 * thickness_wanted) + "]}}";
+  return data;
+}
+
+std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes, const std::string& view) {
   const auto& plate = report["plate"];
   const auto& cleft = report["cleft"];
   const double thickness_wanted = report["parameters"]["thickness_mm"].get<double>();
@@ -268,29 +305,6 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
   for (const auto& w : report["warnings"]) html += row("warning", w.get<std::string>(), 0);
   html += "</table></div></div>";
 
-  // Interactive view.
-  const std::vector<double> thickness = vertex_thickness(*meshes.plate);
-  const std::vector<double> distance = distance_to(*meshes.intaglio, *meshes.scan);
-  // Large scans are shown as an evenly resampled copy: the page stays a few MB, the view the same.
-  const bool large = meshes.scan->num_triangles() > 80000;
-  const Mesh shown = large ? resample_for_network(*meshes.scan, ResampleOptions{40000, 60}) : Mesh{};
-  std::string data = "{\"scan\":";
-  append_mesh(data, large ? shown : *meshes.scan);
-  data += ",\"plate\":";
-  append_mesh(data, *meshes.plate, &thickness);
-  data += ",\"intaglio\":";
-  append_mesh(data, *meshes.intaglio, &distance);
-  nlohmann::json marks = nlohmann::json::object();
-  for (const auto& [name, p] : meshes.landmarks) marks[name] = {p.x(), p.y(), p.z()};
-  data += ",\"landmarks\":" + marks.dump();
-  // The view from below (the tissue side, as the clinician sees the palate): canonical frame, then
-  // a half turn about y so that −z faces the camera, anterior up and the patient's left on the left.
-  const Eigen::Matrix3d below = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix() * meshes.scan_to_canonical;
-  data += ",\"view\":[";
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) data += (r || c ? "," : "") + number(below(r, c), "%.6f");
-  data += "]";
-  data += ",\"scales\":{\"fit\":[0,0.5],\"thickness\":[" + number(0.5 * thickness_wanted) + "," + number(1.5 * thickness_wanted) + "]}}";
   html += "<div id=\"interactive\"><h2>3D view</h2><p id=\"controls\">"
           "<label><input type=\"radio\" name=\"mode\" value=\"plate\" checked> plate</label> "
           "<label><input type=\"radio\" name=\"mode\" value=\"fit\"> fit map</label> "
@@ -300,7 +314,7 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
           "&nbsp; (drag to turn, wheel to zoom)</p>"
           "<div id=\"legend\" style=\"display:none\"><span class=\"what\"></span>: <span class=\"lo\"></span>"
           "<canvas width=\"300\" height=\"14\"></canvas><span class=\"hi\"></span></div><div id=\"view\"></div></div>";
-  html += "<script type=\"application/json\" id=\"report-data\">" + data + "</script>";
+  html += "<script type=\"application/json\" id=\"report-data\">" + view + "</script>";
   html += "<script>" + three_js() + "</script><script>" + kViewer + "</script>";
 
   // Still pictures for print.

@@ -19,10 +19,19 @@ struct ReportMeshes {
   Eigen::Matrix3d scan_to_canonical = Eigen::Matrix3d::Identity();  // orients the views (DESIGN §2 frame)
 };
 
-/// The page for a design's report.json. The interactive view needs three.js from the web front
-/// end's packages (web/node_modules, installed by scripts/install-deps.sh); without it the page
-/// says so and keeps everything else.
-std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes);
+/// What the 3D views draw, as JSON: {scan, plate (with per-vertex thickness), intaglio (with
+/// per-vertex distance to the scan), landmarks, view (the rotation that shows the palate from
+/// below), scales (the colour scales' ends, mm)}. Meshes are {"v": [x, y, z, …], "f": [a, b, c, …],
+/// "value": […]}; scans over 80k triangles are resampled to about 40k vertices.
+std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes);
+
+/// {scan} alone, as above: the view of a scan before any design.
+std::string scan_view_json(const Mesh& scan);
+
+/// The page for a design's report.json with the view data of `view_json`. The interactive view
+/// needs three.js from the web front end's packages (web/node_modules, installed by
+/// scripts/install-deps.sh); without it the page says so and keeps everything else.
+std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes, const std::string& view);
 
 /// Per-vertex wall thickness of a closed, outward-oriented mesh: the distance along the inward
 /// normal to the opposite side (0 where the ray finds nothing).

@@ -1,0 +1,93 @@
+// The web GUI in a real browser (Debian's chromium, driven by playwright-core): a clinician
+// creates a case, uploads a phantom scan, sets the buccal extension to 1 mm, designs, waits for
+// the progress bar, sees the checks green and downloads the STL.
+//
+//   node gui_test.mjs URL SCAN OUTDIR      (OUTDIR gets gui.png and the downloaded plate.stl)
+import { createRequire } from 'node:module';
+import { fileURLToPath } from 'node:url';
+import path from 'node:path';
+import fs from 'node:fs';
+
+const [url, scan, outdir] = process.argv.slice(2);
+if (!url || !scan || !outdir) { console.error('usage: node gui_test.mjs URL SCAN OUTDIR'); process.exit(2); }
+const web = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../../web');
+const { chromium } = createRequire(path.join(web, 'package.json'))('playwright-core');
+
+function check(condition, message) {
+  if (!condition) throw new Error('FAILED: ' + message);
+  console.log('ok: ' + message);
+}
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+         '--disable-component-update', '--disable-sync', '--use-gl=swiftshader', '--enable-unsafe-swiftshader'],
+});
+let failed = false;
+const page = await browser.newPage({ viewport: { width: 1400, height: 900 }, acceptDownloads: true });
+const errors = [];
+page.on('pageerror', e => errors.push(e.message));
+try {
+  await page.goto(url);
+  await page.waitForSelector('#server-state:has-text("server")');
+
+  await page.fill('#case-pseudonym', 'GUI-001');
+  await page.selectOption('#case-type', 'uclp');
+  await page.fill('#case-notes', 'browser test');
+  await page.click('#create-case');
+  await page.waitForSelector('#case-title:has-text("GUI-001")');
+  check(await page.locator('#case-list li').count() >= 1, 'the new case is listed');
+
+  await page.setInputFiles('#scan-input', scan);
+  await page.waitForSelector('#upload-state:has-text("triangles")', { timeout: 60000 });
+  check(await page.locator('#scan-select option').count() === 1, 'the uploaded scan is the case\'s scan');
+
+  // The range input takes keyboard steps of 0.5 mm, as a user would move it.
+  await page.focus('#buccal-extension');
+  await page.keyboard.press('ArrowRight');
+  await page.keyboard.press('ArrowRight');
+  check((await page.textContent('#buccal-extension-value')) === '1.0 mm', 'buccal extension set to 1 mm');
+
+  await page.click('#design-button');
+  let progressed = false;
+  const started = Date.now();
+  for (;;) {
+    const status = await page.getAttribute('#design-panel', 'data-status');
+    const value = Number(await page.locator('#design-progress').evaluate(e => e.value));
+    if (value > 0 && value < 1) progressed = true;
+    if (status === 'done' || status === 'failed') break;
+    if (Date.now() - started > 180000) throw new Error('FAILED: the design did not finish in 180 s');
+    await page.waitForTimeout(200);
+  }
+  check(await page.getAttribute('#design-panel', 'data-status') === 'done', 'the design is done: ' + await page.textContent('#design-stage'));
+  check(progressed, 'the progress bar moved before the end');
+  check(Number(await page.locator('#design-progress').evaluate(e => e.value)) === 1, 'the progress bar is full');
+  const checks = await page.locator('#checks li.ok, #checks li.bad').allTextContents();
+  const bad = await page.locator('#checks li.bad').allTextContents();
+  check(checks.length >= 6 && bad.length === 0, `all ${checks.length} checks green (${bad.join('; ') || 'none red'})`);
+  check((await page.textContent('#versions')).includes('v1'), 'the design is listed as version 1');
+  const parameters = await page.textContent('#versions li');
+  check(parameters.includes('extension 1 mm'), 'version 1 records the 1 mm extension');
+
+  await page.check('#show-fit');
+  await page.waitForSelector('#legend:not([hidden])');
+  await page.waitForTimeout(300);
+  fs.mkdirSync(outdir, { recursive: true });
+  await page.screenshot({ path: path.join(outdir, 'gui.png') });
+
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('#download-stl')]);
+  const stl = path.join(outdir, 'plate.stl');
+  await download.saveAs(stl);
+  const bytes = fs.readFileSync(stl);
+  const triangles = bytes.readUInt32LE(80);
+  check(bytes.length === 84 + 50 * triangles && triangles > 1000, `the downloaded STL is binary with ${triangles} triangles`);
+  check(download.suggestedFilename() === 'GUI-001-v1-plate.stl', 'the download is named after the case and version');
+  check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
+} catch (e) {
+  failed = true;
+  console.error(e.message);
+  try { fs.mkdirSync(outdir, { recursive: true }); await page.screenshot({ path: path.join(outdir, 'gui-failed.png') }); } catch {}
+} finally {
+  await browser.close();
+}
+process.exit(failed ? 1 : 0);

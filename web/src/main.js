@@ -1,0 +1,293 @@
+// The clinicians' GUI: cases on the left, the scan and plate in the middle, the design's
+// parameters, progress, checks and downloads on the right. Everything goes through the REST API
+// of `cleftplate serve` (src/app/server.h).
+import './style.css';
+import { Viewer, colour } from './viewer.js';
+
+const $ = id => document.getElementById(id);
+
+// A server on another interface than 127.0.0.1 asks for a token: it comes once in the address
+// (?token=…) and is kept for the tab.
+const token = new URLSearchParams(location.search).get('token') || sessionStorage.getItem('cleftplate-token') || '';
+if (token) sessionStorage.setItem('cleftplate-token', token);
+
+async function api(path, options = {}) {
+  const headers = Object.assign({}, options.headers || {}, token ? { Authorization: 'Bearer ' + token } : {});
+  const res = await fetch('/api/' + path, Object.assign({}, options, { headers }));
+  const json = (res.headers.get('content-type') || '').includes('json');
+  const body = json ? await res.json() : await res.text();
+  if (!res.ok) throw new Error((json && body.error) || `${res.status} ${res.statusText}`);
+  return body;
+}
+
+function withToken(url) {
+  return token ? url + (url.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(token) : url;
+}
+
+const state = { cases: [], current: null, scanId: null, designId: null, polling: null };
+const viewer = new Viewer($('viewer'));
+
+function element(tag, attributes = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attributes)) {
+    if (k === 'class') e.className = v;
+    else if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
+    else e.setAttribute(k, v);
+  }
+  for (const c of children) e.append(c);
+  return e;
+}
+
+function mm(v, digits = 2) { return (typeof v === 'number' ? v.toFixed(digits) : '–') + ' mm'; }
+
+// ---- cases ----
+
+async function loadCases() {
+  state.cases = (await api('cases')).cases;
+  const list = $('case-list');
+  list.replaceChildren();
+  for (const c of [...state.cases].reverse()) {
+    const latest = c.latest_design ? `v${c.latest_design.version} ${c.latest_design.status}` : 'no design yet';
+    const li = element('li', { 'data-case': c.id, onclick: () => openCase(c.id) },
+      c.pseudonym, element('small', {}, `${c.cleft_type || 'type not recorded'} · ${c.scans} scan(s) · ${latest}`));
+    if (state.current && state.current.id === c.id) li.classList.add('selected');
+    list.append(li);
+  }
+}
+
+async function openCase(id, { keepDesign = false } = {}) {
+  const c = await api('cases/' + id);
+  state.current = c;
+  $('no-case').hidden = true;
+  $('case-view').hidden = false;
+  $('case-title').textContent = c.pseudonym + (c.cleft_type ? ` (${c.cleft_type})` : '');
+  $('case-notes-text').textContent = c.notes;
+  const select = $('scan-select');
+  select.replaceChildren(...c.scans.map(s => element('option', { value: s.id },
+    `${s.filename} · ${s.triangles.toLocaleString()} triangles · ${s.created}`)));
+  if (!c.scans.some(s => s.id === state.scanId)) state.scanId = c.scans.length ? c.scans[c.scans.length - 1].id : null;
+  if (state.scanId) select.value = state.scanId;
+  $('parameters').disabled = !state.scanId;
+  renderVersions();
+  for (const li of $('case-list').children) li.classList.toggle('selected', Number(li.dataset.case) === id);
+  if (!keepDesign) {
+    const latest = c.designs.filter(d => d.scan_id === state.scanId).pop();
+    if (latest) await showDesign(latest.id); else await showScan();
+  }
+}
+
+function renderVersions() {
+  const list = $('versions');
+  list.replaceChildren();
+  for (const d of [...state.current.designs].reverse()) {
+    const p = d.parameters;
+    const verdict = d.status === 'done' ? (d.result.printable ? 'printable' : 'NOT printable') : d.status;
+    const li = element('li', { 'data-design': d.id, onclick: () => showDesign(d.id) }, `v${d.version} · ${verdict}`,
+      element('small', {}, `${p.type}${p.side !== 'auto' ? ' ' + p.side : ''} · extension ${p.buccal_extension} mm · ` +
+        `thickness ${p.thickness} mm${p.include_premaxilla ? ' · premaxilla' : ''}${p.nasal_stent ? ' · stent' : ''}`));
+    li.classList.toggle('selected', d.id === state.designId);
+    list.append(li);
+  }
+}
+
+$('new-case').addEventListener('submit', async event => {
+  event.preventDefault();
+  try {
+    const c = await api('cases', { method: 'POST', headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({ pseudonym: $('case-pseudonym').value.trim(), notes: $('case-notes').value, cleft_type: $('case-type').value }) });
+    $('new-case').reset();
+    state.scanId = null;
+    await loadCases();
+    await openCase(c.id);
+  } catch (e) { alert('The case was not created: ' + e.message); }
+});
+
+// ---- scans ----
+
+async function upload(file) {
+  if (!state.current) return;
+  const form = new FormData();
+  form.append('scan', file, file.name);
+  $('upload-state').textContent = `uploading ${file.name} (${(file.size / 1048576).toFixed(1)} MB)…`;
+  $('upload-state').className = 'muted';
+  try {
+    const scan = await api(`cases/${state.current.id}/scans`, { method: 'POST', body: form });
+    $('upload-state').textContent = `${scan.filename}: ${scan.triangles.toLocaleString()} triangles`;
+    state.scanId = scan.id;
+    state.designId = null;
+    await openCase(state.current.id, { keepDesign: true });
+    await showScan();
+    await loadCases();
+  } catch (e) {
+    $('upload-state').textContent = 'The scan was not taken: ' + e.message;
+    $('upload-state').className = 'error';
+  }
+}
+
+$('scan-input').addEventListener('change', e => { if (e.target.files.length) upload(e.target.files[0]); e.target.value = ''; });
+const drop = $('drop-zone');
+drop.addEventListener('dragover', e => { e.preventDefault(); drop.classList.add('over'); });
+drop.addEventListener('dragleave', () => drop.classList.remove('over'));
+drop.addEventListener('drop', e => {
+  e.preventDefault();
+  drop.classList.remove('over');
+  if (e.dataTransfer.files.length) upload(e.dataTransfer.files[0]);
+});
+$('scan-select').addEventListener('change', async e => {
+  state.scanId = Number(e.target.value);
+  state.designId = null;
+  await showScan();
+});
+
+async function showScan() {
+  state.designId = null;
+  setDesignPanel(null);
+  if (!state.scanId) { viewer.clear(); viewer.draw(); return; }
+  showView(await api(`scans/${state.scanId}/view.json`));
+}
+
+// ---- parameters and designs ----
+
+for (const [input, output] of [['buccal-extension', 'buccal-extension-value'], ['thickness', 'thickness-value']]) {
+  const show = () => { $(output).textContent = Number($(input).value).toFixed(1) + ' mm'; };
+  $(input).addEventListener('input', show);
+  show();
+}
+
+function parameters() {
+  return {
+    type: $('param-type').value, side: $('param-side').value,
+    buccal_extension: Number($('buccal-extension').value), thickness: Number($('thickness').value),
+    include_premaxilla: $('param-premaxilla').checked, nasal_stent: $('param-stent').checked,
+  };
+}
+
+function setParameters(p) {
+  $('param-type').value = p.type;
+  $('param-side').value = p.side;
+  $('buccal-extension').value = p.buccal_extension;
+  $('thickness').value = p.thickness;
+  $('param-premaxilla').checked = p.include_premaxilla;
+  $('param-stent').checked = p.nasal_stent;
+  for (const id of ['buccal-extension', 'thickness']) $(id).dispatchEvent(new Event('input'));
+}
+
+$('design-button').addEventListener('click', async () => {
+  if (!state.current || !state.scanId) return;
+  try {
+    const d = await api(`cases/${state.current.id}/designs`, { method: 'POST', headers: { 'Content-Type': 'application/json' },
+      body: JSON.stringify({ scan_id: state.scanId, parameters: parameters() }) });
+    state.designId = d.id;
+    setDesignPanel(d);
+    await openCase(state.current.id, { keepDesign: true });
+    follow(d.id);
+  } catch (e) {
+    $('design-stage').textContent = 'The design was not started: ' + e.message;
+    $('design-stage').className = 'error';
+  }
+});
+
+function follow(id) {
+  clearInterval(state.polling);
+  state.polling = setInterval(async () => {
+    try {
+      const d = await api('designs/' + id);
+      if (state.designId !== id) { clearInterval(state.polling); return; }
+      setDesignPanel(d);
+      if (d.status === 'done' || d.status === 'failed') {
+        clearInterval(state.polling);
+        await openCase(state.current.id, { keepDesign: true });
+        await loadCases();
+        if (d.status === 'done') showView(await api(`designs/${id}/view.json`));
+      }
+    } catch (e) {
+      $('design-stage').textContent = 'Lost the server: ' + e.message;
+    }
+  }, 400);
+}
+
+async function showDesign(id) {
+  const d = await api('designs/' + id);
+  state.designId = id;
+  if (d.scan_id !== state.scanId) { state.scanId = d.scan_id; $('scan-select').value = d.scan_id; }
+  setParameters(d.parameters);
+  setDesignPanel(d);
+  renderVersions();
+  if (d.status === 'done') showView(await api(`designs/${id}/view.json`));
+  else if (d.status === 'queued' || d.status === 'running') follow(id);
+}
+
+function setDesignPanel(d) {
+  const panel = $('design-panel');
+  panel.dataset.status = d ? d.status : 'none';
+  $('design-progress').value = d ? d.progress : 0;
+  $('design-stage').className = d && d.status === 'failed' ? 'error' : 'muted';
+  $('design-stage').textContent = !d ? '' : d.status === 'failed' ? 'failed: ' + d.error
+    : d.status === 'done' ? `v${d.version} designed in ${d.result.timings_s.total.toFixed(1)} s`
+    : d.status === 'queued' ? 'waiting for a free worker…' : d.stage || 'starting…';
+  const checks = $('checks');
+  checks.replaceChildren();
+  $('downloads').hidden = !(d && d.status === 'done');
+  $('legend').hidden = true;
+  if (!d || d.status !== 'done') return;
+  const r = d.result, t = d.parameters.thickness;
+  const item = (ok, text) => checks.append(element('li', { class: ok ? 'ok' : 'bad' }, text));
+  item(r.closed, 'closed');
+  item(r.manifold, 'manifold');
+  item(r.self_intersections === 0, `${r.self_intersections} self-intersections`);
+  const th = r.thickness_mm;
+  item(th.p5 >= 0.85 * t && Math.abs(th.median - t) <= 0.1 * t, `thickness p5 ${mm(th.p5)}, median ${mm(th.median)} (asked ${t.toFixed(1)})`);
+  item(r.fit_mm.median <= 0.1, `ridge fit median ${mm(r.fit_mm.median)}, p95 ${mm(r.fit_mm.p95)}`);
+  item(r.fit_mm.max_penetration <= 0.05, `deepest penetration ${mm(r.fit_mm.max_penetration)}`);
+  item(r.printable, r.printable ? 'printable' : 'NOT printable');
+  for (const p of r.problems) item(false, p);
+  for (const w of r.warnings) checks.append(element('li', { class: 'warn' }, 'warning: ' + w));
+  const cleft = r.cleft;
+  checks.append(element('li', { class: 'muted' }, `${cleft.type}${cleft.side ? ' ' + cleft.side : ''}` +
+    (typeof cleft.confidence === 'number' ? ` (confidence ${(100 * cleft.confidence).toFixed(1)} %)` : ` (${cleft.source})`)));
+  $('download-stl').href = withToken(`/api/designs/${d.id}/plate.stl`);
+  $('download-report').href = withToken(`/api/designs/${d.id}/report.html`);
+  drawLegend();
+}
+
+// ---- view controls ----
+
+function showView(data) {
+  viewer.show(data);
+  drawLegend();
+}
+
+function drawLegend() {
+  const data = viewer.data;
+  const on = $('show-fit').checked && data && data.scales;
+  $('legend').hidden = !on;
+  if (!on) return;
+  const canvas = $('legend').querySelector('canvas'), ctx = canvas.getContext('2d');
+  for (let x = 0; x < canvas.width; ++x) {
+    ctx.fillStyle = 'rgb(' + colour(x / (canvas.width - 1)).map(v => Math.round(255 * v)).join(',') + ')';
+    ctx.fillRect(x, 0, 1, canvas.height);
+  }
+  $('legend-lo').textContent = mm(data.scales.fit[0]);
+  $('legend-hi').textContent = mm(data.scales.fit[1]);
+}
+
+function viewOptions() {
+  viewer.set({ scan: $('show-scan').checked, plate: $('show-plate').checked, landmarks: $('show-landmarks').checked,
+               fit: $('show-fit').checked, opacity: Number($('plate-opacity').value) });
+  drawLegend();
+}
+for (const id of ['show-scan', 'show-plate', 'show-landmarks', 'show-fit', 'plate-opacity']) $(id).addEventListener('input', viewOptions);
+
+// ---- start ----
+
+(async () => {
+  try {
+    const health = await api('health');
+    $('server-state').textContent = `server ${health.version} · ${health.workers} worker(s)`;
+    await loadCases();
+    if (state.cases.length) await openCase(state.cases[state.cases.length - 1].id);
+  } catch (e) {
+    $('server-state').textContent = 'no server: ' + e.message;
+    $('server-state').className = 'error';
+  }
+})();
