@@ -3,5 +3,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-[ -f build/release/build.ninja ] || cmake --preset release >/dev/null
+# Configured every time (seconds): it finds what install-deps just added (the web front end's packages).
+cmake --preset release >/dev/null
 cmake --build --preset release

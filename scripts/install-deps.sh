@@ -26,12 +26,14 @@ for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
 
-# The report's 3D view (three.js, pinned in web/package-lock.json) comes from npm; Debian's
-# nodejs and npm are installed only when the machine has no npm of its own.
+# The web front end (three.js, vite, and playwright-core for the browser test; pinned in
+# web/package-lock.json) comes from npm; Debian's nodejs and npm are installed only when the
+# machine has no npm of its own.
 command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
 
 install_web() {
-  if [ ! -f "$root/web/node_modules/three/build/three.min.js" ]; then
+  local m="$root/web/node_modules"
+  if [ ! -f "$m/three/build/three.min.js" ] || [ ! -f "$m/vite/package.json" ] || [ ! -f "$m/playwright-core/package.json" ]; then
     echo "install-deps: npm ci (web front end)"
     (cd "$root/web" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
   fi

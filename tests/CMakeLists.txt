@@ -48,6 +48,11 @@ add_test(NAME cli.batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/batch.sh $<
 add_test(NAME cli.landmarks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/landmarks.sh $<TARGET_FILE:cleftplate>)
 add_test(NAME cli.design COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/design.sh $<TARGET_FILE:cleftplate>)
 
+# The web GUI's REST API against a server in the test's process.
+add_executable(cleftplate_server_tests app/server_test.cpp)
+target_link_libraries(cleftplate_server_tests PRIVATE cleftplate_app cleftplate_testing PkgConfig::HTTPLIB GTest::gtest_main)
+gtest_discover_tests(cleftplate_server_tests DISCOVERY_TIMEOUT 60)
+
 # The web GUI's server as a process, and the GUI itself in Debian's chromium.
 add_test(NAME cli.serve COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/serve.sh $<TARGET_FILE:cleftplate>)
 add_test(NAME web.gui COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/gui.sh $<TARGET_FILE:cleftplate>

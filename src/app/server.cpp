@@ -67,7 +67,8 @@ std::string safe_file_stem(const std::string& text) {
 nlohmann::json checked_parameters(const nlohmann::json& asked) {
   if (!asked.is_object()) throw RequestError(400, "'parameters' must be a JSON object");
   nlohmann::json p = {{"type", "auto"},       {"side", "auto"},          {"buccal_extension", 0.0}, {"thickness", 2.0},
-                      {"include_premaxilla", false}, {"nasal_stent", false}, {"stent_side", "cleft"}};
+                      {"include_premaxilla", false}, {"nasal_stent", false}, {"stent_side", "cleft"},
+                      {"units", "auto"}};
   for (const auto& [key, value] : asked.items()) {
     if (!p.contains(key)) throw RequestError(400, "unknown design parameter '" + key + "'");
     if (value.type() != p[key].type() && !(value.is_number() && p[key].is_number()))
@@ -82,6 +83,7 @@ nlohmann::json checked_parameters(const nlohmann::json& asked) {
   one_of("type", {"auto", "uclp", "bclp", "cp", "prs"});
   one_of("side", {"auto", "left", "right"});
   one_of("stent_side", {"cleft", "left", "right"});
+  one_of("units", {"auto", "mm", "m", "um"});
   const double extension = p["buccal_extension"].get<double>(), thickness = p["thickness"].get<double>();
   if (!(extension >= 0 && extension <= 3)) throw RequestError(400, "the buccal extension must be 0-3 mm");
   if (!(thickness >= 1.5 && thickness <= 3)) throw RequestError(400, "the thickness must be 1.5-3 mm");
@@ -99,6 +101,7 @@ DesignArguments design_arguments(const nlohmann::json& p, const std::string& net
   args.include_premaxilla = p["include_premaxilla"].get<bool>();
   args.nasal_stent = p["nasal_stent"].get<bool>();
   args.stent_side = p["stent_side"].get<std::string>();
+  args.units = p["units"].get<std::string>();
   args.network = network;
   return args;
 }
@@ -302,11 +305,8 @@ void DesignServer::Impl::routes() {
     const auto scan = store.find_scan(id_of(req));
     if (!scan) throw RequestError(404, "no scan " + req.matches[1].str());
     const std::filesystem::path cached = scan->path.parent_path() / "view.json";
-    if (!std::filesystem::exists(cached)) {
-      ScanInput input = load_scan(scan->path.string(), "auto", "");
-      input.scan.vertices /= input.millimetres_per_unit;  // the scan's own units, like the design's view
-      write_file_atomically(cached.string(), scan_view_json(input.scan));
-    }
+    // In the scan's own units, like a design's view (whatever they are: the view needs none).
+    if (!std::filesystem::exists(cached)) write_file_atomically(cached.string(), scan_view_json(read_mesh(scan->path.string())));
     res.set_content(read_file(cached), "application/json");
   }));
 

@@ -159,6 +159,7 @@ function parameters() {
     type: $('param-type').value, side: $('param-side').value,
     buccal_extension: Number($('buccal-extension').value), thickness: Number($('thickness').value),
     include_premaxilla: $('param-premaxilla').checked, nasal_stent: $('param-stent').checked,
+    units: $('param-units').value,
   };
 }
 
@@ -169,6 +170,7 @@ function setParameters(p) {
   $('thickness').value = p.thickness;
   $('param-premaxilla').checked = p.include_premaxilla;
   $('param-stent').checked = p.nasal_stent;
+  $('param-units').value = p.units || 'auto';
   for (const id of ['buccal-extension', 'thickness']) $(id).dispatchEvent(new Event('input'));
 }
 

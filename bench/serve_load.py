@@ -1,0 +1,138 @@
+#!/usr/bin/env python3
+"""Load check of `cleftplate serve` (not run by CI): N sequential designs, then M designs posted at
+once, against one server; every request must succeed, and the server's memory must not grow.
+
+    python3 bench/serve_load.py [build/release] [--sequential 50] [--concurrent 4] [--workers 2]
+
+Prints each design's time and the server's resident memory (VmRSS) after it, then a summary.
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+import uuid
+
+
+def request(url, method="GET", body=None, headers=None):
+    req = urllib.request.Request(url, data=body, method=method, headers=headers or {})
+    with urllib.request.urlopen(req, timeout=120) as r:
+        return r.status, r.read()
+
+
+def post_json(url, payload):
+    return request(url, "POST", json.dumps(payload).encode(), {"Content-Type": "application/json"})
+
+
+def upload(url, path):
+    boundary = uuid.uuid4().hex
+    with open(path, "rb") as f:
+        data = f.read()
+    body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"scan\"; filename=\"{os.path.basename(path)}\"\r\n"
+            "Content-Type: application/octet-stream\r\n\r\n").encode() + data + f"\r\n--{boundary}--\r\n".encode()
+    return request(url, "POST", body, {"Content-Type": f"multipart/form-data; boundary={boundary}"})
+
+
+def rss_mib(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("build", nargs="?", default="build/release")
+    ap.add_argument("--sequential", type=int, default=50)
+    ap.add_argument("--concurrent", type=int, default=4)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--triangles", type=int, default=50000)
+    args = ap.parse_args()
+    exe = os.path.join(args.build, "cleftplate")
+    work = tempfile.mkdtemp(prefix="cleftplate-load-")
+    scan = os.path.join(work, "scan.stl")
+    subprocess.run([exe, "phantom", "--type", "uclp", "--side", "left", "--seed", "91", "--noise", "0.05", "--pose", "random",
+                    "--triangles", str(args.triangles), "-o", scan], check=True, stdout=subprocess.DEVNULL)
+    server = subprocess.Popen([exe, "serve", "--port", "0", "--workers", str(args.workers), "--data-dir", os.path.join(work, "data")],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    base = re.search(r"http://[0-9.]+:[0-9]+/", server.stdout.readline()).group(0) + "api/"
+    failures = []
+    try:
+        _, body = post_json(base + "cases", {"pseudonym": "LOAD-1"})
+        case_id = json.loads(body)["id"]
+        _, body = upload(base + f"cases/{case_id}/scans", scan)
+        scan_id = json.loads(body)["id"]
+
+        def design(extension):
+            start = time.monotonic()
+            status, body = post_json(base + f"cases/{case_id}/designs",
+                                     {"scan_id": scan_id, "parameters": {"buccal_extension": extension}})
+            if status != 202:
+                raise RuntimeError(f"POST design: {status}")
+            design_id = json.loads(body)["id"]
+            while True:
+                status, body = request(base + f"designs/{design_id}")
+                d = json.loads(body)
+                if d["status"] in ("done", "failed"):
+                    break
+                time.sleep(0.1)
+            if d["status"] != "done":
+                raise RuntimeError(f"design {design_id} failed: {d.get('error')}")
+            status, stl = request(base + f"designs/{design_id}/plate.stl")
+            if status != 200 or len(stl) < 84:
+                raise RuntimeError(f"design {design_id}: plate.stl {status}")
+            return time.monotonic() - start, d["result"]["printable"]
+
+        memory = []
+        times = []
+        for i in range(args.sequential):
+            try:
+                seconds, printable = design([0.0, 0.5, 1.0][i % 3])
+                times.append(seconds)
+            except Exception as e:  # counted, and the run goes on
+                failures.append(str(e))
+                continue
+            memory.append(rss_mib(server.pid))
+            print(f"sequential {i + 1:2d}: {seconds:5.2f} s, printable {printable}, server RSS {memory[-1]:6.1f} MiB", flush=True)
+
+        results = []
+
+        def one(i):
+            try:
+                results.append(design(1.5 + 0.5 * i))
+            except Exception as e:
+                failures.append(str(e))
+
+        start = time.monotonic()
+        threads = [threading.Thread(target=one, args=(i,)) for i in range(args.concurrent)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        wall = time.monotonic() - start
+        after = rss_mib(server.pid)
+        print(f"concurrent: {len(results)} of {args.concurrent} done in {wall:.1f} s (each {', '.join(f'{r[0]:.1f}' for r in results)} s), "
+              f"server RSS {after:.1f} MiB")
+        if memory:
+            first = sum(memory[:5]) / len(memory[:5])
+            last = sum(memory[-5:]) / len(memory[-5:])
+            times.sort()
+            print(f"summary: {len(times)} sequential designs, median {times[len(times) // 2]:.2f} s; server RSS mean of the "
+                  f"first 5 {first:.1f} MiB, of the last 5 {last:.1f} MiB, max {max(memory + [after]):.1f} MiB; "
+                  f"failed requests {len(failures)}")
+        for f in failures:
+            print("failure:", f)
+    finally:
+        server.terminate()
+        server.wait(timeout=120)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
