@@ -120,12 +120,14 @@ def main():
         print(f"concurrent: {len(results)} of {args.concurrent} done in {wall:.1f} s (each {', '.join(f'{r[0]:.1f}' for r in results)} s), "
               f"server RSS {after:.1f} MiB")
         if memory:
-            first = sum(memory[:5]) / len(memory[:5])
+            # The allocator's arenas fill over the first designs; growth is judged after them.
+            warm = min(10, len(memory) // 5)
+            first = sum(memory[warm:warm + 5]) / len(memory[warm:warm + 5])
             last = sum(memory[-5:]) / len(memory[-5:])
             times.sort()
-            print(f"summary: {len(times)} sequential designs, median {times[len(times) // 2]:.2f} s; server RSS mean of the "
-                  f"first 5 {first:.1f} MiB, of the last 5 {last:.1f} MiB, max {max(memory + [after]):.1f} MiB; "
-                  f"failed requests {len(failures)}")
+            print(f"summary: {len(times)} sequential designs, median {times[len(times) // 2]:.2f} s; server RSS after the first "
+                  f"design {memory[0]:.1f} MiB, mean of designs {warm + 1}-{warm + 5} {first:.1f} MiB, of the last 5 {last:.1f} MiB, "
+                  f"max {max(memory + [after]):.1f} MiB; failed requests {len(failures)}")
         for f in failures:
             print("failure:", f)
     finally:

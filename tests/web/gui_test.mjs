@@ -1,5 +1,5 @@
 // The web GUI in a real browser (Debian's chromium, driven by playwright-core): a clinician
-// creates a case, uploads a phantom scan, sets the buccal extension to 1 mm, designs, waits for
+// creates a case, uploads a phantom scan (chosen, then dropped), sets the buccal extension to 1 mm, designs, waits for
 // the progress bar, sees the checks green and downloads the STL.
 //
 //   node gui_test.mjs URL SCAN OUTDIR      (OUTDIR gets gui.png and the downloaded plate.stl)
@@ -39,8 +39,21 @@ try {
   check(await page.locator('#case-list li').count() >= 1, 'the new case is listed');
 
   await page.setInputFiles('#scan-input', scan);
-  await page.waitForSelector('#upload-state:has-text("triangles")', { timeout: 60000 });
-  check(await page.locator('#scan-select option').count() === 1, 'the uploaded scan is the case\'s scan');
+  await page.waitForFunction(() => document.querySelectorAll('#scan-select option').length === 1, null, { timeout: 60000 });
+  check(/^scan\.stl · [\d,]+ triangles/.test(await page.locator('#scan-select option').textContent()),
+        'the uploaded scan is the case\'s scan, with its triangle count');
+
+  // A second scan dropped on the drop zone, as from the file manager.
+  const scanBase64 = fs.readFileSync(scan).toString('base64');
+  await page.evaluate(async ([data, name]) => {
+    const file = new File([Uint8Array.from(atob(data), c => c.charCodeAt(0))], name);
+    const transfer = new DataTransfer();
+    transfer.items.add(file);
+    document.getElementById('drop-zone').dispatchEvent(new DragEvent('drop', { dataTransfer: transfer, bubbles: true, cancelable: true }));
+  }, [scanBase64, 'dropped.stl']);
+  await page.waitForFunction(() => document.querySelectorAll('#scan-select option').length === 2, null, { timeout: 60000 });
+  check(true, 'a dropped scan is the case\'s second scan');
+  check((await page.locator('#scan-select option:checked').textContent()).startsWith('dropped.stl'), 'the dropped scan is selected');
 
   // The range input takes keyboard steps of 0.5 mm, as a user would move it.
   await page.focus('#buccal-extension');
