@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace cleftplate {
 
@@ -27,6 +28,11 @@ constexpr double kPenetrationTolerance = 0.04;  // mm: scan points may stand thi
 /// Whether all three corners of triangle f are marked.
 bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
   return marked[mesh.triangles(f, 0)] && marked[mesh.triangles(f, 1)] && marked[mesh.triangles(f, 2)];
+}
+
+/// Whether any corner of triangle f is marked.
+bool any_corner(const Mesh& mesh, int f, const std::vector<char>& marked) {
+  return marked[mesh.triangles(f, 0)] || marked[mesh.triangles(f, 1)] || marked[mesh.triangles(f, 2)];
 }
 
 /// A unit direction field averaged with its neighbours `iterations` times (only at the vertices
@@ -295,21 +301,41 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
 
 /// Lifts the `movable` corners of the triangles `counts` accepts along their oral normals until no
 /// scan point among `near` stands through them by more than `tolerance` (at most `passes` passes).
+///
+/// After the first pass only the points near what was lifted are looked at again: elsewhere the
+/// surface has not moved, so what stood through it there has been lifted already.
 template <typename Counts>
 void lift_clear(Vertices& positions, const Mesh& surface, const std::vector<int>& near, const Tissue& tissue, double reach,
                 double tolerance, const std::vector<char>& movable, const Counts& counts, int passes = 4) {
   Mesh current = surface;
+  std::vector<int> active = near;
+  std::vector<char> lifted(surface.num_vertices());
   for (int pass = 0; pass < passes; ++pass) {
     current.vertices = positions;
     const Vertices oral = vertex_normals(current, NormalWeighting::Angle);
-    const std::vector<double> through = tissue_through(current, near, tissue, reach, counts);
-    bool lifted = false;
+    const std::vector<double> through = tissue_through(current, active, tissue, reach, counts);
+    std::fill(lifted.begin(), lifted.end(), 0);
+    bool any = false;
     for (int v = 0; v < current.num_vertices(); ++v)
       if (movable[v] && through[v] > tolerance) {
         positions.row(v) += through[v] * oral.row(v);
-        lifted = true;
+        lifted[v] = 1;
+        any = true;
       }
-    if (!lifted) break;
+    if (!any || pass + 1 == passes) break;
+    // The points within reach of the triangles next to a lifted vertex, where they are now.
+    std::vector<char> ring = lifted;
+    for (int f = 0; f < surface.num_triangles(); ++f)
+      if (any_corner(surface, f, lifted))
+        for (int c = 0; c < 3; ++c) ring[surface.triangles(f, c)] = 1;
+    std::vector<int> moved;
+    for (int f = 0; f < surface.num_triangles(); ++f)
+      if (any_corner(surface, f, ring)) moved.push_back(f);
+    current.vertices = positions;
+    const std::vector<int> around = tissue.points_near(submesh_by_triangles(current, moved), reach);
+    std::vector<int> next;
+    std::set_intersection(around.begin(), around.end(), near.begin(), near.end(), std::back_inserter(next));
+    active.swap(next);
   }
 }
 
@@ -492,9 +518,8 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
     if (seated[v]) positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), reach, false).transpose();
   Mesh current = surface;
   current.vertices = positions;
-  lift_clear(positions, surface, tissue.points_near(current, reach), tissue, reach, tolerance, seated, [&](int f) {
-    return seated[surface.triangles(f, 0)] || seated[surface.triangles(f, 1)] || seated[surface.triangles(f, 2)];
-  });
+  lift_clear(positions, surface, tissue.points_near(current, reach), tissue, reach, tolerance, seated,
+             [&](int f) { return any_corner(surface, f, seated); });
 }
 
 }  // namespace
