@@ -28,7 +28,6 @@ namespace {
 constexpr int kTemplateGrid = 68;          // 2·68² = 9248 triangles
 constexpr double kTemplateBeyondFold = 1.0;  // template ends 1 mm beyond the fold: an outside strip
 constexpr int kRelaxations = 40;
-constexpr double kTemplateEdge = 0.78;      // mm: about 9,000 triangles over a newborn jaw
 constexpr double kBclpCleftStiffness = 10.0;  // thesis §3.3.1: stiff regions beside the premaxilla
 constexpr double kOutsideStiffness = 4.0;     // beyond the plate border: follow, never fold
 
@@ -60,7 +59,7 @@ Region Template::region(int vertex) const {
   return static_cast<Region>(static_cast<int>(mesh.property("region")->values[vertex]));
 }
 
-Template build_template(CleftType type) {
+Template build_template(CleftType type, double edge_length) {
   Template t;
   t.diagnosis = make_diagnosis(type, type == CleftType::Uclp ? Side::Left : Side::None);
   const JawModel model(mean_jaw(t.diagnosis));
@@ -123,7 +122,7 @@ Template build_template(CleftType type) {
 
   // Isotropic remeshing removes the grid's distorted corners (near the canines, where a sliver
   // folds under registration); heights then come from the model again.
-  mesh = isotropic_remesh(mesh, kTemplateEdge, 6);
+  mesh = isotropic_remesh(mesh, edge_length, 6);
   lift_template(model, mesh);
   delaunay_flips(mesh);
   const auto adjacent = vertex_neighbours(mesh);

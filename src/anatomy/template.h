@@ -21,8 +21,12 @@ struct Template {
   Region region(int vertex) const;
 };
 
-/// Builds the template of a type from its mean jaw (uclp: the left one). Deterministic.
-Template build_template(CleftType type);
+/// The committed templates' resolution: about 4,500 vertices (9,000 triangles) over a newborn jaw.
+constexpr double kTemplateEdge = 0.78;  // mm, target edge length of the remeshing
+
+/// Builds the template of a type from its mean jaw (uclp: the left one), remeshed to edges of
+/// about `edge_length` mm (half the edge, four times the vertices). Deterministic.
+Template build_template(CleftType type, double edge_length = kTemplateEdge);
 
 /// The uclp-right template from the uclp-left one: x → −x, faces flipped, names swapped.
 Template mirror_template(const Template& left);

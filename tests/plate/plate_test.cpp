@@ -18,13 +18,25 @@ struct Case {
   CleftDiagnosis diagnosis;
   bool premaxilla;
   bool expect_printable;  // what the plate stage achieves today on this case
+  bool intraoral = false;  // an intraoral scan with holes and sparse buccal data, instead of a cast
 };
+
+/// The intraoral counterpart of the noisy cast: open, ragged border, holes, the buccal slope cut
+/// short in places, 0.05 mm noise, random pose.
+PhantomOptions noisy_intraoral(const CleftDiagnosis& diagnosis, std::uint64_t seed) {
+  PhantomOptions options = testing::noisy_cast(diagnosis, seed);
+  options.cast_base = false;
+  options.holes = true;
+  options.sparse_buccal = true;
+  return options;
+}
 
 class PlateOnCast : public ::testing::TestWithParam<Case> {};
 
 TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   const Case c = GetParam();
-  const testing::RegisteredPhantom registered_case = testing::register_phantom(testing::noisy_cast(c.diagnosis, 31));
+  const testing::RegisteredPhantom registered_case =
+      testing::register_phantom(c.intraoral ? noisy_intraoral(c.diagnosis, 31) : testing::noisy_cast(c.diagnosis, 31));
   const Phantom& phantom = registered_case.phantom;
   const Template& t = registered_case.t;
   const RegistrationResult& registered = registered_case.registration;
@@ -39,6 +51,8 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   EXPECT_EQ(r.components, 1);
   ASSERT_TRUE(r.thickness_mm.measured);
   EXPECT_NEAR(r.thickness_mm.median, 2.0, 0.1);
+  // Within ±10 % of 2 mm over at least 95 % of the area: the area-weighted 5th percentile.
+  EXPECT_GE(r.thickness_mm.p5, 1.8);
   if (c.expect_printable) {
     EXPECT_TRUE(r.printable) << (r.problems.empty() ? "" : r.problems.front());
     EXPECT_EQ(r.self_intersections, 0);
@@ -62,10 +76,12 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   // premaxilla: the lateral crests' ends beside the clefts) and 97 % (with it).
   const double crest = testing::crest_coverage(phantom, plate.intaglio, c.premaxilla);
   EXPECT_GE(crest, c.diagnosis.type != CleftType::Bclp ? 0.98 : c.premaxilla ? 0.97 : 0.93);
-  std::printf("[ plate ] %s%s: crest coverage %.1f %%\n", type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", 100 * crest);
-  std::printf("[ plate ] %s%s: printable %d, %d self-intersections, thickness p5 %.2f median %.2f mm, ridge fit median %.3f "
+  const char* style = c.intraoral ? " intraoral" : "";
+  std::printf("[ plate ] %s%s%s: crest coverage %.1f %%\n", type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", style,
+              100 * crest);
+  std::printf("[ plate ] %s%s%s: printable %d, %d self-intersections, thickness p5 %.2f median %.2f mm, ridge fit median %.3f "
               "p95 %.3f, deepest penetration %.3f mm (bridge %.3f mm)\n",
-              type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", r.printable, r.self_intersections,
+              type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", style, r.printable, r.self_intersections,
               r.thickness_mm.p5, r.thickness_mm.median, fit.median, fit.p95, fit.max_penetration,
               bridge_fit.max_penetration);
 }
@@ -76,10 +92,16 @@ INSTANTIATE_TEST_SUITE_P(EveryType, PlateOnCast,
                                            Case{{CleftType::Bclp, Side::None}, false, true},
                                            Case{{CleftType::Bclp, Side::None}, true, true},
                                            Case{{CleftType::Cp, Side::None}, false, true},
-                                           Case{{CleftType::Prs, Side::None}, false, true}),
+                                           Case{{CleftType::Prs, Side::None}, false, true},
+                                           Case{{CleftType::Uclp, Side::Left}, false, true, true},
+                                           Case{{CleftType::Uclp, Side::Right}, false, true, true},
+                                           Case{{CleftType::Bclp, Side::None}, false, true, true},
+                                           Case{{CleftType::Bclp, Side::None}, true, true, true},
+                                           Case{{CleftType::Cp, Side::None}, false, true, true},
+                                           Case{{CleftType::Prs, Side::None}, false, true, true}),
                          [](const ::testing::TestParamInfo<Case>& info) {
                            return std::string(type_name(info.param.diagnosis.type)) + "_" + side_name(info.param.diagnosis.side) +
-                                  (info.param.premaxilla ? "_premaxilla" : "");
+                                  (info.param.premaxilla ? "_premaxilla" : "") + (info.param.intraoral ? "_intraoral" : "");
                          });
 
 TEST(Plate, CoversThePremaxillaOnlyWhenAsked) {

@@ -1,0 +1,48 @@
+// The plate stage alone (cut, bridge, seating, shell, repairs, checks), for the committed template
+// (about 4,500 vertices) and for one built at about 10,000 vertices, on a noisy uclp cast and a
+// bclp cast registered with their truth landmarks. Median of 3 runs each.
+//
+//   bench_plate [TRIANGLES]        (default 150000)
+#include "anatomy/phantom.h"
+#include "anatomy/template.h"
+#include "plate/plate.h"
+#include "registration/register.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+
+int main(int argc, char** argv) {
+  using namespace cleftplate;
+  const int triangles = argc > 1 ? std::atoi(argv[1]) : 150000;
+  std::printf("| scan | template vertices | plate stage (median of 3) | printable | self-intersections |\n");
+  std::printf("|------|-------------------|---------------------------|-----------|--------------------|\n");
+  for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}}) {
+    PhantomOptions options;
+    options.diagnosis = diagnosis;
+    options.seed = 31;
+    options.cast_base = true;
+    options.noise = 0.05;
+    options.random_pose = true;
+    options.triangles = triangles;
+    const Phantom phantom = make_phantom(options);
+    // Edge 0.485 mm: about 10,000 vertices (the remeshing gives a little less than (0.78 / 0.485)² times 4,500).
+    for (const double edge : {kTemplateEdge, 0.485}) {
+      const Template t = edge == kTemplateEdge ? load_template(default_template_directory(), diagnosis)
+                                               : build_template(diagnosis.type, edge);
+      const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks, RegistrationOptions{});
+      std::vector<double> seconds;
+      Plate plate;
+      for (int run = 0; run < 3; ++run) {
+        const auto start = std::chrono::steady_clock::now();
+        plate = make_plate(t, r.registered, phantom.scan, PlateOptions{});
+        seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      }
+      std::sort(seconds.begin(), seconds.end());
+      std::printf("| %s %dk cast | %d | %.2f s | %s | %d |\n", type_name(diagnosis.type), phantom.scan.num_triangles() / 1000,
+                  t.mesh.num_vertices(), seconds[1], plate.checks.printable ? "yes" : "no", plate.checks.self_intersections);
+      std::fflush(stdout);
+    }
+  }
+}
