@@ -78,6 +78,36 @@ private:
   sqlite3_stmt* stmt_ = nullptr;
 };
 
+/// The rows `sql` selects for `key` (its one parameter), each read by `read`.
+template <typename Read>
+auto select_rows(sqlite3* db, const std::string& sql, int64_t key, Read read) {
+  Statement s(db, sql.c_str());
+  s.bind(1, key);
+  std::vector<decltype(read(s))> rows;
+  while (s.step()) rows.push_back(read(s));
+  return rows;
+}
+
+/// The row with this id, if there is one.
+template <typename Read>
+auto select_row(sqlite3* db, const std::string& sql, int64_t id, Read read) {
+  auto rows = select_rows(db, sql, id, read);
+  return rows.empty() ? std::nullopt : std::optional(std::move(rows.front()));
+}
+
+/// Runs `body` in one transaction: all of its writes land, or none.
+template <typename Body>
+void in_transaction(sqlite3* db, Body body) {
+  Statement(db, "BEGIN IMMEDIATE").step();
+  try {
+    body();
+    Statement(db, "COMMIT").step();
+  } catch (...) {
+    Statement(db, "ROLLBACK").step();
+    throw;
+  }
+}
+
 CaseRecord read_case(const Statement& s) {
   return CaseRecord{s.integer(0), s.text(1), s.text(2), s.text(3), s.text(4)};
 }
@@ -173,18 +203,12 @@ CaseRecord CaseStore::create_case(const std::string& pseudonym, const std::strin
 
 std::vector<CaseRecord> CaseStore::cases() const {
   std::lock_guard lock(mutex_);
-  Statement s(db_, (std::string(kCaseColumns) + " ORDER BY id").c_str());
-  std::vector<CaseRecord> out;
-  while (s.step()) out.push_back(read_case(s));
-  return out;
+  return select_rows(db_, std::string(kCaseColumns) + " WHERE id > ? ORDER BY id", 0, read_case);
 }
 
 std::optional<CaseRecord> CaseStore::find_case(int64_t id) const {
   std::lock_guard lock(mutex_);
-  Statement s(db_, (std::string(kCaseColumns) + " WHERE id = ?").c_str());
-  s.bind(1, id);
-  if (!s.step()) return std::nullopt;
-  return read_case(s);
+  return select_row(db_, std::string(kCaseColumns) + " WHERE id = ?", id, read_case);
 }
 
 ScanRecord CaseStore::add_scan(int64_t case_id, const std::string& filename, const std::string& bytes, int vertices,
@@ -192,8 +216,7 @@ ScanRecord CaseStore::add_scan(int64_t case_id, const std::string& filename, con
   std::lock_guard lock(mutex_);
   ScanRecord record{0, case_id, std::filesystem::path(filename).filename().string(), {}, static_cast<int64_t>(bytes.size()),
                     vertices, triangles, now_utc()};
-  Statement(db_, "BEGIN IMMEDIATE").step();
-  try {
+  in_transaction(db_, [&] {
     Statement(db_, "INSERT INTO scans (case_id, filename, path, bytes, vertices, triangles, created) VALUES (?, ?, '', ?, ?, ?, ?)")
         .bind(1, case_id).bind(2, record.filename).bind(3, record.bytes).bind(4, static_cast<int64_t>(vertices))
         .bind(5, static_cast<int64_t>(triangles)).bind(6, record.created).step();
@@ -203,29 +226,18 @@ ScanRecord CaseStore::add_scan(int64_t case_id, const std::string& filename, con
     record.path = dir / stored_name(filename);
     write_file_atomically(record.path.string(), bytes);
     Statement(db_, "UPDATE scans SET path = ? WHERE id = ?").bind(1, record.path.string()).bind(2, record.id).step();
-    Statement(db_, "COMMIT").step();
-  } catch (...) {
-    Statement(db_, "ROLLBACK").step();
-    throw;
-  }
+  });
   return record;
 }
 
 std::vector<ScanRecord> CaseStore::scans(int64_t case_id) const {
   std::lock_guard lock(mutex_);
-  Statement s(db_, (std::string(kScanColumns) + " WHERE case_id = ? ORDER BY id").c_str());
-  s.bind(1, case_id);
-  std::vector<ScanRecord> out;
-  while (s.step()) out.push_back(read_scan(s));
-  return out;
+  return select_rows(db_, std::string(kScanColumns) + " WHERE case_id = ? ORDER BY id", case_id, read_scan);
 }
 
 std::optional<ScanRecord> CaseStore::find_scan(int64_t id) const {
   std::lock_guard lock(mutex_);
-  Statement s(db_, (std::string(kScanColumns) + " WHERE id = ?").c_str());
-  s.bind(1, id);
-  if (!s.step()) return std::nullopt;
-  return read_scan(s);
+  return select_row(db_, std::string(kScanColumns) + " WHERE id = ?", id, read_scan);
 }
 
 DesignRecord CaseStore::create_design(int64_t case_id, int64_t scan_id, const nlohmann::json& parameters) {
@@ -235,8 +247,7 @@ DesignRecord CaseStore::create_design(int64_t case_id, int64_t scan_id, const nl
   record.scan_id = scan_id;
   record.parameters = parameters;
   record.created = now_utc();
-  Statement(db_, "BEGIN IMMEDIATE").step();
-  try {
+  in_transaction(db_, [&] {
     Statement count(db_, "SELECT COALESCE(MAX(version), 0) FROM designs WHERE case_id = ?");
     count.bind(1, case_id).step();
     record.version = static_cast<int>(count.integer(0)) + 1;
@@ -246,11 +257,7 @@ DesignRecord CaseStore::create_design(int64_t case_id, int64_t scan_id, const nl
         .bind(1, case_id).bind(2, scan_id).bind(3, static_cast<int64_t>(record.version)).bind(4, parameters.dump())
         .bind(5, record.created).step();
     record.id = sqlite3_last_insert_rowid(db_);
-    Statement(db_, "COMMIT").step();
-  } catch (...) {
-    Statement(db_, "ROLLBACK").step();
-    throw;
-  }
+  });
   return record;
 }
 
@@ -278,27 +285,18 @@ void CaseStore::set_failed(int64_t id, const std::string& error) {
 
 std::vector<DesignRecord> CaseStore::designs(int64_t case_id) const {
   std::lock_guard lock(mutex_);
-  Statement s(db_, (std::string(kDesignColumns) + " WHERE case_id = ? ORDER BY version").c_str());
-  s.bind(1, case_id);
-  std::vector<DesignRecord> out;
-  while (s.step()) out.push_back(read_design(s));
-  return out;
+  return select_rows(db_, std::string(kDesignColumns) + " WHERE case_id = ? ORDER BY version", case_id, read_design);
 }
 
 std::optional<DesignRecord> CaseStore::find_design(int64_t id) const {
   std::lock_guard lock(mutex_);
-  Statement s(db_, (std::string(kDesignColumns) + " WHERE id = ?").c_str());
-  s.bind(1, id);
-  if (!s.step()) return std::nullopt;
-  return read_design(s);
+  return select_row(db_, std::string(kDesignColumns) + " WHERE id = ?", id, read_design);
 }
 
 std::vector<int64_t> CaseStore::queued_designs() const {
   std::lock_guard lock(mutex_);
-  Statement s(db_, "SELECT id FROM designs WHERE status = 'queued' ORDER BY id");
-  std::vector<int64_t> out;
-  while (s.step()) out.push_back(s.integer(0));
-  return out;
+  return select_rows(db_, "SELECT id FROM designs WHERE status = 'queued' AND id > ? ORDER BY id", 0,
+                     [](const Statement& s) { return s.integer(0); });
 }
 
 std::filesystem::path CaseStore::design_dir(int64_t id) const { return data_dir_ / "designs" / std::to_string(id); }
