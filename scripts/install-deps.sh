@@ -18,7 +18,8 @@ packages=(
   libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libcpp-httplib-dev
   libsqlite3-dev                      # case store of the web GUI
   libgtest-dev libgmock-dev libbenchmark-dev
-  chromium                            # browser tests of report.html
+  chromium                            # browser tests of report.html and the web GUI
+  curl                                # the server tests talk HTTP with it
 )
 
 missing=()

@@ -178,7 +178,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
 
   // Plate (its printability checks run inside make_plate and are timed apart below).
   stage = Clock::now();
-  r.plate = make_plate(r.templ, r.registered, scan, options.plate);
+  const ScanIndex scan_index(scan);  // the plate stage's and the fit measure's
+  r.plate = make_plate(r.templ, r.registered, scan, options.plate, &scan_index);
   if (!stent_sides.empty()) add_nasal_stents(r, stent_sides, options.nasal_stent->shape);
   r.timings.plate = seconds_since(stage);
   std::snprintf(line, sizeof line, "[3/4] plate cut, bridged and thickened in %.2f s", r.timings.plate);
@@ -189,7 +190,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   if (const auto* region = r.plate.intaglio.property("region"))
     for (int v = 0; v < r.plate.intaglio.num_vertices(); ++v)
       if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
-  r.fit = measure_fit(r.plate.intaglio, ridge, scan);
+  r.fit = measure_fit(r.plate.intaglio, ridge, scan, &scan_index);
   r.timings.checks = seconds_since(stage);
   std::snprintf(line, sizeof line, "[4/4] plate %s; ridge fit median %.2f mm, p95 %.2f mm", r.plate.checks.printable ? "printable" : "NOT printable",
                 r.fit.median, r.fit.p95);

@@ -11,10 +11,23 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <iterator>
+#include <optional>
 
 namespace cleftplate {
+
+struct ScanIndex::Parts {
+  const Mesh& scan;
+  SurfaceLocator locator;
+  Vertices normals;
+  PointIndex points;
+  explicit Parts(const Mesh& s) : scan(s), locator(s), normals(vertex_normals(s, NormalWeighting::Area)), points(s.vertices) {}
+};
+
+ScanIndex::ScanIndex(const Mesh& scan) : parts_(std::make_unique<Parts>(scan)) {}
+ScanIndex::~ScanIndex() = default;
 
 namespace {
 
@@ -122,14 +135,12 @@ void smooth_outline(Mesh& surface, const Mesh& registered, int iterations) {
 /// The scan as the plate stage queries it: closest points and the normal facing the oral side.
 struct Tissue {
   const Mesh& scan;
-  SurfaceLocator locator;
-  Vertices normals;
+  const SurfaceLocator& locator;
+  const Vertices& normals;
+  const PointIndex& points;  // the scan's vertices
   double facing = 1;  // +1 when the scan's normals face the oral side
 
-  explicit Tissue(const Mesh& s)
-      : scan(s), locator(s), normals(vertex_normals(s, NormalWeighting::Area)), points(s.vertices) {}
-
-  PointIndex points;  // the scan's vertices
+  explicit Tissue(const ScanIndex::Parts& index);
 
   /// The scan vertices within `reach` of the surface `m` (a superset: within reach of a corner
   /// plus the corner's longest edge), in increasing order.
@@ -168,6 +179,9 @@ struct Tissue {
     return (p - hit.point).dot(facing * interpolated_normal(scan, normals, hit));
   }
 };
+
+Tissue::Tissue(const ScanIndex::Parts& index)
+    : scan(index.scan), locator(index.locator), normals(index.normals), points(index.points) {}
 
 /// The closed shell from its two sides: the intaglio reversed (facing the tissue), the polished
 /// side, and along every outline loop a rounded rim (a half circle from one side to the other);
@@ -524,7 +538,8 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
 
 }  // namespace
 
-Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options) {
+Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options,
+                 const ScanIndex* index) {
   if (!(options.thickness >= 0.5 && options.thickness <= 5.0))
     throw InputError("the plate thickness must lie between 0.5 and 5 mm");
   Plate plate;
@@ -552,7 +567,10 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   std::vector<char> near_outline(on_boundary.begin(), on_boundary.end());
   grow(near_outline, neighbours, 3);
   // The scan's facing: the registered tissue side lies on it, so its normals decide.
-  Tissue tissue(scan);
+  std::optional<ScanIndex> own_index;
+  if (!index) index = &own_index.emplace(scan);
+  assert(&index->parts().scan == &scan);
+  Tissue tissue(index->parts());
   {
     const Vertices oral = vertex_normals(surface, NormalWeighting::Area);
     double agreement = 0;
@@ -733,10 +751,13 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   return plate;
 }
 
-PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan) {
+PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan, const ScanIndex* index) {
   PlateFit fit;
   if (vertices.empty()) return fit;
-  Tissue tissue(scan);
+  std::optional<ScanIndex> own_index;
+  if (!index) index = &own_index.emplace(scan);
+  assert(&index->parts().scan == &scan);
+  Tissue tissue(index->parts());
   const Vertices plate_normals = vertex_normals(intaglio, NormalWeighting::Area);
   std::vector<SurfacePoint> hits;
   int agree = 0;

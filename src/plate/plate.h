@@ -6,9 +6,25 @@
 #include "mesh/mesh.h"
 #include "plate/printability.h"
 
+#include <memory>
 #include <vector>
 
 namespace cleftplate {
+
+/// The scan's search structures (its AABB tree, area-weighted vertex normals and vertex index),
+/// built once per scan and shared by `make_plate` and `measure_fit`. The scan must outlive it.
+class ScanIndex {
+public:
+  explicit ScanIndex(const Mesh& scan);
+  ~ScanIndex();
+  ScanIndex(const ScanIndex&) = delete;
+  ScanIndex& operator=(const ScanIndex&) = delete;
+  struct Parts;
+  const Parts& parts() const { return *parts_; }
+
+private:
+  std::unique_ptr<Parts> parts_;
+};
 
 struct PlateOptions {
   double thickness = 2.0;          // mm, shell thickness towards the oral side (1.5–3)
@@ -30,8 +46,10 @@ struct Plate {
 
 /// Makes the plate from a template registered onto the scan (its faces facing the oral side, as
 /// templates do). The scan keeps the cleft bridge on the oral side and the tissue side on the
-/// tissue. Never returns an unchecked plate: `checks` says whether it is printable.
-Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options = {});
+/// tissue. Never returns an unchecked plate: `checks` says whether it is printable. `index`, when
+/// given, is the scan's (else one is built).
+Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options = {},
+                 const ScanIndex* index = nullptr);
 
 /// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,
 /// and the deepest point where the intaglio lies inside the tissue or the tissue stands through
@@ -40,6 +58,7 @@ struct PlateFit {
   double median = 0, p95 = 0, max_penetration = 0;
   int over_gaps = 0;  // listed vertices over a hole or beyond the scan's edge: not measured
 };
-PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan);
+PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan,
+                     const ScanIndex* index = nullptr);
 
 }  // namespace cleftplate
