@@ -178,12 +178,17 @@ void DesignServer::Impl::work() {
 }
 
 void DesignServer::Impl::run_design(int64_t id) {
+  const std::filesystem::path dir = store.design_dir(id), partial = dir.string() + ".partial";
+  auto fail = [&](const std::string& error) {
+    std::error_code ignored;
+    std::filesystem::remove_all(partial, ignored);  // a failed design leaves nothing behind
+    store.set_failed(id, error);
+  };
   try {
     const DesignRecord design = store.find_design(id).value();
     const ScanRecord scan = store.find_scan(design.scan_id).value();
     store.set_running(id);
     // The outputs appear whole or not at all: written beside, renamed at the end.
-    const std::filesystem::path dir = store.design_dir(id), partial = dir.string() + ".partial";
     std::filesystem::remove_all(partial);
     std::filesystem::remove_all(dir);
     const DesignArguments args = design_arguments(design.parameters, options.network);
@@ -194,9 +199,9 @@ void DesignServer::Impl::run_design(int64_t id) {
     std::filesystem::rename(partial, dir);
     store.set_done(id, report);
   } catch (const InputError& e) {
-    store.set_failed(id, e.what());
+    fail(e.what());
   } catch (const std::exception& e) {
-    store.set_failed(id, std::string("internal failure: ") + e.what());
+    fail(std::string("internal failure: ") + e.what());
   }
 }
 

@@ -256,6 +256,7 @@ TEST(Server, BadRequestsGetAClientErrorAndABrokenScanFailsOnlyItsJob) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 409);
   EXPECT_FALSE(std::filesystem::exists(dir / "designs" / queued["id"].dump()));
+  EXPECT_FALSE(std::filesystem::exists(dir / "designs" / (queued["id"].dump() + ".partial")));
   EXPECT_EQ(body_of(c.Get("/api/health"))["status"], "ok");
 
   r = c.Get("/");
