@@ -169,7 +169,9 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   // Registration.
   stage = Clock::now();
   r.templ = load_template(default_template_directory(), r.diagnosis);
-  const RegistrationResult registered = register_template(r.templ, scan, r.landmarks, options.registration);
+  // The scan's search structures, for the registration, the plate stage and the fit measure.
+  const ScanIndex scan_index(scan);
+  const RegistrationResult registered = register_template(r.templ, scan, r.landmarks, options.registration, &scan_index.locator());
   r.registered = registered.registered;
   r.timings.registration = seconds_since(stage);
   std::snprintf(line, sizeof line, "[2/4] registered the %s template (%d solves) in %.2f s", type_name(r.diagnosis.type),
@@ -178,7 +180,6 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
 
   // Plate (its printability checks run inside make_plate and are timed apart below).
   stage = Clock::now();
-  const ScanIndex scan_index(scan);  // the plate stage's and the fit measure's
   r.plate = make_plate(r.templ, r.registered, scan, options.plate, &scan_index);
   if (!stent_sides.empty()) add_nasal_stents(r, stent_sides, options.nasal_stent->shape);
   r.timings.plate = seconds_since(stage);

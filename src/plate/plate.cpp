@@ -28,6 +28,7 @@ struct ScanIndex::Parts {
 
 ScanIndex::ScanIndex(const Mesh& scan) : parts_(std::make_unique<Parts>(scan)) {}
 ScanIndex::~ScanIndex() = default;
+const SurfaceLocator& ScanIndex::locator() const { return parts_->locator; }
 
 namespace {
 

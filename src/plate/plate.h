@@ -11,6 +11,8 @@
 
 namespace cleftplate {
 
+class SurfaceLocator;
+
 /// The scan's search structures (its AABB tree, area-weighted vertex normals and vertex index),
 /// built once per scan and shared by `make_plate` and `measure_fit`. The scan must outlive it.
 class ScanIndex {
@@ -21,6 +23,7 @@ public:
   ScanIndex& operator=(const ScanIndex&) = delete;
   struct Parts;
   const Parts& parts() const { return *parts_; }
+  const SurfaceLocator& locator() const;  // for the registration, too
 
 private:
   std::unique_ptr<Parts> parts_;

@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 namespace cleftplate {
 
@@ -71,7 +72,8 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   const std::vector<double> multiplier = problem.stiffness.empty() ? std::vector<double>(n, 1.0) : problem.stiffness;
   const std::vector<char> no_data = problem.no_data.empty() ? std::vector<char>(n, 0) : problem.no_data;
 
-  const SurfaceLocator locator(target);
+  std::optional<SurfaceLocator> own_locator;
+  const SurfaceLocator& locator = problem.target_locator ? *problem.target_locator : own_locator.emplace(target);
   Vertices target_normals = vertex_normals(target, NormalWeighting::Area);
   const TargetBoundary boundary = target_boundary(target);
   const EdgeTopology source_edges = edge_topology(source);

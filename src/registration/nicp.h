@@ -7,6 +7,8 @@
 
 namespace cleftplate {
 
+class SurfaceLocator;
+
 struct NicpOptions {
   // Stiffness α and landmark weight β per step, lowered together (mm-scale template, edges ≈ 0.7 mm).
   std::vector<double> stiffness = {40, 12, 4, 1.2, 0.4};
@@ -25,6 +27,7 @@ struct NicpOptions {
 struct NicpProblem {
   const Mesh* source = nullptr;  // the template, already aligned to the target
   const Mesh* target = nullptr;  // the scan
+  const SurfaceLocator* target_locator = nullptr;  // the scan's, when built already (else NICP builds one)
   std::vector<double> stiffness;  // per source vertex, multiplies α (empty: all 1)
   std::vector<char> no_data;      // per source vertex, 1: no data term (the template's cleft)
   std::vector<std::pair<int, Eigen::Vector3d>> landmarks;  // source vertex ↔ target point

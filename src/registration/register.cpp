@@ -5,7 +5,7 @@
 namespace cleftplate {
 
 RegistrationResult register_template(const Template& t, const Mesh& scan, const Landmarks& scan_landmarks,
-                                     const RegistrationOptions& options) {
+                                     const RegistrationOptions& options, const SurfaceLocator* scan_locator) {
   RegistrationResult result;
   Mesh source = t.mesh;
   if (options.buccal_extension != 0)
@@ -32,6 +32,7 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   NicpProblem problem;
   problem.source = &source;
   problem.target = &scan;
+  problem.target_locator = scan_locator;
   problem.landmarks = pairs;
   if (const auto* stiffness = source.property("stiffness")) problem.stiffness = stiffness->values;
   problem.no_data.assign(source.num_vertices(), 0);

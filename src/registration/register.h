@@ -22,8 +22,9 @@ struct RegistrationResult {
 };
 
 /// Registers a template to a scan given landmarks on the scan (names of DESIGN.md §2). Throws
-/// InputError when fewer than three of the template's landmarks are given.
+/// InputError when fewer than three of the template's landmarks are given. `scan_locator`, when
+/// given, is the scan's (else one is built).
 RegistrationResult register_template(const Template& t, const Mesh& scan, const Landmarks& scan_landmarks,
-                                     const RegistrationOptions& options = {});
+                                     const RegistrationOptions& options = {}, const SurfaceLocator* scan_locator = nullptr);
 
 }  // namespace cleftplate
