@@ -4,7 +4,6 @@
 #include "app/commands.h"
 #include "app/report.h"
 #include "landmarks/landmarker.h"
-#include "mesh/clean.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
 
@@ -41,7 +40,8 @@ struct RequestError : std::runtime_error {
   int status;
 };
 
-int64_t id_of(const httplib::Request& req, int group = 1) { return std::stoll(req.matches[group].str()); }
+/// The id in the path (the route's first group).
+int64_t id_of(const httplib::Request& req) { return std::stoll(req.matches[1].str()); }
 
 nlohmann::json json_body(const httplib::Request& req) {
   nlohmann::json body = nlohmann::json::parse(req.body, nullptr, false);
@@ -301,8 +301,7 @@ void DesignServer::Impl::routes() {
     } catch (const InputError&) {
       throw RequestError(415, "'" + name + "' is not a scan file: send STL, PLY, OBJ or OFF");
     }
-    Mesh mesh = parse_mesh(file.content, format, name);  // InputError → 422
-    if (format == MeshFormat::Stl) merge_duplicate_vertices(mesh);
+    const Mesh mesh = parse_indexed_mesh(file.content, format, name);  // InputError → 422
     send_json(res, 201, to_json(store.add_scan(case_id, name, file.content, mesh.num_vertices(), mesh.num_triangles())));
   }));
 

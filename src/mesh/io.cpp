@@ -825,7 +825,11 @@ Mesh read_mesh(const std::string& path) {
   std::string bytes(size, '\0');
   if (size > 0 && !file.read(bytes.data(), static_cast<std::streamsize>(size)))
     throw InputError(path + ": reading the file failed");
-  Mesh mesh = parse_mesh(bytes, format, path);
+  return parse_indexed_mesh(bytes, format, path);
+}
+
+Mesh parse_indexed_mesh(std::string_view bytes, MeshFormat format, const std::string& source) {
+  Mesh mesh = parse_mesh(bytes, format, source);
   if (format == MeshFormat::Stl) merge_duplicate_vertices(mesh);
   return mesh;
 }

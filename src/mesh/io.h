@@ -20,6 +20,10 @@ MeshFormat format_from_path(const std::string& path);
 /// `source` names the data in messages.
 Mesh parse_mesh(std::string_view bytes, MeshFormat format, const std::string& source = "input");
 
+/// Parses a mesh from bytes as `read_mesh` reads a file: STL duplicates are merged, so every
+/// format gives an indexed mesh. Throws InputError as `parse_mesh` does.
+Mesh parse_indexed_mesh(std::string_view bytes, MeshFormat format, const std::string& source = "input");
+
 /// Reads a mesh file. STL duplicates are merged, so every format gives an indexed mesh.
 /// Throws InputError when the file is missing, unreadable, empty, too large or malformed.
 Mesh read_mesh(const std::string& path);

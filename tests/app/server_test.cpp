@@ -6,7 +6,6 @@
 #include "app/case_store.h"
 
 #include "anatomy/phantom.h"
-#include "mesh/clean.h"
 #include "mesh/io.h"
 #include "plate/printability.h"
 #include "support/shapes.h"
@@ -147,8 +146,7 @@ TEST(Server, UploadDesignPollDownloadRestartAndListAgain) {
     ASSERT_EQ(r->status, 200);
     EXPECT_NE(r->get_header_value("Content-Disposition").find("T-001-v1-plate.stl"), std::string::npos);
     first_plate = r->body;
-    Mesh plate = parse_mesh(first_plate, MeshFormat::Stl);
-    merge_duplicate_vertices(plate);  // STL is a triangle soup
+    const Mesh plate = parse_indexed_mesh(first_plate, MeshFormat::Stl);
     EXPECT_GT(plate.num_triangles(), 1000);
     const json report = body_of(c.Get(("/api/designs/" + std::to_string(first) + "/report.json").c_str()));
     EXPECT_EQ(report["parameters"]["buccal_extension_mm"], 1.0);

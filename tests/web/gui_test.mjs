@@ -51,8 +51,8 @@ try {
     transfer.items.add(file);
     document.getElementById('drop-zone').dispatchEvent(new DragEvent('drop', { dataTransfer: transfer, bubbles: true, cancelable: true }));
   }, [scanBase64, 'dropped.stl']);
-  await page.waitForFunction(() => document.querySelectorAll('#scan-select option').length === 2, null, { timeout: 60000 });
-  check(true, 'a dropped scan is the case\'s second scan');
+  await page.waitForFunction(() => document.querySelectorAll('#scan-select option').length > 1, null, { timeout: 60000 });
+  check(await page.locator('#scan-select option').count() === 2, 'a dropped scan is the case\'s second scan');
   check((await page.locator('#scan-select option:checked').textContent()).startsWith('dropped.stl'), 'the dropped scan is selected');
 
   // The range input takes keyboard steps of 0.5 mm, as a user would move it.
