@@ -111,6 +111,13 @@ struct JawModel::Impl {
   std::vector<Bump> bumps;
   std::array<Eigen::Vector3d, 4> waves;  // kx, ky, phase
   std::array<double, 4> rugae_offsets;
+  double arch_length_right = 0, arch_length_left = 0;  // crest length of each half (s 0–0.5, 0.5–1)
+  struct Sulcus {
+    double s = 0;          // arch parameter of the canine point, healthy frame
+    double depth = 0;      // mm
+    double direction = 1;  // +1 when the incisal point lies at larger s
+  };
+  std::array<Sulcus, 2> sulci;  // right, left; depth 0 until the canines are known
 
   // ---------------------------------------------------------------------------------------
   // Healthy jaw
@@ -128,6 +135,8 @@ struct JawModel::Impl {
     std::vector<double> arc(raw.size(), 0);
     for (size_t i = 1; i < raw.size(); ++i) arc[i] = arc[i - 1] + (raw[i] - raw[i - 1]).norm();
     const double half_right = arc[samples], total = arc.back();
+    arch_length_right = half_right;
+    arch_length_left = total - half_right;
     auto s_of_arc = [&](double a) {
       return a <= half_right ? 0.5 * a / half_right : 0.5 + 0.5 * (a - half_right) / (total - half_right);
     };
@@ -205,6 +214,25 @@ struct JawModel::Impl {
     }
     for (const auto& w : waves) z += 0.5 * p.undulation * std::sin(w.x() * q.x() + w.y() * q.y() + w.z());
     for (const auto& b : bumps) z += b.height * std::exp(-(q - b.centre).squaredNorm() / (b.radius * b.radius));
+    z += canine_relief(c);
+    return z;
+  }
+
+  /// The lateral sulcus and the canine eminence: a narrow groove (towards +z, into the tissue)
+  /// across the crest and the buccal slope at the canine point, and a broad swelling of the gum
+  /// pad just behind it, fading out on the palatal slope.
+  double canine_relief(const CrestQuery& c) const {
+    double z = 0;
+    for (const Sulcus& sulcus : sulci) {
+      if (sulcus.depth <= 0 || c.behind_tuberosity > 0) continue;
+      const double length = c.s < 0.5 ? arch_length_right : arch_length_left;
+      if ((c.s < 0.5) != (sulcus.s < 0.5)) continue;
+      const double along = sulcus.direction * (c.s - sulcus.s) * 2 * length;  // mm, + towards the incisal point
+      const double across = smoothstep((3.5 + std::min(0.0, c.signed_distance)) / 2.0) *
+                            smoothstep((p.fold_distance - c.signed_distance) / 1.5);
+      z += across * (sulcus.depth * std::exp(-std::pow(along / 0.7, 2)) -
+                     0.6 * sulcus.depth * std::exp(-std::pow((along + 2.8) / 1.8, 2)));
+    }
     return z;
   }
 
@@ -455,6 +483,11 @@ struct JawModel::Impl {
     const size_t canine_l = canine_index(crest_index_at_y(p.depth - p.canine_depth, true), +1, left, cleft_left);
     put(kCanineRight, moved_crest(canine_r, right));
     put(kCanineLeft, moved_crest(canine_l, left));
+    {
+      Random random(p.seed ^ 0x5a1c05ULL);
+      sulci[0] = {crest[canine_r].s, p.lateral_sulcus_depth * random.uniform(0.6, 1.4), +1};
+      sulci[1] = {crest[canine_l].s, p.lateral_sulcus_depth * random.uniform(0.6, 1.4), -1};
+    }
     const size_t centre = crest_index_at(0.5);
     if (p.diagnosis.type == CleftType::Bclp) {
       // The anterior-most crest point of the (possibly turned) premaxilla.
@@ -689,6 +722,7 @@ JawParameters mean_jaw(const CleftDiagnosis& diagnosis) {
   JawParameters p = draw(diagnosis, unused, true);
   p.undulation = 0;
   p.rugae_height = 0;
+  p.lateral_sulcus_depth = 0;
   return p;
 }
 

@@ -7,7 +7,7 @@
 // is one. A healthy jaw is built first: a horseshoe crest curve (a superellipse, per-side
 // widths), a transverse profile around it (rounded crest, palatal slope into the vault, buccal
 // slope up to the vestibular fold, the cheek and lip wall beyond), rugae, the incisive papilla
-// and small undulation. The cleft then acts in two ways:
+// the lateral sulci at the canines and small undulation. The cleft then acts in two ways:
 //   - the jaw is split along each cleft path into segments that move rigidly (the greater
 //     segment rotated outward, the lesser collapsed medially and raised, the premaxilla
 //     protruded, twisted and shifted); each point takes the healthy height of its segment;
@@ -74,6 +74,10 @@ struct JawParameters {
   // Small-scale relief.
   double undulation = 0.25;   // amplitude of the smooth undulation
   double rugae_height = 0.4;  // palatal rugae, towards the tongue
+  // The lateral sulcus: a transverse groove across the gum pad at each canine point (the canine
+  // landmark is where it meets the crest), with the canine eminence behind it. Each side's depth
+  // is this times a random factor in [0.6, 1.4].
+  double lateral_sulcus_depth = 0.4;
 };
 
 /// A random jaw of this diagnosis, deterministic for a seed. Rejection sampling keeps the arch

@@ -13,7 +13,7 @@
 namespace cleftplate {
 
 /// Changes whenever a phantom of given options changes shape: recorded with trained weights.
-inline constexpr int kPhantomGeneratorVersion = 1;
+inline constexpr int kPhantomGeneratorVersion = 2;
 
 struct PhantomOptions {
   CleftDiagnosis diagnosis;

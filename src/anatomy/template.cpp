@@ -29,7 +29,11 @@ constexpr int kTemplateGrid = 68;          // 2·68² = 9248 triangles
 constexpr double kTemplateBeyondFold = 1.0;  // template ends 1 mm beyond the fold: an outside strip
 constexpr int kRelaxations = 40;
 constexpr double kBclpCleftStiffness = 10.0;  // thesis §3.3.1: stiff regions beside the premaxilla
-constexpr double kOutsideStiffness = 4.0;     // beyond the plate border: follow, never fold
+constexpr double kOutsideStiffness = 4.0;     // beyond the fold: follow, never fold
+// The plate's buccal border lies this far (horizontally) short of the vestibular fold: the buccal
+// extension Δd (0–2 mm) moves it towards the fold, which it reaches at Δd = 2 mm. Beyond the fold
+// the cheek wall is an undercut that no plate can be inserted past.
+constexpr double kBorderShortOfFold = 2.0;
 
 /// Heights of the template over its xy positions: the healthy tissue of each segment, with the
 /// cleft bridged by a biharmonic membrane as a healthy jaw would have it.
@@ -130,10 +134,12 @@ Template build_template(CleftType type, double edge_length) {
   // Regions, stiffness, landmarks, plate sets, handles.
   const double premaxilla_back = model.premaxilla_back();
   std::vector<double> region(mesh.num_vertices()), stiffness(mesh.num_vertices(), 1.0), arch(mesh.num_vertices());
-  std::vector<char> beside_premaxilla(mesh.num_vertices(), 0);
+  std::vector<char> beside_premaxilla(mesh.num_vertices(), 0), short_of_border(mesh.num_vertices(), 0);
+  const double border = model.parameters().fold_distance - kBorderShortOfFold;
   for (int v = 0; v < mesh.num_vertices(); ++v) {
     const JawSample s = model.sample(mesh.vertices.row(v).head<2>().transpose());
     region[v] = static_cast<int>(s.region);
+    short_of_border[v] = s.buccal_distance <= border;
     arch[v] = s.arch_parameter;
     if (s.region == Region::Outside) stiffness[v] = kOutsideStiffness;
     if (type == CleftType::Bclp && s.cleft_weight > 0 && mesh.vertices(v, 1) > premaxilla_back - 1.0) {
@@ -147,12 +153,22 @@ Template build_template(CleftType type, double edge_length) {
   const PointIndex vertices(mesh.vertices);
   for (const auto& [name, l] : model.landmarks()) t.landmark_vertices[name] = vertices.nearest(l, 1).front().index;
 
+  // Without the premaxilla, the plate also leaves out the clefts beside it, all but the ring next
+  // to the lateral segments: it bridges the first of the cleft, so that its edge stands off the
+  // crest's end instead of on it.
+  std::vector<char> edge_of_lateral(mesh.num_vertices(), 0);
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    if (!beside_premaxilla[v]) continue;
+    for (int w : adjacent[v]) {
+      const Region r = static_cast<Region>(static_cast<int>(region[w]));
+      if (!beside_premaxilla[w] && r != Region::Premaxilla && r != Region::Cleft && r != Region::Outside) edge_of_lateral[v] = 1;
+    }
+  }
   auto plate_region = [&](int v, bool with_premaxilla) {
     const Region r = static_cast<Region>(static_cast<int>(region[v]));
     if (r == Region::Premaxilla) return with_premaxilla;
-    if (r == Region::Outside) return false;
-    // Without the premaxilla, the plate also leaves out the clefts beside it.
-    return with_premaxilla || !beside_premaxilla[v];
+    if (r == Region::Outside || !short_of_border[v]) return false;
+    return with_premaxilla || !beside_premaxilla[v] || edge_of_lateral[v];
   };
   for (int tri = 0; tri < mesh.num_triangles(); ++tri) {
     bool plain = true, with = true;
@@ -165,13 +181,12 @@ Template build_template(CleftType type, double edge_length) {
   }
   if (type != CleftType::Bclp) t.plate_faces_with_premaxilla = t.plate_faces;
 
-  // Buccal handles: buccal vertices with an outside neighbour, i.e. the plate's buccal border.
+  // Buccal handles: buccal vertices of the plate with a neighbour beyond its border.
   std::vector<int> handles;
   for (int v = 0; v < mesh.num_vertices(); ++v) {
-    if (static_cast<Region>(static_cast<int>(region[v])) != Region::Buccal) continue;
+    if (static_cast<Region>(static_cast<int>(region[v])) != Region::Buccal || !short_of_border[v]) continue;
     for (int w : adjacent[v])
-      if (static_cast<Region>(static_cast<int>(region[w])) == Region::Outside &&
-          model.sample(mesh.vertices.row(w).head<2>().transpose()).buccal_distance > 0) {
+      if (!short_of_border[w] && model.sample(mesh.vertices.row(w).head<2>().transpose()).buccal_distance > 0) {
         handles.push_back(v);
         break;
       }

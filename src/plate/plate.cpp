@@ -333,7 +333,13 @@ void lift_clear(Vertices& positions, const Mesh& surface, const std::vector<int>
     bool any = false;
     for (int v = 0; v < current.num_vertices(); ++v)
       if (movable[v] && through[v] > tolerance) {
-        positions.row(v) += through[v] * oral.row(v);
+        // Along the tissue's normal where the surface's own leans far from it (a crease), which
+        // would push the vertex into the tissue beside it.
+        Eigen::RowVector3d direction = oral.row(v);
+        const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
+        const Eigen::RowVector3d away = tissue.facing * interpolated_normal(tissue.scan, tissue.normals, hit).transpose();
+        if (direction.dot(away) < 0.5) direction = away;
+        positions.row(v) += through[v] * direction;
         lifted[v] = 1;
         any = true;
       }
@@ -407,7 +413,7 @@ std::vector<OutlineRun> outline_runs(const std::vector<std::vector<int>>& loops,
 /// the template's stiffness) make a ragged edge; it becomes the cubic (Hermite) curve that leaves
 /// the tissue on either side along the outline's own direction (where the crossing is nearly straight).
 void fair_outline_runs(Vertices& positions, const std::vector<OutlineRun>& runs,
-                       const std::vector<std::vector<int>>& neighbours_on_loop) {
+                       const std::vector<std::vector<int>>& neighbours_on_loop, const Vertices& oral) {
   for (const OutlineRun& run : runs) {
     const std::vector<double> s = run_arc(run, positions);
     const double length = s.back() + (positions.row(run.after) - positions.row(run.vertices.back())).norm();
@@ -426,10 +432,16 @@ void fair_outline_runs(Vertices& positions, const std::vector<OutlineRun>& runs,
     if (t0.norm() < 1e-9 || t1.norm() < 1e-9) continue;
     t0 = t0.normalized() * length;
     t1 = t1.normalized() * length;
+    // Where the tissue at an end falls away into the cleft, its tangent points into the cleft and
+    // the curve would dive: it never goes deeper than the straight line between the ends.
+    Eigen::RowVector3d up = oral.row(run.before) + oral.row(run.after);
+    up = up.norm() > 1e-9 ? Eigen::RowVector3d(up.normalized()) : Eigen::RowVector3d::Zero();
     for (size_t k = 0; k < run.vertices.size(); ++k) {
       const double t = s[k] / length, t2 = t * t, t3 = t2 * t;
-      positions.row(run.vertices[k]) = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * t0 + (-2 * t3 + 3 * t2) * p1 +
-                                       (t3 - t2) * t1;
+      Eigen::RowVector3d p = (2 * t3 - 3 * t2 + 1) * p0 + (t3 - 2 * t2 + t) * t0 + (-2 * t3 + 3 * t2) * p1 + (t3 - t2) * t1;
+      const double below = (p - ((1 - t) * p0 + t * p1)).dot(up);
+      if (below < 0) p -= below * up;
+      positions.row(run.vertices[k]) = p;
     }
   }
 }
@@ -591,7 +603,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       neighbours_on_loop[loop[i]].push_back(loop[(i + loop.size() - 1) % loop.size()]);
     }
   const std::vector<OutlineRun> runs = outline_runs(loops, faired, registered_positions);
-  fair_outline_runs(registered_positions, runs, neighbours_on_loop);
+  fair_outline_runs(registered_positions, runs, neighbours_on_loop, vertex_normals(surface, NormalWeighting::Area));
   std::vector<char> relaxed(n, 0);  // vertices that kept folding through two repair rounds
   // The intaglio: the bridge faired over the cleft, the rest seated on the tissue.
   auto fair = [&] {

@@ -1,8 +1,10 @@
 #include "registration/buccal_extension.h"
 
 #include "mesh/geometry.h"
+#include "mesh/spatial.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 namespace cleftplate {
@@ -50,6 +52,23 @@ std::vector<int> buccal_fixed_vertices(const Template& t) {
   return fixed;
 }
 
+Eigen::Vector3d walk_on_surface(const Vertices& normals, const SurfaceLocator& surface, const Eigen::Vector3d& start,
+                                const Eigen::Vector3d& direction, double distance) {
+  constexpr double kStep = 0.1;  // mm
+  const int steps = static_cast<int>(std::ceil(std::abs(distance) / kStep));
+  Eigen::Vector3d p = start;
+  for (int i = 0; i < steps; ++i) {
+    const SurfacePoint at = surface.closest(p);
+    const Eigen::Vector3d n = normals.row(at.triangle).transpose();
+    Eigen::Vector3d tangent = direction - direction.dot(n) * n;
+    if (tangent.norm() < 1e-9) break;
+    const Eigen::Vector3d next = surface.closest(p + (distance / steps) * tangent.normalized()).point;
+    if ((next - p).norm() < 1e-3 * kStep) break;  // the surface ends here
+    p = next;
+  }
+  return p;
+}
+
 BuccalExtension extend_buccal(const Template& t, const BuccalExtensionOptions& options) {
   BuccalExtension result;
   result.mesh = t.mesh;
@@ -59,10 +78,12 @@ BuccalExtension extend_buccal(const Template& t, const BuccalExtensionOptions& o
   const std::vector<int> fixed = buccal_fixed_vertices(t);
   constrained.insert(constrained.end(), fixed.begin(), fixed.end());
   const ArapData data = arap_precompute(t.mesh, constrained);
+  const SurfaceLocator surface(t.mesh);
+  const Vertices normals = triangle_normals(t.mesh);
   Vertices positions(static_cast<Eigen::Index>(constrained.size()), 3);
   for (size_t k = 0; k < constrained.size(); ++k) {
     Eigen::Vector3d p = t.mesh.vertex(constrained[k]);
-    if (k < t.buccal_handles.size()) p += options.displacement * result.directions[k];
+    if (k < t.buccal_handles.size()) p = walk_on_surface(normals, surface, p, result.directions[k], options.displacement);
     positions.row(static_cast<Eigen::Index>(k)) = p.transpose();
   }
   result.arap = arap_solve(data, positions);

@@ -24,7 +24,18 @@ struct BuccalExtension {
 /// superior-outward (the canonical frame's extension axis).
 std::vector<Eigen::Vector3d> buccal_directions(const Template& t, int neighbourhood = 9);
 
+/// The handles move Δd along the template's surface in their direction d_final (thesis §3.2.2
+/// steps them along the straight line; on the curved buccal slope such a step leaves the surface
+/// and the registration then pulls much of it back: 0.79 mm of 1 mm and 1.30 mm of 2 mm on the
+/// plate test's cast), and ARAP carries the band between them and the fixed vertices along.
 BuccalExtension extend_buccal(const Template& t, const BuccalExtensionOptions& options = {});
+
+class SurfaceLocator;
+/// The end of a walk of `distance` mm on a surface (its locator and triangle normals), from
+/// `start` (on it) in `direction` projected onto the tangent plane at each 0.1 mm step; it stops
+/// where the surface ends.
+Eigen::Vector3d walk_on_surface(const Vertices& triangle_normals, const SurfaceLocator& surface, const Eigen::Vector3d& start,
+                                const Eigen::Vector3d& direction, double distance);
 
 /// The vertices ARAP keeps in place during the extension: everything but the buccal and outside regions.
 std::vector<int> buccal_fixed_vertices(const Template& t);

@@ -8,8 +8,6 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
                                      const RegistrationOptions& options, const SurfaceLocator* scan_locator) {
   RegistrationResult result;
   Mesh source = t.mesh;
-  if (options.buccal_extension != 0)
-    source = extend_buccal(t, {options.buccal_extension, options.neighbourhood}).mesh;
 
   std::vector<Eigen::Vector3d> from, to;
   std::vector<double> weights;
@@ -26,6 +24,10 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
     throw InputError("registration needs at least three of the template's landmarks; the landmark file has " +
                      std::to_string(pairs.size()));
   result.alignment = weighted_procrustes(from, to, weights, options.with_scale);
+  // Δd is in the scan's millimetres: the template is extended by Δd / scale before it is aligned.
+  // The extension leaves the landmark vertices where they are, so the alignment stays valid.
+  if (options.buccal_extension != 0)
+    source = extend_buccal(t, {options.buccal_extension / result.alignment.scale, options.neighbourhood}).mesh;
   for (int i = 0; i < source.num_vertices(); ++i)
     source.vertices.row(i) = result.alignment.apply(source.vertex(i)).transpose();
 
@@ -36,11 +38,17 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   problem.landmarks = pairs;
   if (const auto* stiffness = source.property("stiffness")) problem.stiffness = stiffness->values;
   problem.no_data.assign(source.num_vertices(), 0);
-  // With an extension, the template beyond the plate border has moved out with the handles:
-  // matched to the scan it would pull the extension back, so it follows by stiffness alone.
-  for (int v = 0; v < source.num_vertices(); ++v)
-    problem.no_data[v] =
-        t.region(v) == Region::Cleft || (options.buccal_extension != 0 && t.region(v) == Region::Outside);
+  // With an extension, the template beyond the plate's buccal border has moved out with the
+  // handles: matched to the scan it would pull the extension back, so it follows by stiffness
+  // alone.
+  std::vector<char> in_plate(source.num_vertices(), 0);
+  for (const auto* faces : {&t.plate_faces, &t.plate_faces_with_premaxilla})
+    for (int f : *faces)
+      for (int k = 0; k < 3; ++k) in_plate[t.mesh.triangles(f, k)] = 1;
+  for (int v = 0; v < source.num_vertices(); ++v) {
+    const bool beyond_border = !in_plate[v] && (t.region(v) == Region::Outside || t.region(v) == Region::Buccal);
+    problem.no_data[v] = t.region(v) == Region::Cleft || (options.buccal_extension != 0 && beyond_border);
+  }
   result.nicp = nicp(problem, options.nicp);
   result.registered = source;
   result.registered.vertices = result.nicp.vertices;

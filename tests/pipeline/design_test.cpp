@@ -46,9 +46,9 @@ TEST_P(AutomaticDesign, NetworkLandmarksGiveAValidPlateOfTheRightType) {
   EXPECT_GE(c.thickness_mm.p5, 1.8);
   EXPECT_LE(r.fit.median, 0.1);  // mm, ridge intaglio to scan
   EXPECT_LE(r.fit.max_penetration, 0.05);
-  // The crest, tuberosity to tuberosity (bclp without the premaxilla: see the plate tests).
+  // The crest, tuberosity to tuberosity (bclp: without the premaxilla, the default).
   const double crest = testing::crest_coverage(phantom, r.plate.intaglio, false);
-  EXPECT_GE(crest, diagnosis.type == CleftType::Bclp ? 0.93 : 0.98);
+  EXPECT_GE(crest, 0.98);
   EXPECT_TRUE(r.warnings.empty());
   std::printf("[ design ] %s: printable %d, thickness p5 %.2f mm, fit median %.3f mm, deepest %.3f mm, crest %.1f %%\n",
               class_name(GetParam()).c_str(), c.printable, c.thickness_mm.p5, r.fit.median, r.fit.max_penetration, 100 * crest);

@@ -69,13 +69,11 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
     if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) bridge.push_back(v);
   ASSERT_FALSE(bridge.empty());
   const PlateFit bridge_fit = measure_fit(plate.intaglio, bridge, phantom.scan);
-  // bclp: the repairs of the bridge beside the premaxilla leave it up to 0.11 mm in the tissue.
-  EXPECT_LE(bridge_fit.max_penetration, c.diagnosis.type == CleftType::Bclp ? 0.15 : 0.05);
+  EXPECT_LE(bridge_fit.max_penetration, 0.05);
   // The outline covers the truth crest from tuberosity to tuberosity (the premaxilla's part when
-  // the plate is set with it). The goal is 98 %; today's bclp plates reach 94 % (without the
-  // premaxilla: the lateral crests' ends beside the clefts) and 97 % (with it).
+  // the plate is set with it): the lowest here is bclp without the premaxilla, 99.2 %.
   const double crest = testing::crest_coverage(phantom, plate.intaglio, c.premaxilla);
-  EXPECT_GE(crest, c.diagnosis.type != CleftType::Bclp ? 0.98 : c.premaxilla ? 0.97 : 0.93);
+  EXPECT_GE(crest, 0.98);
   const char* style = c.intraoral ? " intraoral" : "";
   std::printf("[ plate ] %s%s%s: crest coverage %.1f %%\n", type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", style,
               100 * crest);
@@ -161,10 +159,11 @@ TEST(Plate, BuccalExtensionMovesTheBorderOut) {
     moved.push_back(sum / static_cast<double>(buccal.size()));
   }
   std::printf("[ plate ] buccal border moved %.2f mm for Δd = 1 mm, %.2f mm for Δd = 2 mm\n", moved[0], moved[1]);
-  // About Δd for 1 mm (0.78 mm); 2 mm reaches the vestibular fold, about 1.5 mm beyond this
-  // border, where the tissue turns and the border stops (0.94 mm).
-  EXPECT_GT(moved[0], 0.6);
-  EXPECT_GT(moved[1], moved[0] + 0.1);
+  // About Δd for 1 mm (0.90 mm). This jaw's vestibular fold lies 1.6 mm (horizontally) beyond
+  // the Δd = 0 border, on a slope that steepens towards it: 2 mm along the surface reach almost
+  // to the fold (1.41 mm from the Δd = 0 border).
+  EXPECT_GT(moved[0], 0.8);
+  EXPECT_GT(moved[1], moved[0] + 0.35);
 }
 
 TEST(Plate, ThicknessFollowsTheOption) {

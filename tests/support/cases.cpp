@@ -81,6 +81,7 @@ double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_pr
     const JawSample sample = model.sample(canonical_point(phantom, phantom.scan.vertex(v)).head<2>());
     // The arch parameter is clamped to 0 and 1 behind the tuberosities.
     if (std::abs(sample.buccal_distance) > 0.3 || sample.arch_parameter <= 0 || sample.arch_parameter >= 1) continue;
+    if (sample.cleft_weight >= 0.01) continue;  // on the wall of the cleft, beyond the crest's end
     const int bin = std::min(kBins - 1, static_cast<int>(sample.arch_parameter * kBins));
     ++points[bin];
     covered[bin] += beneath(phantom.scan.vertex(v));

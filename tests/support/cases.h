@@ -26,8 +26,10 @@ double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& regis
 /// Share of the truth ridge crest, tuberosity to tuberosity, that the plate covers: the scan's
 /// points within 0.3 mm of the crest (ridge and premaxilla) in 200 bins of the arch parameter; a
 /// bin is covered when most of its points lie beneath the intaglio (their closest intaglio point
-/// within 2 mm and not on its outline). Bins with no crest points (the cleft) do not count, nor,
-/// unless `with_premaxilla`, the premaxilla's.
+/// within 2 mm and not on its outline). A segment's crest ends where the cleft begins (the
+/// crest-end landmarks, cleft weight 0.01): the walls falling into the cleft beyond are not crest.
+/// Bins with no crest points (the cleft) do not count, nor, unless `with_premaxilla`, the
+/// premaxilla's.
 double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla = true);
 
 /// Share of the scan's points of a region that lie beneath the intaglio (as for the crest).
