@@ -2,7 +2,9 @@
 // scan styles, random pose, noise, holes, sparse buccal data, full-resolution scans. Prints the
 // landmark error per diagnosis and per landmark for stage 1 and stage 2, and the type accuracy.
 //
-//   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation]
+//   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation] [--worst MM]
+//
+// --worst MM lists every scan with a stage-2 landmark error above MM.
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
 #include "landmarks/training.h"
@@ -47,11 +49,13 @@ int main(int argc, char** argv) {
   std::string network_path = default_network_path();
   int scans = 100, triangles = 150000;
   bool validation = false;  // the training's validation seeds (seed 1) instead of held-out ones
+  double worst = 0;         // list the scans with a landmark error above this (0: none)
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
     else if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--triangles")) triangles = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--seeds")) validation = !std::strcmp(argv[i + 1], "validation");
+    else if (!std::strcmp(argv[i], "--worst")) worst = std::atof(argv[i + 1]);
   }
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_landmark1, by_landmark2;
@@ -85,6 +89,10 @@ int main(int argc, char** argv) {
         continue;
       }
       const double e1 = (it1->second - truth).norm(), e2 = (it2->second - truth).norm();
+      if (worst > 0 && e2 > worst)
+        std::printf("scan %d (%s, %s, %d triangles): %s stage 1 %.2f mm, stage 2 %.2f mm; stage 1 type %s, fit residual %.2f mm\n",
+                    i, cls.c_str(), options.cast_base ? "cast" : "intraoral", options.triangles, name.c_str(), e1, e2,
+                    type_name(p.coarse_type), p.fit_residual);
       by_class1[cls].add(e1), by_class2[cls].add(e2);
       by_landmark1[name].add(e1), by_landmark2[name].add(e2);
       all1.add(e1), all2.add(e2);

@@ -58,6 +58,9 @@ struct PeakFinder {
   }
 };
 
+constexpr int kCrestPeakCandidates = 3;   // peaks of each stage-1 crest map tried
+constexpr double kArchFitResidual = 3.0;   // mm: above this RMS the strongest peaks are no arch
+
 Eigen::VectorXd column(const torch::Tensor& matrix, int c) {
   const torch::Tensor col = matrix.select(1, c).contiguous().to(torch::kDouble);
   return Eigen::Map<const Eigen::VectorXd>(col.data_ptr<double>(), col.size(0));
@@ -72,16 +75,19 @@ int argmax(const std::vector<double>& values) {
   return static_cast<int>(std::max_element(values.begin(), values.end()) - values.begin());
 }
 
-/// Stage 1 maps → coarse landmarks, the sides from the scan's geometry (patient_left).
+/// The crest peaks of stage 1 that the coarse landmarks are made of: the incisal point, two
+/// tuberosities and two canines.
+struct CrestPeaks {
+  Eigen::Vector3d incisal, tuberosity[2], canine[2];
+};
+
+/// Stage 1 maps → coarse landmarks from the given crest peaks, the sides from the scan's geometry
+/// (patient_left).
 Landmarks coarse_landmarks(const PeakFinder& peaks, const torch::Tensor& log_maps, const Eigen::VectorXd& mass,
-                           CleftType type) {
+                           CleftType type, const CrestPeaks& crest) {
   const Mesh& mesh = peaks.mesh;
-  const Eigen::VectorXd tuberosity_map = column(log_maps, 0), canine_map = column(log_maps, 1);
-  const Eigen::Vector3d incisal = peaks.find(column(log_maps, 2), {}, 0);
-  const Eigen::Vector3d t1 = peaks.find(tuberosity_map, {}, 0);
-  const Eigen::Vector3d t2 = peaks.find(tuberosity_map, {t1}, 12.0);
-  const Eigen::Vector3d c1 = peaks.find(canine_map, {}, 0);
-  const Eigen::Vector3d c2 = peaks.find(canine_map, {c1}, 10.0);
+  const Eigen::Vector3d incisal = crest.incisal, t1 = crest.tuberosity[0], t2 = crest.tuberosity[1];
+  const Eigen::Vector3d c1 = crest.canine[0], c2 = crest.canine[1];
   const Eigen::Vector3d middle = 0.5 * (t1 + t2);
   const Eigen::Vector3d left = patient_left(incisal, t1, t2, (mesh.vertices.transpose() * mass) / mass.sum());
   const auto left_of = [&](const Eigen::Vector3d& p) { return (p - middle).dot(left); };
@@ -110,6 +116,13 @@ Landmarks coarse_landmarks(const PeakFinder& peaks, const torch::Tensor& log_map
     out[landmark::kCleftApex] = peaks.find(column(log_maps, 5), {}, 0);
   }
   return out;
+}
+
+/// The diagnosis without a side for stage 1's type; uclp takes the side of its cleft landmarks.
+CleftDiagnosis coarse_diagnosis_of(CleftType type, const Landmarks& coarse) {
+  CleftDiagnosis d{type, Side::None};
+  if (type == CleftType::Uclp) d.side = coarse.count(landmark::kCleftLeftMedial) ? Side::Left : Side::Right;
+  return d;
 }
 
 Eigen::Vector3d on_scan(const SurfaceLocator* locator, const Eigen::Vector3d& p) {
@@ -271,11 +284,44 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   const int type_index = argmax(type_p);
   prediction.coarse_type = static_cast<CleftType>(type_index);
   prediction.coarse_confidence = type_p[type_index];
-  Landmarks coarse = coarse_landmarks(peaks, maps1, operators.mass, prediction.coarse_type);
-  CleftDiagnosis coarse_diagnosis{prediction.coarse_type, Side::None};
-  if (prediction.coarse_type == CleftType::Uclp)
-    coarse_diagnosis.side = coarse.count(landmark::kCleftLeftMedial) ? Side::Left : Side::Right;
-  prediction.scan_to_template = fit_to_template(coarse, coarse_diagnosis, &prediction.fit_residual);
+  // Peaks of each crest map, the strongest first, each outside the discs of those before: two
+  // tuberosities, two canines and one incisal point at first.
+  const Eigen::VectorXd tuberosity_map = column(maps1, 0), canine_map = column(maps1, 1), incisal_map = column(maps1, 2);
+  std::vector<Eigen::Vector3d> tuberosities, canines, incisals;
+  const auto more_peaks = [&](int count) {
+    while (static_cast<int>(tuberosities.size()) < count) tuberosities.push_back(peaks.find(tuberosity_map, tuberosities, 12.0));
+    while (static_cast<int>(canines.size()) < count) canines.push_back(peaks.find(canine_map, canines, 10.0));
+    while (static_cast<int>(incisals.size()) < count) incisals.push_back(peaks.find(incisal_map, incisals, 8.0));
+  };
+  more_peaks(2);
+  const auto fit = [&](const CrestPeaks& crest, Landmarks& coarse, double& residual) {
+    coarse = coarse_landmarks(peaks, maps1, operators.mass, prediction.coarse_type, crest);
+    return fit_to_template(coarse, coarse_diagnosis_of(prediction.coarse_type, coarse), &residual);
+  };
+  Landmarks coarse;
+  prediction.scan_to_template =
+      fit({incisals[0], {tuberosities[0], tuberosities[1]}, {canines[0], canines[1]}}, coarse, prediction.fit_residual);
+  // The strongest peaks are wrong now and then (a second mode at a hole's edge or the scan's
+  // border): when they do not make the shape of an arch, the combination of candidates that fits
+  // the template's arch best is taken instead.
+  if (prediction.fit_residual > kArchFitResidual) {
+    more_peaks(kCrestPeakCandidates);
+    for (int i = 0; i < kCrestPeakCandidates; ++i)
+      for (int ta = 0; ta < kCrestPeakCandidates; ++ta)
+        for (int tb = ta + 1; tb < kCrestPeakCandidates; ++tb)
+          for (int ca = 0; ca < kCrestPeakCandidates; ++ca)
+            for (int cb = ca + 1; cb < kCrestPeakCandidates; ++cb) {
+              Landmarks candidate;
+              double residual = 0;
+              const Eigen::Matrix4d m =
+                  fit({incisals[i], {tuberosities[ta], tuberosities[tb]}, {canines[ca], canines[cb]}}, candidate, residual);
+              if (residual < prediction.fit_residual) {
+                prediction.fit_residual = residual;
+                prediction.scan_to_template = m;
+                coarse = candidate;
+              }
+            }
+  }
   for (const auto& [name, p] : coarse) prediction.coarse_landmarks[name] = on_scan(locator.get(), p);
   prediction.timings.stage1 = seconds_since(start);
 

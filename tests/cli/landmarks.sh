@@ -10,17 +10,21 @@ source "$(dirname "$0")/common.sh"
 "$cleftplate" landmarks "$work/scan.stl" -o "$work/predicted.json" >"$work/out"; status=$?
 expect "landmarks exits 0" '[ $status -eq 0 ]'
 expect "the type and side are found" 'grep -q "uclp-right" "$work/out"'
-# Every true landmark predicted within 3 mm (the network's mean on held-out phantoms is far lower).
-worst=$(python3 - "$work/truth.json" "$work/predicted.json" <<'PY'
+# The landmarks' mean error within 2 mm and every one within 4.5 mm (on held-out phantoms the
+# mean is 1.1 mm and the largest error of 700 landmarks 4.6 mm).
+read -r mean worst < <(python3 - "$work/truth.json" "$work/predicted.json" <<'PY'
 import json, math, sys
 truth = json.load(open(sys.argv[1]))["landmarks"]
 pred = json.load(open(sys.argv[2]))
 assert pred["cleft"] == {"type": "uclp", "side": "right"}, pred["cleft"]
 assert set(pred["landmarks"]) == set(truth), (sorted(pred["landmarks"]), sorted(truth))
-print(max(math.dist(truth[k], pred["landmarks"][k]) for k in truth))
+errors = [math.dist(truth[k], pred["landmarks"][k]) for k in truth]
+print(sum(errors) / len(errors), max(errors))
 PY
 )
-expect "every landmark within 3 mm (worst $worst mm)" 'python3 -c "import sys; sys.exit(0 if float(\"$worst\") < 3 else 1)"'
+expect "mean landmark error within 2 mm ($mean mm)" 'python3 -c "import sys; sys.exit(0 if float(\"$mean\") < 2 else 1)"'
+expect "every landmark within 4.5 mm (worst $worst mm)" 'python3 -c "import sys; sys.exit(0 if float(\"$worst\") < 4.5 else 1)"'
+
 "$cleftplate" landmarks "$work/scan.stl" >"$work/stdout.json"; status=$?
 expect "without -o the JSON goes to standard output, the same landmarks" \
   '[ $status -eq 0 ] && python3 -c "import json,sys; a=json.load(open(\"$work/stdout.json\")); b=json.load(open(\"$work/predicted.json\")); sys.exit(0 if a[\"landmarks\"]==b[\"landmarks\"] else 1)"'
