@@ -284,8 +284,8 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   const int type_index = argmax(type_p);
   prediction.coarse_type = static_cast<CleftType>(type_index);
   prediction.coarse_confidence = type_p[type_index];
-  // Peaks of each crest map, the strongest first, each outside the discs of those before: two
-  // tuberosities, two canines and one incisal point at first.
+  // Peaks of each crest map, the strongest first, each outside the discs of those before: two of
+  // each at first (the first incisal peak is used).
   const Eigen::VectorXd tuberosity_map = column(maps1, 0), canine_map = column(maps1, 1), incisal_map = column(maps1, 2);
   std::vector<Eigen::Vector3d> tuberosities, canines, incisals;
   const auto more_peaks = [&](int count) {

@@ -8,6 +8,8 @@
 
 namespace cleftplate {
 
+class SurfaceLocator;
+
 struct BuccalExtensionOptions {
   double displacement = 0;  // Δd, mm
   int neighbourhood = 9;    // handles whose edge directions are averaged (thesis §3.2.2, step 1)
@@ -30,7 +32,6 @@ std::vector<Eigen::Vector3d> buccal_directions(const Template& t, int neighbourh
 /// plate test's cast), and ARAP carries the band between them and the fixed vertices along.
 BuccalExtension extend_buccal(const Template& t, const BuccalExtensionOptions& options = {});
 
-class SurfaceLocator;
 /// The end of a walk of `distance` mm on a surface (its locator and triangle normals), from
 /// `start` (on it) in `direction` projected onto the tangent plane at each 0.1 mm step; it stops
 /// where the surface ends.

@@ -24,8 +24,8 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
     throw InputError("registration needs at least three of the template's landmarks; the landmark file has " +
                      std::to_string(pairs.size()));
   result.alignment = weighted_procrustes(from, to, weights, options.with_scale);
-  // Δd is in the scan's millimetres: the template is extended by Δd / scale before it is aligned.
-  // The extension leaves the landmark vertices where they are, so the alignment stays valid.
+  // Δd is in the scan's millimetres: the template is extended by Δd / scale, then aligned. The
+  // extension leaves the landmark vertices where they are, so the alignment found without it holds.
   if (options.buccal_extension != 0)
     source = extend_buccal(t, {options.buccal_extension / result.alignment.scale, options.neighbourhood}).mesh;
   for (int i = 0; i < source.num_vertices(); ++i)
@@ -41,13 +41,14 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   // With an extension, the template beyond the plate's buccal border has moved out with the
   // handles: matched to the scan it would pull the extension back, so it follows by stiffness
   // alone.
-  std::vector<char> in_plate(source.num_vertices(), 0);
-  for (const auto* faces : {&t.plate_faces, &t.plate_faces_with_premaxilla})
-    for (int f : *faces)
-      for (int k = 0; k < 3; ++k) in_plate[t.mesh.triangles(f, k)] = 1;
-  for (int v = 0; v < source.num_vertices(); ++v) {
-    const bool beyond_border = !in_plate[v] && (t.region(v) == Region::Outside || t.region(v) == Region::Buccal);
-    problem.no_data[v] = t.region(v) == Region::Cleft || (options.buccal_extension != 0 && beyond_border);
+  for (int v = 0; v < source.num_vertices(); ++v) problem.no_data[v] = t.region(v) == Region::Cleft;
+  if (options.buccal_extension != 0) {
+    std::vector<char> in_plate(source.num_vertices(), 0);
+    for (const auto* faces : {&t.plate_faces, &t.plate_faces_with_premaxilla})
+      for (int f : *faces)
+        for (int k = 0; k < 3; ++k) in_plate[t.mesh.triangles(f, k)] = 1;
+    for (int v = 0; v < source.num_vertices(); ++v)
+      if (!in_plate[v] && (t.region(v) == Region::Outside || t.region(v) == Region::Buccal)) problem.no_data[v] = 1;
   }
   result.nicp = nicp(problem, options.nicp);
   result.registered = source;
