@@ -186,7 +186,7 @@ Template build_template(CleftType type, double edge_length) {
   for (int v = 0; v < mesh.num_vertices(); ++v) {
     if (static_cast<Region>(static_cast<int>(region[v])) != Region::Buccal || !short_of_border[v]) continue;
     for (int w : adjacent[v])
-      if (!short_of_border[w] && model.sample(mesh.vertices.row(w).head<2>().transpose()).buccal_distance > 0) {
+      if (!short_of_border[w]) {
         handles.push_back(v);
         break;
       }

@@ -56,17 +56,16 @@ Eigen::Vector3d walk_on_surface(const Vertices& normals, const SurfaceLocator& s
                                 const Eigen::Vector3d& direction, double distance) {
   constexpr double kStep = 0.1;  // mm
   const int steps = static_cast<int>(std::ceil(std::abs(distance) / kStep));
-  Eigen::Vector3d p = start;
+  SurfacePoint at = surface.closest(start);
   for (int i = 0; i < steps; ++i) {
-    const SurfacePoint at = surface.closest(p);
     const Eigen::Vector3d n = normals.row(at.triangle).transpose();
-    Eigen::Vector3d tangent = direction - direction.dot(n) * n;
+    const Eigen::Vector3d tangent = direction - direction.dot(n) * n;
     if (tangent.norm() < 1e-9) break;
-    const Eigen::Vector3d next = surface.closest(p + (distance / steps) * tangent.normalized()).point;
-    if ((next - p).norm() < 1e-3 * kStep) break;  // the surface ends here
-    p = next;
+    const SurfacePoint next = surface.closest(at.point + (distance / steps) * tangent.normalized());
+    if ((next.point - at.point).norm() < 1e-3 * kStep) break;  // the surface ends here
+    at = next;
   }
-  return p;
+  return at.point;
 }
 
 BuccalExtension extend_buccal(const Template& t, const BuccalExtensionOptions& options) {
