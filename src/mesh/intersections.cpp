@@ -6,6 +6,7 @@
 #include <CGAL/intersections.h>
 
 #include <algorithm>
+#include <mutex>
 
 namespace cleftplate {
 
@@ -66,9 +67,13 @@ SelfIntersections find_self_intersections(const Mesh& mesh) {
     return CGAL::do_intersect(tf, tg);
   };
 
-  CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), [&](const Box& a, const Box& b) {
-    if (intersect(a.info(), b.info()))
-      result.pairs.emplace_back(std::min(a.info(), b.info()), std::max(a.info(), b.info()));
+  // The boxes are split among threads; the pairs are sorted below, so the result does not
+  // depend on the order in which the threads find them.
+  std::mutex found;
+  CGAL::box_self_intersection_d<CGAL::Parallel_tag>(boxes.begin(), boxes.end(), [&](const Box& a, const Box& b) {
+    if (!intersect(a.info(), b.info())) return;
+    const std::lock_guard<std::mutex> lock(found);
+    result.pairs.emplace_back(std::min(a.info(), b.info()), std::max(a.info(), b.info()));
   });
   std::sort(result.pairs.begin(), result.pairs.end());
   result.pairs.erase(std::unique(result.pairs.begin(), result.pairs.end()), result.pairs.end());

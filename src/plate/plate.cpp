@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
 #include <cmath>
 #include <iterator>
@@ -112,23 +113,24 @@ void smooth_outline(Mesh& surface, const Mesh& registered, int iterations) {
     for (const auto& loop : loops) {
       const int m = static_cast<int>(loop.size());
       if (m < 4) continue;
-      for (int i = 0; i < m; ++i) {
+      tbb::parallel_for(0, m, [&](int i) {
         const Eigen::RowVector3d p = surface.vertices.row(loop[i]);
         const Eigen::RowVector3d q = 0.5 * p + 0.25 * (surface.vertices.row(loop[(i + 1) % m]) + surface.vertices.row(loop[(i + m - 1) % m]));
         next.row(loop[i]) = on_template.closest(q.transpose()).point.transpose();
-      }
+      });
     }
     // The first ring inside follows, so that no triangle is left thin.
-    for (int v = 0; v < surface.num_vertices(); ++v) {
-      if (boundary[v]) continue;
+    const Vertices outline_moved = next;
+    tbb::parallel_for(0, surface.num_vertices(), [&](int v) {
+      if (boundary[v]) return;
       bool near_outline = false;
       for (int w : neighbours[v]) near_outline |= boundary[w] != 0;
-      if (!near_outline) continue;
+      if (!near_outline) return;
       Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
-      for (int w : neighbours[v]) centroid += next.row(w);
+      for (int w : neighbours[v]) centroid += outline_moved.row(w);
       centroid /= static_cast<double>(neighbours[v].size());
       next.row(v) = on_template.closest((0.5 * (surface.vertices.row(v) + centroid)).transpose()).point.transpose();
-    }
+    });
     surface.vertices = next;
   }
 }
@@ -154,12 +156,13 @@ struct Tissue {
         longest[a] = std::max(longest[a], l);
         longest[b] = std::max(longest[b], l);
       }
-    std::vector<char> flag(scan.num_vertices(), 0);
-    for (int v = 0; v < m.num_vertices(); ++v)
-      for (const auto& hit : points.within(m.vertex(v), longest[v] + reach)) flag[hit.index] = 1;
+    std::vector<std::atomic<char>> flag(scan.num_vertices());
+    tbb::parallel_for(0, m.num_vertices(), [&](int v) {
+      for (const auto& hit : points.within(m.vertex(v), longest[v] + reach)) flag[hit.index].store(1, std::memory_order_relaxed);
+    });
     std::vector<int> near;
     for (int p = 0; p < scan.num_vertices(); ++p)
-      if (flag[p]) near.push_back(p);
+      if (flag[p].load(std::memory_order_relaxed)) near.push_back(p);
     return near;
   }
 
@@ -329,21 +332,19 @@ void lift_clear(Vertices& positions, const Mesh& surface, const std::vector<int>
     current.vertices = positions;
     const Vertices oral = vertex_normals(current, NormalWeighting::Angle);
     const std::vector<double> through = tissue_through(current, active, tissue, reach, counts);
-    std::fill(lifted.begin(), lifted.end(), 0);
-    bool any = false;
-    for (int v = 0; v < current.num_vertices(); ++v)
-      if (movable[v] && through[v] > tolerance) {
-        // Along the tissue's normal where the surface's own leans far from it (a crease), which
-        // would push the vertex into the tissue beside it.
-        Eigen::RowVector3d direction = oral.row(v);
-        const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
-        const Eigen::RowVector3d away = tissue.facing * interpolated_normal(tissue.scan, tissue.normals, hit).transpose();
-        if (direction.dot(away) < 0.5) direction = away;
-        positions.row(v) += through[v] * direction;
-        lifted[v] = 1;
-        any = true;
-      }
-    if (!any || pass + 1 == passes) break;
+    for (int v = 0; v < current.num_vertices(); ++v) lifted[v] = movable[v] && through[v] > tolerance;
+    if (std::find(lifted.begin(), lifted.end(), 1) == lifted.end()) break;
+    tbb::parallel_for(0, current.num_vertices(), [&](int v) {
+      if (!lifted[v]) return;
+      // Along the tissue's normal where the surface's own leans far from it (a crease), which
+      // would push the vertex into the tissue beside it.
+      Eigen::RowVector3d direction = oral.row(v);
+      const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
+      const Eigen::RowVector3d away = tissue.facing * interpolated_normal(tissue.scan, tissue.normals, hit).transpose();
+      if (direction.dot(away) < 0.5) direction = away;
+      positions.row(v) += through[v] * direction;
+    });
+    if (pass + 1 == passes) break;
     // The points within reach of the triangles next to a lifted vertex, where they are now.
     std::vector<char> ring = lifted;
     for (int f = 0; f < surface.num_triangles(); ++f)
@@ -468,6 +469,12 @@ Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::ve
     placed.vertices = positions;
     near = tissue.points_near(submesh_by_triangles(placed, kept), 2 * kReach);
   }
+  // Each bridge vertex's signed distance from the tissue where it was last measured. The distance
+  // changes by at most as much as the vertex moves, so a vertex still farther from the tissue
+  // than the clearance, by more than it has moved, needs no new query.
+  std::vector<double> measured(n, 0.0);
+  Vertices measured_at = positions;
+  std::vector<char> unmeasured(bridge);
   for (int pass = 0; pass < 8; ++pass) {
     Mesh current = surface;
     current.vertices = positions;
@@ -477,10 +484,19 @@ Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::ve
     // Bridge vertices on the outline can be pushed but are no unknowns of the spreading fill.
     std::vector<char> spread(n, 0);
     for (int v = 0; v < n; ++v) spread[v] = bridge[v] && !on_outline[v];
+    tbb::parallel_for(0, n, [&](int v) {
+      if (!bridge[v]) return;
+      const double moved = (positions.row(v) - measured_at.row(v)).norm();
+      if (!unmeasured[v] && measured[v] - moved > clearance) return;
+      measured[v] = tissue.oral_distance(positions.row(v).transpose());
+      measured_at.row(v) = positions.row(v);
+      unmeasured[v] = 0;
+    });
     int pushed = 0;
     for (int v = 0; v < n; ++v) {
       if (!bridge[v]) continue;
-      const double d = tissue.oral_distance(positions.row(v).transpose());
+      // At least the clearance where no new query was needed: no push from the distance.
+      const double d = measured_at.row(v) == positions.row(v) ? measured[v] : clearance;
       const double need = std::max(clearance - d, through[v] > 0 ? through[v] + clearance : 0.0);
       if (need <= 0.005) continue;
       push.row(v) = need * oral.row(v);
@@ -536,15 +552,28 @@ void untangle_on_tissue(Vertices& positions, const std::vector<char>& fold, cons
 /// then the intaglio is lifted off wherever scan points (noise, a convex crest between plate
 /// vertices) stand through its triangles, so that the plate nowhere enters the tissue by more than
 /// `tolerance`. Only triangles whose corners are all seated are lifted.
+///
+/// With `redo`, the other vertices are seated already (`positions` holds them where they rest):
+/// only the `redo` vertices move onto the tissue, and only the tissue near their triangles is
+/// looked at.
 void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<char>& seated, const Tissue& tissue,
-                    double reach, double tolerance) {
+                    double reach, double tolerance, const std::vector<char>* redo = nullptr) {
   const int n = surface.num_vertices();
   // Along the tissue normal only, onto the tissue's tangent plane: no vertex slides along the
   // surface, so seating folds nothing.
-  for (int v = 0; v < n; ++v)
-    if (seated[v]) positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), reach, false).transpose();
+  tbb::parallel_for(0, n, [&](int v) {
+    if (seated[v] && (!redo || (*redo)[v]))
+      positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), reach, false).transpose();
+  });
   Mesh current = surface;
   current.vertices = positions;
+  if (redo) {
+    std::vector<int> around;
+    for (int f = 0; f < surface.num_triangles(); ++f)
+      if (any_corner(surface, f, *redo)) around.push_back(f);
+    if (around.empty()) return;
+    current = submesh_by_triangles(current, around);
+  }
   lift_clear(positions, surface, tissue.points_near(current, reach), tissue, reach, tolerance, seated,
              [&](int f) { return any_corner(surface, f, seated); });
 }
@@ -561,7 +590,12 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   remove_nonmanifold_fans(surface);
   keep_largest_component(surface);
   if (surface.num_triangles() == 0) throw InputError("the plate face set is empty");
-  smooth_outline(surface, registered, options.outline_smoothing);
+  // Iteration counts for this template's resolution: diffusion over k steps of edge h reaches
+  // about h·√k, so k grows with 1/h².
+  const double resolution = std::pow(kPlateReferenceEdge / mean_edge_length(surface), 2);
+  auto iterations = [&](int k) { return static_cast<int>(std::lround(k * resolution)); };
+  auto rings = [&](int k) { return static_cast<int>(std::lround(k * std::sqrt(resolution))); };
+  smooth_outline(surface, registered, iterations(options.outline_smoothing));
   const auto* region = surface.property("region");
   const int n = surface.num_vertices();
   const auto on_boundary = boundary_vertices(surface);
@@ -578,7 +612,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   };
   Vertices registered_positions = surface.vertices;
   std::vector<char> near_outline(on_boundary.begin(), on_boundary.end());
-  grow(near_outline, neighbours, 3);
+  grow(near_outline, neighbours, rings(3));
   // The scan's facing: the registered tissue side lies on it, so its normals decide.
   std::optional<ScanIndex> own_index;
   if (!index) index = &own_index.emplace(scan);
@@ -586,12 +620,14 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   Tissue tissue(index->parts());
   {
     const Vertices oral = vertex_normals(surface, NormalWeighting::Area);
-    double agreement = 0;
-    for (int v = 0; v < n; ++v) {
-      if (faired[v]) continue;
+    std::vector<double> agree(n, 0.0);
+    tbb::parallel_for(0, n, [&](int v) {
+      if (faired[v]) return;
       const SurfacePoint hit = tissue.locator.closest(surface.vertex(v));
-      agreement += interpolated_normal(scan, tissue.normals, hit).dot(oral.row(v).transpose());
-    }
+      agree[v] = interpolated_normal(scan, tissue.normals, hit).dot(oral.row(v).transpose());
+    });
+    double agreement = 0;  // summed in order: the same on any number of threads
+    for (double a : agree) agreement += a;
     tissue.facing = agreement >= 0 ? 1.0 : -1.0;
   }
   // Where the outline crosses the cleft it is made a smooth curve from tissue to tissue.
@@ -606,16 +642,55 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   fair_outline_runs(registered_positions, runs, neighbours_on_loop, vertex_normals(surface, NormalWeighting::Area));
   std::vector<char> relaxed(n, 0);  // vertices that kept folding through two repair rounds
   // The intaglio: the bridge faired over the cleft, the rest seated on the tissue.
+  //
+  // A repair round changes what the intaglio is made from in a few places. The bridge is made
+  // again only when its own inputs changed (its fill reaches two rings beyond it), and then,
+  // over the same bridge, from the last pushes out of the tissue on the new fill; on the tissue,
+  // only the changed vertices and the ring around them are seated again.
+  struct Made {
+    Vertices registered, fill, bridge, intaglio;
+    std::vector<char> faired, relaxed;
+  };
+  std::optional<Made> made;
   auto fair = [&] {
-    Vertices positions =
-        keep_bridge_oral(surface, biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform),
-                         faired, on_boundary, runs, tissue, options.bridge_clearance);
+    std::vector<char> changed(n, 1);
+    if (made)
+      for (int v = 0; v < n; ++v)
+        changed[v] = made->faired[v] != faired[v] || made->relaxed[v] != relaxed[v] ||
+                     registered_positions.row(v) != made->registered.row(v);
+    std::vector<char> bridge_inputs = faired;
+    grow(bridge_inputs, neighbours, 2);
+    bool bridge_changed = !made;
+    for (int v = 0; v < n && !bridge_changed; ++v) bridge_changed = changed[v] && bridge_inputs[v];
+    Vertices fill, positions;
+    if (bridge_changed) {
+      fill = biharmonic_fill(surface, registered_positions, interior(faired), FairingWeights::Uniform);
+      Vertices start = fill;
+      if (made && made->faired == faired) start += made->bridge - made->fill;
+      positions = keep_bridge_oral(surface, start, faired, on_boundary, runs, tissue, options.bridge_clearance);
+    } else {
+      fill = made->fill;
+      positions = made->bridge;
+    }
+    for (int v = 0; v < n; ++v)
+      if (!faired[v]) positions.row(v) = registered_positions.row(v);
+    const Vertices bridge = positions;
     std::vector<char> seated(n);
     for (int v = 0; v < n; ++v) seated[v] = !faired[v] && !relaxed[v];
-    seat_on_tissue(positions, surface, seated, tissue, kReach, kPenetrationTolerance);
+    if (made) {
+      if (bridge_changed)
+        for (int v = 0; v < n; ++v) changed[v] = changed[v] || (faired[v] && bridge.row(v) != made->bridge.row(v));
+      std::vector<char> redo = changed;
+      grow(redo, neighbours, 1);
+      for (int v = 0; v < n; ++v)
+        if (seated[v] && !redo[v]) positions.row(v) = made->intaglio.row(v);
+      seat_on_tissue(positions, surface, seated, tissue, kReach, kPenetrationTolerance, &redo);
+    } else {
+      seat_on_tissue(positions, surface, seated, tissue, kReach, kPenetrationTolerance);
+    }
     // Where the intaglio kept folding, it is relaxed: each vertex towards the mean of its
     // neighbours (along the outline, of its outline neighbours).
-    for (int k = 0; k < 20; ++k) {
+    for (int k = 0, relaxing = iterations(20); k < relaxing; ++k) {
       const Vertices before = positions;
       for (int v = 0; v < n; ++v) {
         if (!relaxed[v]) continue;
@@ -625,12 +700,13 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         positions.row(v) = 0.5 * before.row(v) + 0.5 * centroid / static_cast<double>(around.size());
       }
     }
+    made = Made{registered_positions, fill, bridge, positions, faired, relaxed};
     return positions;
   };
   surface.vertices = fair();
 
   Vertices directions = vertex_normals(surface, NormalWeighting::Angle);
-  smooth_directions(directions, neighbours, options.normal_smoothing);
+  smooth_directions(directions, neighbours, iterations(options.normal_smoothing));
   Vertices intaglio = surface.vertices;
   if (options.relief != 0) intaglio += options.relief * directions;
   // The offset along the smoothed directions, lengthened where they lean off the intaglio's own
@@ -647,7 +723,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   Eigen::VectorXd offset = offsets();
   Vertices polished = intaglio + offset.asDiagonal() * directions;
   std::vector<char> movable = interior(std::vector<char>(n, 1));
-  smooth_polished(polished, intaglio, directions, offset, neighbours, movable, options.polished_smoothing);
+  smooth_polished(polished, intaglio, directions, offset, neighbours, movable, iterations(options.polished_smoothing));
 
   Shell shell{&surface, boundary_loops(surface), std::max(2, options.rim_segments), &tissue};
   Mesh solid = shell.build(intaglio, polished);
@@ -664,9 +740,14 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   // Repair, round by round: where the intaglio folds (the registration dragged it into the
   // cleft), widen the faired bridge there; where the polished side or the rim folds, smooth the
   // offset directions and the polished side there.
+  // The self-intersections of `solid` as it is now, once found.
+  std::optional<SelfIntersections> solid_intersections;
   for (int round = 0; round < 12; ++round) {
-    const SelfIntersections found = find_self_intersections(solid);
-    if (found.pairs.empty()) break;
+    SelfIntersections found = find_self_intersections(solid);
+    if (found.pairs.empty()) {
+      solid_intersections = std::move(found);
+      break;
+    }
     std::vector<char> intaglio_fold(n, 0), polished_fold(n, 0), rim_fold(n, 0);
     for (const auto& [a, b] : found.pairs)
       for (int f : {a, b})
@@ -679,11 +760,11 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     bool changed = false;
     const bool rim_folds = std::count(rim_fold.begin(), rim_fold.end(), 1) > 0;
     if (std::count(intaglio_fold.begin(), intaglio_fold.end(), 1) || rim_folds) {
-      grow(intaglio_fold, neighbours, 2);
+      grow(intaglio_fold, neighbours, rings(2));
       // A rim folding on itself stands on a tight bend of the outline: the outline is smoothed
       // there, like the outline of a folding intaglio.
       for (int v = 0; v < n; ++v) intaglio_fold[v] = intaglio_fold[v] || rim_fold[v];
-      grow(rim_fold, neighbours, 3);
+      grow(rim_fold, neighbours, rings(3));
       std::vector<char> outline_fold(n, 0);
       for (int v = 0; v < n; ++v) outline_fold[v] = on_boundary[v] && (intaglio_fold[v] || rim_fold[v]);
       // Folds on the tissue are smoothed out on the scan; folds at the bridge widen the bridge,
@@ -695,9 +776,9 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         if (!intaglio_fold[v] || on_boundary[v]) continue;
         (touches_bridge ? at_bridge : on_tissue)[v] = 1;
       }
-      untangle_on_tissue(registered_positions, on_tissue, neighbours, tissue, 6);
+      untangle_on_tissue(registered_positions, on_tissue, neighbours, tissue, iterations(6));
       // Folds at the outline are smoothed along it.
-      for (int k = 0; k < 3; ++k)
+      for (int k = 0, smoothing = iterations(3); k < smoothing; ++k)
         for (const auto& loop : shell.loops) {
           const int m = static_cast<int>(loop.size());
           const Vertices before = registered_positions;
@@ -709,9 +790,9 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       for (int v = 0; v < n; ++v) faired[v] = faired[v] || (at_bridge[v] && !near_outline[v]);
       // From the third round on, folds that widening and untangling did not remove are relaxed
       // (and no longer seated).
-      if (round >= 2) {
+      if (round >= 1) {
         std::vector<char> wider = intaglio_fold;
-        grow(wider, neighbours, 2);
+        grow(wider, neighbours, rings(2));
         for (int v = 0; v < n; ++v) relaxed[v] = relaxed[v] || wider[v];
       }
       surface.vertices = fair();
@@ -720,11 +801,11 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       changed = true;
     }
     if (std::count(polished_fold.begin(), polished_fold.end(), 1) || changed) {
-      grow(polished_fold, neighbours, 3);
-      smooth_directions(directions, neighbours, 10, &polished_fold);
+      grow(polished_fold, neighbours, rings(3));
+      smooth_directions(directions, neighbours, iterations(10), &polished_fold);
       offset = offsets();
       polished = intaglio + offset.asDiagonal() * directions;
-      smooth_polished(polished, intaglio, directions, offset, neighbours, movable, options.polished_smoothing);
+      smooth_polished(polished, intaglio, directions, offset, neighbours, movable, iterations(options.polished_smoothing));
       for (int v = 0; v < n; ++v) plate.repaired_vertices += polished_fold[v];
     }
     solid = shell.build(intaglio, polished);
@@ -732,7 +813,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   // Thin tissue (the vomer's edge) that the bridge's smooth pushes left standing through it
   // between its vertices, or bridge vertices that the repairs left in the tissue, are cleared
   // directly, both sides moved alike; kept only when the shell stays free of self-intersections.
-  if (find_self_intersections(solid).pairs.empty()) {
+  if (!solid_intersections) solid_intersections = find_self_intersections(solid);
+  if (solid_intersections->pairs.empty()) {
     auto all_bridge = [&](int f) {
       return all_corners(surface, f, faired);
     };
@@ -745,22 +827,25 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     for (int round = 0; round < 3; ++round) {
       lift_clear(cleared, surface, near, tissue, kReach, 0.0, faired, all_bridge, 12);
       // Bridge vertices that the repairs left inside the tissue come out onto it.
-      for (int v = 0; v < n; ++v)
+      tbb::parallel_for(0, n, [&](int v) {
         if (faired[v]) cleared.row(v) = tissue.onto_tissue(cleared.row(v).transpose(), kReach, true).transpose();
+      });
     }
     const Vertices moved = cleared - surface.vertices;
     const Mesh candidate = shell.build(intaglio + moved, polished + moved);
-    if (moved.cwiseAbs().maxCoeff() > 0 && find_self_intersections(candidate).pairs.empty()) {
+    SelfIntersections found;
+    if (moved.cwiseAbs().maxCoeff() > 0 && (found = find_self_intersections(candidate)).pairs.empty()) {
       surface.vertices = cleared;
       intaglio += moved;
       polished += moved;
       solid = candidate;
+      solid_intersections = std::move(found);
     }
   }
   plate.solid = solid;
   plate.intaglio = surface;
   plate.intaglio.vertices = intaglio;
-  plate.checks = check_printability(solid);
+  plate.checks = check_printability(solid, {}, &*solid_intersections);
   return plate;
 }
 

@@ -13,6 +13,10 @@ namespace cleftplate {
 
 class SurfaceLocator;
 
+/// mm: the mean edge of the shipped templates' plate surfaces, the resolution at which
+/// `PlateOptions`' iteration counts are given.
+constexpr double kPlateReferenceEdge = 0.72;
+
 /// The scan's search structures (its AABB tree, area-weighted vertex normals and vertex index),
 /// built once per scan and shared by `make_plate` and `measure_fit`. The scan must outlive it.
 class ScanIndex {
@@ -34,6 +38,9 @@ struct PlateOptions {
   double relief = 0.0;             // mm, intaglio moved off the tissue
   bool include_premaxilla = false;  // bclp: the plate set with the premaxilla
   int rim_segments = 6;            // segments of the rounded rim's half circle
+  // Smoothing iterations, at the shipped templates' resolution (kPlateReferenceEdge). A finer
+  // template gets more, in proportion to (kPlateReferenceEdge / its mean edge)², so that the
+  // smoothing reaches as far in millimetres.
   int outline_smoothing = 15;      // iterations smoothing the cut outline along itself
   int normal_smoothing = 20;       // iterations smoothing the offset directions
   int polished_smoothing = 10;     // iterations of curvature-selective smoothing of the polished side

@@ -63,7 +63,8 @@ ThicknessStats measure_thickness(const Mesh& mesh, int max_rays) {
   return stats;
 }
 
-PrintabilityReport check_printability(const Mesh& mesh, const PrintabilityOptions& options) {
+PrintabilityReport check_printability(const Mesh& mesh, const PrintabilityOptions& options,
+                                      const SelfIntersections* known) {
   PrintabilityReport r;
   r.vertices = mesh.num_vertices();
   r.triangles = mesh.num_triangles();
@@ -83,7 +84,7 @@ PrintabilityReport check_printability(const Mesh& mesh, const PrintabilityOption
   r.vertex_manifold = r.nonmanifold_vertices == 0;
   r.consistently_oriented = r.inconsistent_edges == 0;
 
-  const SelfIntersections intersections = find_self_intersections(mesh);
+  const SelfIntersections intersections = known ? *known : find_self_intersections(mesh);
   r.self_intersections = static_cast<int>(intersections.pairs.size());
   r.degenerate_triangles = intersections.degenerate_triangles;
 

@@ -44,8 +44,13 @@ struct PrintabilityOptions {
   double min_thickness_mm = 0;      // thinner than this anywhere (p5) is a problem; 0 = no limit
 };
 
+struct SelfIntersections;
+
 /// Runs every check. Never throws on a bad mesh: what is wrong goes into `problems`.
-PrintabilityReport check_printability(const Mesh& mesh, const PrintabilityOptions& options = {});
+/// `intersections`, when given, are the self-intersections of this very mesh, found by the caller
+/// with `find_self_intersections` (they are not searched for again).
+PrintabilityReport check_printability(const Mesh& mesh, const PrintabilityOptions& options = {},
+                                      const SelfIntersections* intersections = nullptr);
 
 /// Thickness by inward ray casting: from the centroid of (a sample of) the triangles along the
 /// inward normal to the first surface hit. Needs a closed, outward-oriented mesh.
