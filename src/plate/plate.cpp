@@ -475,10 +475,18 @@ Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::ve
   std::vector<double> measured(n, 0.0);
   Vertices measured_at = positions;
   std::vector<char> unmeasured(bridge);
+  // The pushes go along the oral normals of the bridge as it came in (a smooth fill): normals of
+  // the pushed bridge tilt at each bump and would push its neighbours sideways into the tissue
+  // (a vomer's flank) rather than out of it.
+  Vertices oral;
+  {
+    Mesh filled = surface;
+    filled.vertices = positions;
+    oral = vertex_normals(filled, NormalWeighting::Area);
+  }
   for (int pass = 0; pass < 8; ++pass) {
     Mesh current = surface;
     current.vertices = positions;
-    const Vertices oral = vertex_normals(current, NormalWeighting::Area);
     const std::vector<double> through = tissue_through(current, near, tissue, kReach, on_bridge);
     Eigen::MatrixXd push = Eigen::MatrixXd::Zero(n, 3);
     // Bridge vertices on the outline can be pushed but are no unknowns of the spreading fill.

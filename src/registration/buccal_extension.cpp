@@ -55,14 +55,19 @@ std::vector<int> buccal_fixed_vertices(const Template& t) {
 Eigen::Vector3d walk_on_surface(const Vertices& normals, const SurfaceLocator& surface, const Eigen::Vector3d& start,
                                 const Eigen::Vector3d& direction, double distance) {
   constexpr double kStep = 0.1;  // mm
-  const int steps = static_cast<int>(std::ceil(std::abs(distance) / kStep));
+  // A walk along a curved surface is longer than its chord: at most three times as long here.
+  const int max_steps = static_cast<int>(std::ceil(3 * std::abs(distance) / kStep));
   SurfacePoint at = surface.closest(start);
-  for (int i = 0; i < steps; ++i) {
+  for (int i = 0; i < max_steps; ++i) {
+    // Each step moves the end by at most its length, so the chord never overshoots.
+    const double left = std::abs(distance) - (at.point - start).norm();
+    if (left < 1e-3) break;
     const Eigen::Vector3d n = normals.row(at.triangle).transpose();
     const Eigen::Vector3d tangent = direction - direction.dot(n) * n;
     if (tangent.norm() < 1e-9) break;
-    const SurfacePoint next = surface.closest(at.point + (distance / steps) * tangent.normalized());
-    if ((next.point - at.point).norm() < 1e-3 * kStep) break;  // the surface ends here
+    const double step = std::min(kStep, left);
+    const SurfacePoint next = surface.closest(at.point + step * tangent.normalized());
+    if ((next.point - at.point).norm() < 1e-3 * step) break;  // the surface ends here
     at = next;
   }
   return at.point;

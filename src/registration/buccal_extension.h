@@ -26,15 +26,16 @@ struct BuccalExtension {
 /// superior-outward (the canonical frame's extension axis).
 std::vector<Eigen::Vector3d> buccal_directions(const Template& t, int neighbourhood = 9);
 
-/// The handles move Δd along the template's surface in their direction d_final (thesis §3.2.2
-/// steps them along the straight line; on the curved buccal slope such a step leaves the surface
-/// and the registration then pulls much of it back: 0.79 mm of 1 mm and 1.30 mm of 2 mm on the
-/// plate test's cast), and ARAP carries the band between them and the fixed vertices along.
+/// Each handle moves Δd from where it was (thesis §3.2.2), on the template's surface in its
+/// direction d_final: the thesis steps it along the straight line, which on the curved buccal
+/// slope leaves the surface, and the registration then pulls much of it back (0.79 mm of 1 mm and
+/// 1.30 mm of 2 mm on the plate test's cast). ARAP carries the band between the handles and the
+/// fixed vertices along.
 BuccalExtension extend_buccal(const Template& t, const BuccalExtensionOptions& options = {});
 
-/// The end of a walk of `distance` mm on a surface (its locator and triangle normals), from
-/// `start` (on it) in `direction` projected onto the tangent plane at each 0.1 mm step; it stops
-/// where the surface ends.
+/// The end of a walk on a surface (its locator and triangle normals) from `start` (on it) to
+/// `distance` mm from it in a straight line, in `direction` projected onto the tangent plane at
+/// each step of at most 0.1 mm; it stops where the surface ends.
 Eigen::Vector3d walk_on_surface(const Vertices& triangle_normals, const SurfaceLocator& surface, const Eigen::Vector3d& start,
                                 const Eigen::Vector3d& direction, double distance);
 

@@ -124,46 +124,28 @@ TEST(Plate, CoversThePremaxillaOnlyWhenAsked) {
 TEST(Plate, BuccalExtensionMovesTheBorderOut) {
   const Phantom phantom = make_phantom(testing::noisy_cast({CleftType::Uclp, Side::Left}, 31));
   const Template t = load_template(default_template_directory(), phantom.diagnosis);
-  const JawModel model(phantom.jaw);
-  std::vector<Mesh> outlines;
-  std::vector<int> buccal;  // border vertices of the Δd = 0 plate more than 1 mm buccal of the crest
+  std::vector<Mesh> intaglios;
+  std::vector<int> border;  // the Δd = 0 plate's buccal border
   for (double extension : {0.0, 1.0, 2.0}) {
     RegistrationOptions registration;
     registration.buccal_extension = extension;
     const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks, registration);
     const Plate plate = make_plate(t, registered.registered, phantom.scan);
     EXPECT_TRUE(plate.checks.printable);
-    outlines.push_back(plate.intaglio);
-    if (extension == 0) {
-      const auto outline = boundary_vertices(plate.intaglio);
-      for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
-        if (outline[v] && crest_distance(phantom, model, plate.intaglio.vertex(v)) > 1.0) buccal.push_back(v);
-    }
+    intaglios.push_back(plate.intaglio);
+    if (extension == 0) border = testing::buccal_border(phantom, t, registered.registered, plate.intaglio);
   }
-  ASSERT_GT(buccal.size(), 50u);
-  std::vector<double> moved;
-  for (size_t k = 1; k < outlines.size(); ++k) {
-    const EdgeTopology topology = edge_topology(outlines[k]);
-    double sum = 0;
-    for (int v : buccal) {
-      const Eigen::Vector3d p = outlines[0].vertex(v);
-      double nearest = std::numeric_limits<double>::infinity();
-      for (int e = 0; e < topology.num_edges(); ++e) {
-        if (!topology.is_boundary(e)) continue;
-        const Eigen::Vector3d a = outlines[k].vertex(topology.edges[e][0]), b = outlines[k].vertex(topology.edges[e][1]);
-        const double s = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
-        nearest = std::min(nearest, (p - (a + s * (b - a))).norm());
-      }
-      sum += nearest;
-    }
-    moved.push_back(sum / static_cast<double>(buccal.size()));
-  }
+  ASSERT_GT(border.size(), 100u);
+  const double moved[2] = {testing::border_shift(intaglios[0], border, intaglios[1]),
+                           testing::border_shift(intaglios[0], border, intaglios[2])};
   std::printf("[ plate ] buccal border moved %.2f mm for Δd = 1 mm, %.2f mm for Δd = 2 mm\n", moved[0], moved[1]);
-  // About Δd for 1 mm (0.90 mm). This jaw's vestibular fold lies 1.6 mm (horizontally) beyond
-  // the Δd = 0 border, on a slope that steepens towards it: 2 mm along the surface reach almost
-  // to the fold (1.41 mm from the Δd = 0 border).
-  EXPECT_GT(moved[0], 0.8);
-  EXPECT_GT(moved[1], moved[0] + 0.35);
+  // About Δd for 1 mm (0.93 mm). This jaw's vestibular fold lies only 1.6 mm (horizontally)
+  // beyond the Δd = 0 border: 2 mm reach the fold, and the border stops short of it (1.50 mm).
+  // Over noisy casts of seeds 1–8 (bench/buccal_extension), Δd = 2 mm moves it 1.41–1.91 mm, and
+  // 1.74–1.91 mm on the six jaws with at least 2.1 mm of room.
+  EXPECT_GT(moved[0], 0.85);
+  EXPECT_LT(moved[0], 1.1);
+  EXPECT_GT(moved[1], moved[0] + 0.45);
 }
 
 TEST(Plate, ThicknessFollowsTheOption) {

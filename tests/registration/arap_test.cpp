@@ -58,13 +58,11 @@ TEST(BuccalExtension, HandlesMoveByDeltaAndFixedVerticesStay) {
     for (double delta : {1.0, 2.0}) {
       SCOPED_TRACE(std::string(type_name(type)) + " Δd " + std::to_string(delta));
       const BuccalExtension e = extend_buccal(t, {delta, 9});
-      // Each handle walked Δd along the template's surface: it lies on that surface, a chord of
-      // at most Δd (and not much less on the gently curved buccal slope) from where it was.
+      // Each handle walked on the template's surface to Δd from where it was.
       const SurfaceLocator surface(t.mesh);
       for (int v : t.buccal_handles) {
         const double chord = (e.mesh.vertex(v) - t.mesh.vertex(v)).norm();
-        EXPECT_LE(chord, delta + 1e-9);
-        EXPECT_GE(chord, 0.9 * delta);
+        EXPECT_NEAR(chord, delta, 0.01);
         EXPECT_LT((surface.closest(e.mesh.vertex(v)).point - e.mesh.vertex(v)).norm(), 1e-6);
       }
       double fixed_motion = 0;

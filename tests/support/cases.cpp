@@ -4,7 +4,9 @@
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
 
+#include <algorithm>
 #include <array>
+#include <limits>
 
 namespace cleftplate::testing {
 
@@ -105,6 +107,39 @@ double region_coverage(const Phantom& phantom, const Mesh& intaglio, Region want
     covered += beneath(phantom.scan.vertex(v));
   }
   return points ? static_cast<double>(covered) / points : 0.0;
+}
+
+std::vector<int> buccal_border(const Phantom& phantom, const Template& t, const Mesh& registered, const Mesh& intaglio) {
+  const JawModel model(phantom.jaw);
+  const auto outline = boundary_vertices(intaglio);
+  std::vector<int> border;
+  for (int v = 0; v < intaglio.num_vertices(); ++v) {
+    if (!outline[v] || crest_distance(phantom, model, intaglio.vertex(v)) <= 1.0) continue;
+    for (int h : t.buccal_handles)
+      if ((registered.vertex(h) - intaglio.vertex(v)).norm() < 0.5) {
+        border.push_back(v);
+        break;
+      }
+  }
+  return border;
+}
+
+double border_shift(const Mesh& from, const std::vector<int>& vertices, const Mesh& to) {
+  if (vertices.empty()) return 0;
+  const EdgeTopology topology = edge_topology(to);
+  double sum = 0;
+  for (int v : vertices) {
+    const Eigen::Vector3d p = from.vertex(v);
+    double nearest = std::numeric_limits<double>::infinity();
+    for (int e = 0; e < topology.num_edges(); ++e) {
+      if (!topology.is_boundary(e)) continue;
+      const Eigen::Vector3d a = to.vertex(topology.edges[e][0]), b = to.vertex(topology.edges[e][1]);
+      const double s = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+      nearest = std::min(nearest, (p - (a + s * (b - a))).norm());
+    }
+    sum += nearest;
+  }
+  return sum / static_cast<double>(vertices.size());
 }
 
 }  // namespace cleftplate::testing

@@ -32,6 +32,15 @@ double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& regis
 /// premaxilla's.
 double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla = true);
 
+/// The buccal border of a plate made from `registered` (a registration without extension): the
+/// intaglio's outline vertices within 0.5 mm of a registered buccal handle and more than 1 mm
+/// buccal of the crest. The posterior border, which the extension does not move, is not in it.
+std::vector<int> buccal_border(const Phantom& phantom, const Template& t, const Mesh& registered, const Mesh& intaglio);
+
+/// Mean distance (mm) from the listed vertices of `from` to the outline of `to`: how far the
+/// border moved between two plates.
+double border_shift(const Mesh& from, const std::vector<int>& vertices, const Mesh& to);
+
 /// Share of the scan's points of a region that lie beneath the intaglio (as for the crest).
 double region_coverage(const Phantom& phantom, const Mesh& intaglio, Region region);
 
