@@ -39,6 +39,7 @@ constexpr double kStraightRun = 1.3;  // a cleft crossing of the outline this mu
 constexpr double kOnSurface = 0.05;  // mm: an intaglio vertex this close to the scan lies on it
 constexpr double kLeanLimit = 0.8;  // the offset is lengthened by at most 1/0.8 where directions lean
 constexpr double kPenetrationTolerance = 0.04;  // mm: scan points may stand this far through the intaglio
+constexpr double kInsideReach = 3.0;  // mm: a seated vertex this deep inside the tissue comes out onto it
 
 /// Whether all three corners of triangle f are marked.
 bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
@@ -569,9 +570,11 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
   const int n = surface.num_vertices();
   // Along the tissue normal only, onto the tissue's tangent plane: no vertex slides along the
   // surface, so seating folds nothing.
+  // A vertex that the registration left inside the tissue comes out from deeper than `reach`.
   tbb::parallel_for(0, n, [&](int v) {
-    if (seated[v] && (!redo || (*redo)[v]))
-      positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), reach, false).transpose();
+    if (!seated[v] || (redo && !(*redo)[v])) return;
+    const Eigen::Vector3d out = tissue.onto_tissue(positions.row(v).transpose(), kInsideReach, true);
+    positions.row(v) = tissue.onto_tissue(out, reach, false).transpose();
   });
   Mesh current = surface;
   current.vertices = positions;
@@ -697,7 +700,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       seat_on_tissue(positions, surface, seated, tissue, kReach, kPenetrationTolerance);
     }
     // Where the intaglio kept folding, it is relaxed: each vertex towards the mean of its
-    // neighbours (along the outline, of its outline neighbours).
+    // neighbours (along the outline, of its outline neighbours), without entering the tissue.
     for (int k = 0, relaxing = iterations(20); k < relaxing; ++k) {
       const Vertices before = positions;
       for (int v = 0; v < n; ++v) {
@@ -707,6 +710,20 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         for (int w : around) centroid += before.row(w);
         positions.row(v) = 0.5 * before.row(v) + 0.5 * centroid / static_cast<double>(around.size());
       }
+    }
+    // Relaxed vertices left inside the tissue come out onto it, along its normal.
+    tbb::parallel_for(0, n, [&](int v) {
+      if (relaxed[v]) positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), kInsideReach, true).transpose();
+    });
+    // and are lifted where tissue stands through their triangles, like seated ones.
+    if (std::find(relaxed.begin(), relaxed.end(), 1) != relaxed.end()) {
+      std::vector<int> around;
+      for (int f = 0; f < surface.num_triangles(); ++f)
+        if (any_corner(surface, f, relaxed)) around.push_back(f);
+      Mesh current = surface;
+      current.vertices = positions;
+      lift_clear(positions, surface, tissue.points_near(submesh_by_triangles(current, around), kReach), tissue, kReach,
+                 kPenetrationTolerance, relaxed, [&](int f) { return any_corner(surface, f, relaxed); });
     }
     made = Made{registered_positions, fill, bridge, positions, faired, relaxed};
     return positions;
