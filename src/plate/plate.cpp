@@ -39,6 +39,7 @@ constexpr double kStraightRun = 1.3;  // a cleft crossing of the outline this mu
 constexpr double kOnSurface = 0.05;  // mm: an intaglio vertex this close to the scan lies on it
 constexpr double kLeanLimit = 0.8;  // the offset is lengthened by at most 1/0.8 where directions lean
 constexpr double kPenetrationTolerance = 0.04;  // mm: scan points may stand this far through the intaglio
+constexpr double kBridgeSettled = 0.02;  // mm: the bridge is this close to its clearance, or farther
 constexpr double kInsideReach = 3.0;  // mm: a seated vertex this deep inside the tissue comes out onto it
 
 /// Whether all three corners of triangle f are marked.
@@ -168,12 +169,14 @@ struct Tissue {
   }
 
   /// p moved along the tissue normal onto the tangent plane at its closest tissue point (with
-  /// `inside_only`, only when it lies inside the tissue); a point farther than `reach` stays.
-  Eigen::Vector3d onto_tissue(const Eigen::Vector3d& p, double reach, bool inside_only) const {
+  /// `inside_only`, only when it lies inside the tissue); a point farther than `reach` stays, or,
+  /// inside the tissue, farther than `inside_reach` (at least `reach`).
+  Eigen::Vector3d onto_tissue(const Eigen::Vector3d& p, double reach, bool inside_only, double inside_reach = 0) const {
     const SurfacePoint hit = locator.closest(p);
-    if (hit.distance > reach) return p;
+    if (hit.distance > std::max(reach, inside_reach)) return p;
     const Eigen::Vector3d oral = facing * interpolated_normal(scan, normals, hit);
     const double d = (p - hit.point).dot(oral);
+    if (hit.distance > reach && d >= 0) return p;
     return inside_only && d >= 0 ? p : Eigen::Vector3d(p - d * oral);
   }
 
@@ -507,7 +510,9 @@ Vertices keep_bridge_oral(const Mesh& surface, Vertices positions, const std::ve
       // At least the clearance where no new query was needed: no push from the distance.
       const double d = measured_at.row(v) == positions.row(v) ? measured[v] : clearance;
       const double need = std::max(clearance - d, through[v] > 0 ? through[v] + clearance : 0.0);
-      if (need <= 0.005) continue;
+      // Pushes of a few hundredths are left: a vertex pushed along a normal that nearly follows
+      // the tissue gains only that much per pass.
+      if (need <= kBridgeSettled) continue;
       push.row(v) = need * oral.row(v);
       spread[v] = 0;
       ++pushed;
@@ -573,8 +578,7 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
   // A vertex that the registration left inside the tissue comes out from deeper than `reach`.
   tbb::parallel_for(0, n, [&](int v) {
     if (!seated[v] || (redo && !(*redo)[v])) return;
-    const Eigen::Vector3d out = tissue.onto_tissue(positions.row(v).transpose(), kInsideReach, true);
-    positions.row(v) = tissue.onto_tissue(out, reach, false).transpose();
+    positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), reach, false, kInsideReach).transpose();
   });
   Mesh current = surface;
   current.vertices = positions;
@@ -713,7 +717,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
     // Relaxed vertices left inside the tissue come out onto it, along its normal.
     tbb::parallel_for(0, n, [&](int v) {
-      if (relaxed[v]) positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), kInsideReach, true).transpose();
+      if (relaxed[v]) positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), 0, true, kInsideReach).transpose();
     });
     // and are lifted where tissue stands through their triangles, like seated ones.
     if (std::find(relaxed.begin(), relaxed.end(), 1) != relaxed.end()) {
