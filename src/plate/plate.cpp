@@ -329,6 +329,7 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
 template <typename Counts>
 void lift_clear(Vertices& positions, const Mesh& surface, const std::vector<int>& near, const Tissue& tissue, double reach,
                 double tolerance, const std::vector<char>& movable, const Counts& counts, int passes = 4) {
+  if (near.empty()) return;
   Mesh current = surface;
   std::vector<int> active = near;
   std::vector<char> lifted(surface.num_vertices());
@@ -562,6 +563,18 @@ void untangle_on_tissue(Vertices& positions, const std::vector<char>& fold, cons
   }
 }
 
+/// The scan points within `reach` of the triangles with a corner among `marked`.
+std::vector<int> points_near_marked(const Mesh& surface, const Vertices& positions, const std::vector<char>& marked,
+                                    const Tissue& tissue, double reach) {
+  std::vector<int> around;
+  for (int f = 0; f < surface.num_triangles(); ++f)
+    if (any_corner(surface, f, marked)) around.push_back(f);
+  if (around.empty()) return {};
+  Mesh current = surface;
+  current.vertices = positions;
+  return tissue.points_near(submesh_by_triangles(current, around), reach);
+}
+
 /// Seats the tissue side on the scan: each listed vertex within `reach` of the tissue moves onto it,
 /// then the intaglio is lifted off wherever scan points (noise, a convex crest between plate
 /// vertices) stand through its triangles, so that the plate nowhere enters the tissue by more than
@@ -580,17 +593,8 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
     if (!seated[v] || (redo && !(*redo)[v])) return;
     positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), reach, false, kInsideReach).transpose();
   });
-  Mesh current = surface;
-  current.vertices = positions;
-  if (redo) {
-    std::vector<int> around;
-    for (int f = 0; f < surface.num_triangles(); ++f)
-      if (any_corner(surface, f, *redo)) around.push_back(f);
-    if (around.empty()) return;
-    current = submesh_by_triangles(current, around);
-  }
-  lift_clear(positions, surface, tissue.points_near(current, reach), tissue, reach, tolerance, seated,
-             [&](int f) { return any_corner(surface, f, seated); });
+  lift_clear(positions, surface, points_near_marked(surface, positions, redo ? *redo : seated, tissue, reach), tissue,
+             reach, tolerance, seated, [&](int f) { return any_corner(surface, f, seated); });
 }
 
 }  // namespace
@@ -655,7 +659,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
   const std::vector<OutlineRun> runs = outline_runs(loops, faired, registered_positions);
   fair_outline_runs(registered_positions, runs, neighbours_on_loop, vertex_normals(surface, NormalWeighting::Area));
-  std::vector<char> relaxed(n, 0);  // vertices that kept folding through two repair rounds
+  std::vector<char> relaxed(n, 0);  // vertices that kept folding through a repair round
   // The intaglio: the bridge faired over the cleft, the rest seated on the tissue.
   //
   // A repair round changes what the intaglio is made from in a few places. The bridge is made
@@ -704,7 +708,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       seat_on_tissue(positions, surface, seated, tissue, kReach, kPenetrationTolerance);
     }
     // Where the intaglio kept folding, it is relaxed: each vertex towards the mean of its
-    // neighbours (along the outline, of its outline neighbours), without entering the tissue.
+    // neighbours (along the outline, of its outline neighbours).
     for (int k = 0, relaxing = iterations(20); k < relaxing; ++k) {
       const Vertices before = positions;
       for (int v = 0; v < n; ++v) {
@@ -715,20 +719,13 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         positions.row(v) = 0.5 * before.row(v) + 0.5 * centroid / static_cast<double>(around.size());
       }
     }
-    // Relaxed vertices left inside the tissue come out onto it, along its normal.
+    // Relaxed vertices left inside the tissue come out onto it along its normal, and are lifted
+    // where tissue stands through their triangles, like seated ones.
     tbb::parallel_for(0, n, [&](int v) {
       if (relaxed[v]) positions.row(v) = tissue.onto_tissue(positions.row(v).transpose(), 0, true, kInsideReach).transpose();
     });
-    // and are lifted where tissue stands through their triangles, like seated ones.
-    if (std::find(relaxed.begin(), relaxed.end(), 1) != relaxed.end()) {
-      std::vector<int> around;
-      for (int f = 0; f < surface.num_triangles(); ++f)
-        if (any_corner(surface, f, relaxed)) around.push_back(f);
-      Mesh current = surface;
-      current.vertices = positions;
-      lift_clear(positions, surface, tissue.points_near(submesh_by_triangles(current, around), kReach), tissue, kReach,
-                 kPenetrationTolerance, relaxed, [&](int f) { return any_corner(surface, f, relaxed); });
-    }
+    lift_clear(positions, surface, points_near_marked(surface, positions, relaxed, tissue, kReach), tissue, kReach,
+               kPenetrationTolerance, relaxed, [&](int f) { return any_corner(surface, f, relaxed); });
     made = Made{registered_positions, fill, bridge, positions, faired, relaxed};
     return positions;
   };
@@ -817,7 +814,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
                   0.5 * before.row(loop[i]) + 0.25 * (before.row(loop[(i + 1) % m]) + before.row(loop[(i + m - 1) % m]));
         }
       for (int v = 0; v < n; ++v) faired[v] = faired[v] || (at_bridge[v] && !near_outline[v]);
-      // From the third round on, folds that widening and untangling did not remove are relaxed
+      // From the second round on, folds that widening and untangling did not remove are relaxed
       // (and no longer seated).
       if (round >= 1) {
         std::vector<char> wider = intaglio_fold;
