@@ -1,15 +1,10 @@
 #include "plate/plate.h"
 
-#include "anatomy/jaw_model.h"
 #include "anatomy/phantom.h"
-#include "mesh/topology.h"
 #include "registration/register.h"
 #include "support/cases.h"
 
 #include <gtest/gtest.h>
-
-#include <algorithm>
-#include <limits>
 
 namespace cleftplate {
 namespace {
