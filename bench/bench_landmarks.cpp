@@ -1,5 +1,6 @@
 // Landmark inference on a 150k-triangle scan, operators included (goal ≤ 1 s on 2 cores), with
-// the split into resampling + operators, stage 1 and stage 2.
+// the split into resampling + operators, stage 1, stage 2 and the local stage (its patches'
+// operators included).
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
 
@@ -24,11 +25,13 @@ void Landmarks150k(benchmark::State& state) {
     total.operators += p.timings.operators;
     total.stage1 += p.timings.stage1;
     total.stage2 += p.timings.stage2;
+    total.local += p.timings.local;
     ++runs;
   }
   state.counters["operators_ms"] = 1000 * total.operators / runs;
   state.counters["stage1_ms"] = 1000 * total.stage1 / runs;
   state.counters["stage2_ms"] = 1000 * total.stage2 / runs;
+  state.counters["local_ms"] = 1000 * total.local / runs;
   state.counters["triangles"] = phantom.scan.num_triangles();
 }
 BENCHMARK(Landmarks150k)->Arg(0)->Arg(1)->ArgName("cast")->Unit(benchmark::kMillisecond)->MinTime(5.0);

@@ -1,6 +1,7 @@
 // Landmark network on held-out phantoms (seeds never used in training): every diagnosis, both
 // scan styles, random pose, noise, holes, sparse buccal data, full-resolution scans. Prints the
-// landmark error per diagnosis and per landmark for stage 1 and stage 2, and the type accuracy.
+// landmark error per diagnosis and per landmark for stage 1, stage 2 and after the local stage
+// (the network's answer), and the type accuracy.
 //
 //   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation] [--worst MM]
 //
@@ -38,9 +39,10 @@ struct Errors {
   double max() const { return values.empty() ? 0 : *std::max_element(values.begin(), values.end()); }
 };
 
-void print_row(const std::string& label, const Errors& stage1, const Errors& stage2) {
-  std::printf("| %-22s | %5zu | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f |\n", label.c_str(), stage2.values.size(),
-              stage1.mean(), stage1.percentile(0.95), stage1.max(), stage2.mean(), stage2.percentile(0.95), stage2.max());
+void print_row(const std::string& label, const Errors& stage1, const Errors& stage2, const Errors& local) {
+  std::printf("| %-22s | %5zu | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f | %6.2f |\n", label.c_str(),
+              local.values.size(), stage1.mean(), stage1.percentile(0.95), stage1.max(), stage2.mean(),
+              stage2.percentile(0.95), stage2.max(), local.mean(), local.percentile(0.95), local.max());
 }
 
 }  // namespace
@@ -58,8 +60,8 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--worst")) worst = std::atof(argv[i + 1]);
   }
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
-  std::map<std::string, Errors> by_class1, by_class2, by_landmark1, by_landmark2;
-  Errors all1, all2, seconds;
+  std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
+  Errors all1, all2, all3, seconds, local_seconds;
   int right = 0, coarse_right = 0, missing = 0;
   std::map<std::string, std::pair<int, int>> accuracy;  // class → (right, total)
   for (int i = 0; i < scans; ++i) {
@@ -77,25 +79,27 @@ int main(int argc, char** argv) {
       continue;
     }
     seconds.add(p.timings.total);
+    local_seconds.add(p.timings.local);
     const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
     right += ok;
     coarse_right += p.coarse_type == phantom.diagnosis.type;
     accuracy[cls].first += ok;
     ++accuracy[cls].second;
     for (const auto& [name, truth] : phantom.landmarks) {
-      const auto it1 = p.coarse_landmarks.find(name), it2 = p.landmarks.find(name);
-      if (it2 == p.landmarks.end() || it1 == p.coarse_landmarks.end()) {
+      const auto it1 = p.coarse_landmarks.find(name), it2 = p.stage2_landmarks.find(name), it3 = p.landmarks.find(name);
+      if (it3 == p.landmarks.end() || it2 == p.stage2_landmarks.end() || it1 == p.coarse_landmarks.end()) {
         ++missing;
         continue;
       }
-      const double e1 = (it1->second - truth).norm(), e2 = (it2->second - truth).norm();
-      if (worst > 0 && e2 > worst)
-        std::printf("scan %d (%s, %s, %d triangles): %s stage 1 %.2f mm, stage 2 %.2f mm; stage 1 type %s, fit residual %.2f mm\n",
-                    i, cls.c_str(), options.cast_base ? "cast" : "intraoral", options.triangles, name.c_str(), e1, e2,
+      const double e1 = (it1->second - truth).norm(), e2 = (it2->second - truth).norm(), e3 = (it3->second - truth).norm();
+      if (worst > 0 && e3 > worst)
+        std::printf("scan %d (%s, %s, %d triangles): %s stage 1 %.2f mm, stage 2 %.2f mm, local %.2f mm; stage 1 type %s, "
+                    "fit residual %.2f mm\n",
+                    i, cls.c_str(), options.cast_base ? "cast" : "intraoral", options.triangles, name.c_str(), e1, e2, e3,
                     type_name(p.coarse_type), p.fit_residual);
-      by_class1[cls].add(e1), by_class2[cls].add(e2);
-      by_landmark1[name].add(e1), by_landmark2[name].add(e2);
-      all1.add(e1), all2.add(e2);
+      by_class1[cls].add(e1), by_class2[cls].add(e2), by_class3[cls].add(e3);
+      by_landmark1[name].add(e1), by_landmark2[name].add(e2), by_landmark3[name].add(e3);
+      all1.add(e1), all2.add(e2), all3.add(e3);
     }
   }
   std::printf("\n%d held-out phantoms of %d triangles; network %s\n", scans, triangles, network_path.c_str());
@@ -103,12 +107,13 @@ int main(int argc, char** argv) {
               "because of a wrong type: %d\n",
               100.0 * right / scans, right, scans, 100.0 * coarse_right / scans, missing);
   for (const auto& [cls, ra] : accuracy) std::printf("  %-10s %d/%d\n", cls.c_str(), ra.first, ra.second);
-  std::printf("inference: mean %.2f s, max %.2f s per scan\n\n", seconds.mean(), seconds.max());
-  std::printf("| %-22s | %5s | %6s | %6s | %6s | %6s | %6s | %6s |\n", "landmark errors (mm)", "n", "s1 mean", "s1 p95",
-              "s1 max", "s2 mean", "s2 p95", "s2 max");
-  std::printf("|%s|\n", std::string(94, '-').c_str());
-  for (const auto& [cls, e] : by_class2) print_row(cls, by_class1[cls], e);
-  for (const auto& [name, e] : by_landmark2) print_row(name, by_landmark1[name], e);
-  print_row("all", all1, all2);
+  std::printf("inference: mean %.2f s, max %.2f s per scan (the local stage: mean %.2f s, max %.2f s)\n\n", seconds.mean(),
+              seconds.max(), local_seconds.mean(), local_seconds.max());
+  std::printf("| %-22s | %5s | %6s | %6s | %6s | %6s | %6s | %6s | %6s | %6s | %6s |\n", "landmark errors (mm)", "n",
+              "s1 mean", "s1 p95", "s1 max", "s2 mean", "s2 p95", "s2 max", "mean", "p95", "max");
+  std::printf("|%s|\n", std::string(121, '-').c_str());
+  for (const auto& [cls, e] : by_class3) print_row(cls, by_class1[cls], by_class2[cls], e);
+  for (const auto& [name, e] : by_landmark3) print_row(name, by_landmark1[name], by_landmark2[name], e);
+  print_row("all", all1, all2, all3);
   return 0;
 }

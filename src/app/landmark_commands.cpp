@@ -30,8 +30,9 @@ nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_p
   j["stage1"]["type"] = type_name(p.coarse_type);
   j["stage1"]["confidence"] = p.coarse_confidence;
   for (const auto& [name, point] : p.coarse_landmarks) j["stage1"]["landmarks"][name] = point_json(point / millimetres_per_unit);
+  for (const auto& [name, point] : p.stage2_landmarks) j["stage2"]["landmarks"][name] = point_json(point / millimetres_per_unit);
   j["timings_s"] = {{"operators", p.timings.operators}, {"stage1", p.timings.stage1}, {"stage2", p.timings.stage2},
-                    {"total", p.timings.total}};
+                    {"local", p.timings.local},         {"total", p.timings.total}};
   return j;
 }
 
@@ -74,6 +75,8 @@ Command add_train_command(CLI::App& app) {
   cmd->add_option("--halving", options->halving_epochs, "epochs between halvings of the step size")->check(CLI::Range(1, 1000));
   cmd->add_option("--width", options->width, "channels of each DiffusionNet block")->check(CLI::Range(8, 512));
   cmd->add_option("--blocks", options->blocks, "DiffusionNet blocks")->check(CLI::Range(1, 16));
+  cmd->add_option("--local-width", options->local_width, "channels of the local stage (0: none)")->check(CLI::Range(0, 512));
+  cmd->add_option("--local-blocks", options->local_blocks, "blocks of the local stage")->check(CLI::Range(1, 16));
   cmd->add_option("--min-triangles", options->min_triangles, "smallest phantom scan")->check(CLI::Range(2000, 2000000));
   cmd->add_option("--max-triangles", options->max_triangles, "largest phantom scan")->check(CLI::Range(2000, 2000000));
   cmd->add_option("--threads", options->threads, "CPU threads")->check(CLI::Range(1, 256));
@@ -98,7 +101,8 @@ Command add_train_command(CLI::App& app) {
     std::snprintf(rate, sizeof rate, "%g", options->learning_rate);
     command += " --epochs " + std::to_string(options->epochs) + " --learning-rate " + rate + " --halving " +
                std::to_string(options->halving_epochs) + " --width " + std::to_string(options->width) + " --blocks " +
-               std::to_string(options->blocks) + " --threads " + std::to_string(options->threads);
+               std::to_string(options->blocks) + " --local-width " + std::to_string(options->local_width) +
+               " --local-blocks " + std::to_string(options->local_blocks) + " --threads " + std::to_string(options->threads);
     nlohmann::json sidecar = {
         {"command", command},
         {"seed", options->seed},
@@ -107,6 +111,7 @@ Command add_train_command(CLI::App& app) {
         {"epochs", summary.epochs},
         {"validation", {{"stage1_mean_error_mm", summary.stage1_error},
                         {"stage2_mean_error_mm", summary.stage2_error},
+                        {"local_mean_error_mm", summary.local_error},
                         {"type_side_accuracy", summary.type_accuracy}}},
         {"seconds", summary.seconds},
         {"resumed_after_epoch", summary.resumed_after},
@@ -114,8 +119,8 @@ Command add_train_command(CLI::App& app) {
     std::filesystem::path sidecar_path(options->output);
     sidecar_path.replace_extension(".json");
     write_file_atomically(sidecar_path.string(), sidecar.dump(2) + "\n");
-    std::printf("%s: trained in %.0f s; validation: stage 2 mean error %.2f mm, type+side %.1f%%; sidecar %s\n",
-                options->output.c_str(), summary.seconds, summary.stage2_error, 100 * summary.type_accuracy,
+    std::printf("%s: trained in %.0f s; validation: mean error %.2f mm (stage 2 %.2f mm), type+side %.1f%%; sidecar %s\n",
+                options->output.c_str(), summary.seconds, summary.local_error, summary.stage2_error, 100 * summary.type_accuracy,
                 sidecar_path.string().c_str());
     return kSuccess;
   };

@@ -12,6 +12,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
+#include <optional>
+
+#include <tbb/parallel_for.h>
 
 namespace cleftplate {
 namespace {
@@ -202,18 +205,27 @@ LandmarkModel LandmarkModel::create(const ModelShape& shape) {
   model.shape = shape;
   model.stage1 = DiffusionNet(DiffusionNetOptions{kStage1Inputs, kStage1Outputs, shape.width, shape.blocks, shape.dropout});
   model.stage2 = DiffusionNet(DiffusionNetOptions{kStage2Inputs, kStage2Outputs, shape.width, shape.blocks, shape.dropout});
+  if (shape.local_width > 0)
+    model.local = DiffusionNet(
+        DiffusionNetOptions{kLocalInputs, kLocalOutputs, shape.local_width, shape.local_blocks, shape.dropout});
   return model;
 }
 
 void LandmarkModel::save(const std::string& path) const {
-  torch::serialize::OutputArchive archive, first, second;
+  torch::serialize::OutputArchive archive, first, second, third;
   stage1->save(first);
   stage2->save(second);
-  archive.write("format", torch::tensor({kModelFormat}));
+  const bool has_local = !local.is_empty();
+  archive.write("format", torch::tensor({has_local ? kModelFormat : 1}));
   archive.write("shape", torch::tensor({shape.width, shape.blocks}));
   archive.write("dropout", torch::tensor({shape.dropout}));
   archive.write("stage1", first);
   archive.write("stage2", second);
+  if (has_local) {
+    local->save(third);
+    archive.write("local_shape", torch::tensor({shape.local_width, shape.local_blocks}));
+    archive.write("local", third);
+  }
   const std::string temporary = path + ".part";
   archive.save_to(temporary);
   std::filesystem::rename(temporary, path);
@@ -224,19 +236,29 @@ LandmarkModel LandmarkModel::load(const std::string& path) {
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(path);
-    torch::Tensor format, shape_tensor, dropout;
+    torch::Tensor format, shape_tensor, dropout, local_shape;
     archive.read("format", format);
-    if (format.item<int64_t>() != kModelFormat) throw InputError("landmark network '" + path + "' has an unknown format");
+    const int64_t version = format.item<int64_t>();
+    if (version != 1 && version != kModelFormat) throw InputError("landmark network '" + path + "' has an unknown format");
     archive.read("shape", shape_tensor);
     archive.read("dropout", dropout);
     ModelShape shape{static_cast<int>(shape_tensor[0].item<int64_t>()), static_cast<int>(shape_tensor[1].item<int64_t>()),
-                     dropout.item<double>()};
+                     dropout.item<double>(), 0, 0};
+    if (version >= 2) {
+      archive.read("local_shape", local_shape);
+      shape.local_width = static_cast<int>(local_shape[0].item<int64_t>());
+      shape.local_blocks = static_cast<int>(local_shape[1].item<int64_t>());
+    }
     LandmarkModel model = create(shape);
-    torch::serialize::InputArchive first, second;
+    torch::serialize::InputArchive first, second, third;
     archive.read("stage1", first);
     archive.read("stage2", second);
     model.stage1->load(first);
     model.stage2->load(second);
+    if (version >= 2) {
+      archive.read("local", third);
+      model.local->load(third);
+    }
     model.set_training(false);
     return model;
   } catch (const c10::Error&) {
@@ -247,11 +269,14 @@ LandmarkModel LandmarkModel::load(const std::string& path) {
 void LandmarkModel::set_training(bool on) {
   stage1->train(on);
   stage2->train(on);
+  if (!local.is_empty()) local->train(on);
 }
 
 std::vector<torch::Tensor> LandmarkModel::parameters() const {
   std::vector<torch::Tensor> all = stage1->parameters();
   for (const auto& p : stage2->parameters()) all.push_back(p);
+  if (!local.is_empty())
+    for (const auto& p : local->parameters()) all.push_back(p);
   return all;
 }
 
@@ -266,6 +291,31 @@ torch::Tensor stage2_input(const NetworkOperators& operators, const Eigen::Matri
   features << xyz, operators.hks.array().log().matrix();
   return to_tensor(features);
 }
+
+torch::Tensor local_input(const NetworkOperators& patch, const Eigen::Vector3d& centre, const Eigen::Matrix3d& to_template) {
+  const Eigen::MatrixXd xyz = ((patch.mesh.vertices.rowwise() - centre.transpose()) * to_template.transpose()) / kLocalLength;
+  Eigen::MatrixXd normals = patch.gradient.normals * to_template.transpose();
+  if (normals.col(2).dot(patch.mass) > 0) normals = -normals;
+  Eigen::MatrixXd features(xyz.rows(), kLocalInputs);
+  features << xyz, normals;
+  return to_tensor(features);
+}
+
+namespace {
+
+/// The local stage on one landmark: its map on the patch around `centre` (scan coordinates), the
+/// peak, onto the scan.
+Eigen::Vector3d refine_landmark(const LandmarkModel& model, const NetworkOperators& patch, const SurfaceLocator* locator,
+                                const Eigen::Vector3d& centre, const Eigen::Matrix3d& to_template, int channel) {
+  const OperatorTensors tensors = to_tensors(patch, false, kLocalLength);
+  DiffusionNet local = model.local;
+  const torch::Tensor out = local->forward(local_input(patch, centre, to_template), tensors);
+  const torch::Tensor map = spatial_log_softmax(out.slice(1, channel, channel + 1), tensors.mass);
+  const PeakFinder peaks(patch.mesh);
+  return on_scan(locator, peaks.find(column(map, 0), {}, 0, kLocalPeakRadius));
+}
+
+}  // namespace
 
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
                                       const OperatorTensors& tensors, const Mesh* scan) {
@@ -341,7 +391,33 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   for (int c = 0; c < kLandmarkCount; ++c)
     prediction.all_landmarks[names[c]] = on_scan(locator.get(), peaks.find(column(maps2, c), {}, 0));
   for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);
+  prediction.stage2_landmarks = prediction.landmarks;
   prediction.timings.stage2 = seconds_since(start2);
+
+  // The local stage, on the diagnosis's landmarks (the others of all_landmarks stay stage 2's).
+  if (model.local.is_empty()) return prediction;
+  const auto start3 = Clock::now();
+  const Mesh& surface = scan ? *scan : operators.mesh;
+  const Eigen::Matrix3d to_template = prediction.scan_to_template.topLeftCorner<3, 3>();
+  // The patches' operators in parallel (each depends on its landmark only), then the network.
+  std::vector<std::pair<const std::string, Eigen::Vector3d>*> todo;
+  for (auto& entry : prediction.landmarks) todo.push_back(&entry);
+  std::vector<std::optional<NetworkOperators>> patches(todo.size());
+  tbb::parallel_for(size_t{0}, todo.size(), [&](size_t k) {
+    try {
+      patches[k] = compute_patch_operators(surface, todo[k]->second);
+    } catch (const InputError&) {
+      // The landmark at a scrap of surface: it stays stage 2's.
+    }
+  });
+  for (size_t k = 0; k < todo.size(); ++k) {
+    if (!patches[k]) continue;
+    auto& [name, point] = *todo[k];
+    const int channel = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
+    point = refine_landmark(model, *patches[k], locator.get(), point, to_template, channel);
+    prediction.all_landmarks[name] = point;
+  }
+  prediction.timings.local = seconds_since(start3);
   return prediction;
 }
 
@@ -357,6 +433,8 @@ LandmarkNetwork::~LandmarkNetwork() = default;
 LandmarkNetwork LandmarkNetwork::load(const std::string& path) {
   return LandmarkNetwork(std::make_unique<Impl>(Impl{LandmarkModel::load(path)}));
 }
+
+bool LandmarkNetwork::has_local_stage() const { return !impl_->model.local.is_empty(); }
 
 LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, const Mesh* scan) const {
   return run_landmark_model(impl_->model, operators, to_tensors(operators), scan);

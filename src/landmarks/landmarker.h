@@ -2,7 +2,9 @@
 // Landmarks, cleft type and side of a scan from the two-stage DiffusionNet landmark network.
 // Stage 1 sees pose-invariant features (HKS) and gives coarse landmarks without sides and the
 // cleft type; a rigid weighted Procrustes fit takes the scan into the template frame; stage 2 sees
-// xyz in that frame and gives every landmark, its presence, and the type with side.
+// xyz in that frame and gives every landmark, its presence, and the type with side. A local stage
+// then looks again at the full-resolution scan around each of the diagnosis's landmarks, on a
+// copy about 4 times finer than the whole scan's, and moves the landmark to its own peak.
 #include "anatomy/cleft.h"
 #include "landmarks/operators.h"
 #include "mesh/mesh.h"
@@ -31,7 +33,7 @@ int coarse_group_count(const CleftDiagnosis& diagnosis, int group);
 const Landmarks& reference_landmarks(const CleftDiagnosis& diagnosis);
 
 struct StageTimings {
-  double operators = 0, stage1 = 0, stage2 = 0, total = 0;  // seconds
+  double operators = 0, stage1 = 0, stage2 = 0, local = 0, total = 0;  // seconds
 };
 
 struct LandmarkPrediction {
@@ -41,7 +43,9 @@ struct LandmarkPrediction {
   CleftDiagnosis diagnosis;                  // stage 2's most probable type and side
   double confidence = 0;                     // its probability
   std::array<double, kDiagnosisClasses> class_probabilities{};
-  // Stage 1, for inspection and for the stage tables.
+  // The earlier stages, for inspection and for the stage tables.
+  Landmarks stage2_landmarks;                // `landmarks` before the local stage
+  // Stage 1.
   Landmarks coarse_landmarks;                // sides from the scan's geometry, scan coordinates
   CleftType coarse_type = CleftType::Uclp;
   double coarse_confidence = 0;
@@ -67,6 +71,8 @@ public:
   /// The same from operators already computed; landmarks are projected onto `scan` when given,
   /// otherwise onto the resampled copy.
   LandmarkPrediction predict(const NetworkOperators& operators, const Mesh* scan) const;
+  /// Whether the weights hold the local stage (files of the first format do not).
+  bool has_local_stage() const;
 
   struct Impl;
 

@@ -13,17 +13,27 @@ inline constexpr int kStage1Outputs = kCoarseGroups + 4;  // group maps, then 4 
 inline constexpr int kLandmarkCount = 10;  // all_landmark_names()
 inline constexpr int kStage2Inputs = 3 + 16;  // xyz in the template frame, log HKS
 inline constexpr int kStage2Outputs = kLandmarkCount + kLandmarkCount + kDiagnosisClasses;  // maps, presence, class
-inline constexpr int kModelFormat = 1;
+/// The local stage: one network on a fine copy of the scan around each landmark of stage 2.
+inline constexpr int kLocalInputs = 3 + 3;  // position about the patch centre and normal, template frame
+inline constexpr int kLocalOutputs = kLandmarkCount;  // a map per landmark; a patch uses its landmark's
+inline constexpr double kLocalLength = 5.0;  // mm: the local network's unit of length
+inline constexpr double kLocalSigma = 1.0;   // mm: width of the local stage's target maps
+inline constexpr double kLocalPeakRadius = 1.5;  // mm: the local peak's weighted mean reaches this far
+/// 1: stages 1 and 2; 2: with the local stage. Both load.
+inline constexpr int kModelFormat = 2;
 
 struct ModelShape {
   int width = 64;
   int blocks = 4;
   double dropout = 0.1;
+  int local_width = 32;  // 0: no local stage
+  int local_blocks = 4;
 };
 
 struct LandmarkModel {
   DiffusionNet stage1{nullptr};
   DiffusionNet stage2{nullptr};
+  DiffusionNet local{nullptr};  // null in a format-1 file
   ModelShape shape;
 
   static LandmarkModel create(const ModelShape& shape);
@@ -38,6 +48,11 @@ struct LandmarkModel {
 torch::Tensor stage1_input(const NetworkOperators& operators);
 /// xyz of the resampled vertices in the template frame (network units), then HKS.
 torch::Tensor stage2_input(const NetworkOperators& operators, const Eigen::Matrix4d& scan_to_template);
+
+/// The local stage's input on a patch (compute_patch_operators): vertex positions about `centre`
+/// and unit normals, both turned into the template frame by `to_template` (the rotation of
+/// scan → template); the normals are flipped, all together, to face −z (the tissue's facing).
+torch::Tensor local_input(const NetworkOperators& patch, const Eigen::Vector3d& centre, const Eigen::Matrix3d& to_template);
 
 /// The full two-stage prediction on computed operators (no gradient).
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,

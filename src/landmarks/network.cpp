@@ -39,8 +39,7 @@ torch::Tensor to_tensor(const Eigen::MatrixXd& matrix) {
   return torch::from_blob(const_cast<float*>(rows.data()), {rows.rows(), rows.cols()}, torch::kFloat).clone();
 }
 
-OperatorTensors to_tensors(const NetworkOperators& operators, bool flip_handedness) {
-  constexpr double length = kNetworkLength;
+OperatorTensors to_tensors(const NetworkOperators& operators, bool flip_handedness, double length) {
   OperatorTensors t;
   t.mass = to_tensor(operators.mass / (length * length)).reshape({-1});
   t.eigenvalues = to_tensor(operators.eigenpairs.values * (length * length)).reshape({-1});

@@ -23,7 +23,8 @@ inline constexpr double kNetworkLength = 20.0;  // mm: the network's unit of len
 
 /// `flip_handedness` negates the frames' y axis (the gradient's second component): used in
 /// training so that the network does not depend on which way the scan's triangles face.
-OperatorTensors to_tensors(const NetworkOperators& operators, bool flip_handedness = false);
+/// `length` is the unit of length in mm (kNetworkLength for the whole scan).
+OperatorTensors to_tensors(const NetworkOperators& operators, bool flip_handedness = false, double length = kNetworkLength);
 
 /// Dense double matrix → float tensor.
 torch::Tensor to_tensor(const Eigen::MatrixXd& matrix);

@@ -369,4 +369,43 @@ NetworkOperators compute_network_operators(const Mesh& scan, const OperatorOptio
   return ops;
 }
 
+NetworkOperators compute_patch_operators(const Mesh& scan, const Eigen::Vector3d& centre, const PatchOptions& options) {
+  const double r2 = options.radius * options.radius;
+  std::vector<int> inside;
+  int nearest = -1;
+  double nearest_distance = std::numeric_limits<double>::infinity();
+  for (int t = 0; t < scan.num_triangles(); ++t) {
+    bool in = true;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d p = scan.vertex(scan.triangles(t, k));
+      in = in && (p - centre).squaredNorm() <= r2;
+      sum += p;
+    }
+    if (!in) continue;
+    const double d = (sum / 3 - centre).squaredNorm();
+    if (d < nearest_distance) nearest_distance = d, nearest = static_cast<int>(inside.size());
+    inside.push_back(t);
+  }
+  if (nearest < 0) throw InputError("the scan has no surface around a landmark");
+  Mesh patch = submesh_by_triangles(scan, inside);
+  patch.properties.clear();
+  const std::vector<int> labels = connected_components(patch);
+  std::vector<int> kept;
+  for (int t = 0; t < patch.num_triangles(); ++t)
+    if (labels[t] == labels[nearest]) kept.push_back(t);
+  patch = submesh_by_triangles(patch, kept);
+
+  NetworkOperators ops;
+  ResampleOptions resample;
+  resample.target_vertices = std::max(100, static_cast<int>(lumped_mass(patch).sum() / (options.cell * options.cell)));
+  resample.min_component_vertices = 30;
+  ops.mesh = resample_for_network(patch, resample);
+  ops.mass = lumped_mass(ops.mesh);
+  ops.eigenpairs = laplacian_eigenpairs(cotangent_laplacian(ops.mesh), ops.mass,
+                                        std::min(options.eigenpairs, ops.mesh.num_vertices() - 2));
+  ops.gradient = tangent_gradient(ops.mesh);
+  return ops;
+}
+
 }  // namespace cleftplate

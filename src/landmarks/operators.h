@@ -80,4 +80,16 @@ struct OperatorOptions {
 /// Resample, Laplacian, mass, eigenpairs, frames, gradient and HKS for `scan`.
 NetworkOperators compute_network_operators(const Mesh& scan, const OperatorOptions& options = {});
 
+/// The local stage's view of a scan around one point: the triangles within `radius` mm of
+/// `centre` (all three corners) that are connected to the one nearest it, resampled with cells of
+/// about `cell` mm, and the operators of that copy (no HKS). Throws InputError when too little of
+/// the scan lies there.
+struct PatchOptions {
+  double radius = 7.0;  // mm
+  double cell = 0.45;   // mm: the copy's vertex spacing, finer than the whole scan's copy
+  int eigenpairs = 48;
+};
+NetworkOperators compute_patch_operators(const Mesh& scan, const Eigen::Vector3d& centre,
+                                         const PatchOptions& options = {});
+
 }  // namespace cleftplate

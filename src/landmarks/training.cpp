@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <malloc.h>
 #include <numeric>
 #include <thread>
 
@@ -24,6 +25,23 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+/// The local stage's view around one landmark of a training scan.
+struct Patch {
+  NetworkOperators operators;  // mesh, mass and normals only (the rest lives in `tensors`)
+  OperatorTensors tensors;
+  torch::Tensor flipped_grad_y;
+  Eigen::Vector3d centre;      // the true landmark moved as stage 2 would err, on the scan
+  torch::Tensor target;        // n × 1 distribution around the true landmark
+  int channel = 0;             // the landmark's map
+};
+
+/// How far stage 2 misses, as the local stage is trained to correct: about its measured error
+/// (RMS 0.5–1.3 mm per axis), in every direction, at most 3.5 mm.
+Eigen::Vector3d stage2_miss(Random& random) {
+  Eigen::Vector3d miss(random.normal(0, 1.2), random.normal(0, 1.2), random.normal(0, 1.2));
+  return miss.norm() > 3.5 ? Eigen::Vector3d(miss * (3.5 / miss.norm())) : miss;
+}
 
 /// One annotated scan, ready for the network.
 struct Sample {
@@ -39,15 +57,62 @@ struct Sample {
   Eigen::Matrix4d scan_to_template = Eigen::Matrix4d::Identity();  // from the true landmarks
   Landmarks truth;               // scan coordinates
   Mesh scan;                     // validation only: predictions are projected onto it
+  std::vector<Patch> patches;    // one per landmark
 };
 
+/// A normalised distribution on `mesh` around `point`: exp(−d²/2σ²) of the geodesic distance d,
+/// times the vertex mass.
+Eigen::VectorXd target_map(const NetworkOperators& operators, const SurfaceLocator& locator, const Eigen::Vector3d& point,
+                           double sigma) {
+  const Eigen::VectorXd distance = geodesic_distances(operators.mesh, locator.closest(point), 4 * sigma);
+  Eigen::VectorXd map = Eigen::VectorXd::Zero(operators.mesh.num_vertices());
+  for (int v = 0; v < map.size(); ++v)
+    if (std::isfinite(distance[v])) map[v] = operators.mass[v] * std::exp(-0.5 * std::pow(distance[v] / sigma, 2));
+  return map;
+}
+
+std::vector<Patch> make_patches(const Mesh& scan, const Landmarks& truth, std::uint64_t seed) {
+  Random random(seed ^ 0x10ca1ull);
+  const SurfaceLocator on_scan(scan);
+  const auto& names = all_landmark_names();
+  std::vector<Patch> patches;
+  for (int c = 0; c < kLandmarkCount; ++c) {
+    const auto it = truth.find(names[c]);
+    if (it == truth.end()) continue;
+    Patch patch;
+    patch.channel = c;
+    patch.centre = on_scan.closest(it->second + stage2_miss(random)).point;
+    try {
+      patch.operators = compute_patch_operators(scan, patch.centre);
+    } catch (const InputError&) {
+      continue;  // a scrap of surface: no patch (inference keeps stage 2's landmark there too)
+    }
+    patch.tensors = to_tensors(patch.operators, false, kLocalLength);
+    patch.flipped_grad_y = -patch.tensors.grad_y;
+    const SurfaceLocator on_patch(patch.operators.mesh);
+    Eigen::VectorXd map = target_map(patch.operators, on_patch, it->second, kLocalSigma);
+    if (!(map.sum() > 0)) continue;  // the landmark fell outside its patch
+    patch.target = to_tensor(map / map.sum());
+    patch.operators.eigenpairs = {};
+    patch.operators.gradient.grad_x = {};
+    patch.operators.gradient.grad_y = {};
+    patches.push_back(std::move(patch));
+  }
+  return patches;
+}
+
 Sample make_sample(const Mesh& scan, const Landmarks& truth, const CleftDiagnosis& diagnosis, double sigma,
-                   bool keep_scan) {
+                   bool keep_scan, std::uint64_t seed) {
   Sample s;
   s.operators = compute_network_operators(scan);
   s.tensors = to_tensors(s.operators);
   s.flipped_grad_y = -s.tensors.grad_y;
   s.hks = stage1_input(s.operators);
+  // The network needs only the tensors, the mesh, the mass and the HKS: the double-precision
+  // basis and gradients would double the memory of a large training set.
+  s.operators.eigenpairs.vectors.resize(0, 0);
+  s.operators.gradient.grad_x = {};
+  s.operators.gradient.grad_y = {};
   const int n = s.operators.mesh.num_vertices();
   Eigen::MatrixXd target1 = Eigen::MatrixXd::Zero(n, kCoarseGroups), target2 = Eigen::MatrixXd::Zero(n, kLandmarkCount);
   Eigen::VectorXd mask1 = Eigen::VectorXd::Zero(kCoarseGroups), mask2 = Eigen::VectorXd::Zero(kLandmarkCount);
@@ -56,9 +121,7 @@ Sample make_sample(const Mesh& scan, const Landmarks& truth, const CleftDiagnosi
   for (int c = 0; c < kLandmarkCount; ++c) {
     const auto it = truth.find(names[c]);
     if (it == truth.end()) continue;
-    const Eigen::VectorXd distance = geodesic_distances(s.operators.mesh, locator.closest(it->second), 4 * sigma);
-    for (int v = 0; v < n; ++v)
-      if (std::isfinite(distance[v])) target2(v, c) = s.operators.mass[v] * std::exp(-0.5 * std::pow(distance[v] / sigma, 2));
+    target2.col(c) = target_map(s.operators, locator, it->second, sigma);
     const int group = coarse_group_of(names[c]);
     target1.col(group) += target2.col(c);
     mask2[c] = 1;
@@ -78,6 +141,7 @@ Sample make_sample(const Mesh& scan, const Landmarks& truth, const CleftDiagnosi
   s.scan_to_template = fit_to_template(truth, diagnosis);
   s.truth = truth;
   if (keep_scan) s.scan = scan;
+  else s.patches = make_patches(scan, truth, seed);  // validation runs the whole model instead
   return s;
 }
 
@@ -144,7 +208,7 @@ std::vector<Sample> folder_samples(const std::string& folder, double sigma, int 
     }
     if (stated.contains("landmarks")) {
       const Landmarks landmarks = read_landmarks(json.string());
-      return make_sample(scan, landmarks, diagnosis_of_annotation(stated, landmarks, json.string()), sigma, true);
+      return make_sample(scan, landmarks, diagnosis_of_annotation(stated, landmarks, json.string()), sigma, i % 5 == 4, i);
     }
     if (!std::filesystem::exists(txt)) throw InputError("'" + json.string() + "' has no \"landmarks\"");
     const CleftMeterPoints points = read_cleftmeter(txt.string(), scan);
@@ -155,7 +219,7 @@ std::vector<Sample> folder_samples(const std::string& folder, double sigma, int 
       throw InputError("'" + txt.string() + "' has no cleft points (P, P'), so cp and prs cannot be told apart: add " +
                        json.string() + " with {\"cleft\": {\"type\": \"cp\"}} or prs");
     }
-    return make_sample(scan, points.landmarks, diagnosis, sigma, true);
+    return make_sample(scan, points.landmarks, diagnosis, sigma, i % 5 == 4, i);
   }, [](int) {});
 }
 
@@ -200,7 +264,19 @@ double train_on(LandmarkModel& model, const Sample& s, std::uint64_t seed) {
       map_loss(out2.slice(1, 0, kLandmarkCount), ops.mass, s.target2, s.mask2) +
       0.2 * torch::nn::functional::binary_cross_entropy_with_logits(presence, s.mask2) +
       0.5 * torch::nn::functional::cross_entropy(class_logits.unsqueeze(0), torch::tensor({int64_t{s.diagnosis_class}}));
-  const torch::Tensor loss = loss1 + loss2;
+  torch::Tensor loss = loss1 + loss2;
+  if (!model.local.is_empty() && !s.patches.empty()) {
+    model.local->set_dropout_seed(seed ^ 0x27d4eb2full);
+    torch::Tensor loss3 = torch::zeros({});
+    for (const Patch& patch : s.patches) {
+      OperatorTensors pt = patch.tensors;
+      if (random.chance(0.5)) pt.grad_y = patch.flipped_grad_y;
+      const Eigen::Matrix3d to_template = (perturbation(random) * s.scan_to_template).topLeftCorner<3, 3>();
+      const torch::Tensor out3 = model.local->forward(local_input(patch.operators, patch.centre, to_template), pt);
+      loss3 = loss3 - (patch.target * spatial_log_softmax(out3.slice(1, patch.channel, patch.channel + 1), pt.mass)).sum();
+    }
+    loss = loss + loss3 / static_cast<double>(s.patches.size());
+  }
   loss.backward();
   return loss.item<double>();
 }
@@ -216,12 +292,12 @@ void synchronise(std::vector<LandmarkModel>& replicas) {
 }
 
 struct Evaluation {
-  double stage1_error = 0, stage2_error = 0, type_accuracy = 0, coarse_type_accuracy = 0;
+  double stage1_error = 0, stage2_error = 0, local_error = 0, type_accuracy = 0, coarse_type_accuracy = 0;
 };
 
 Evaluation evaluate(const LandmarkModel& model, const std::vector<Sample>& samples) {
-  double sum1 = 0, sum2 = 0;
-  int count1 = 0, count2 = 0, right = 0, coarse_right = 0;
+  double sum1 = 0, sum2 = 0, sum3 = 0;
+  int count = 0, right = 0, coarse_right = 0;
   for (const auto& s : samples) {
     LandmarkPrediction p;
     try {
@@ -232,19 +308,22 @@ Evaluation evaluate(const LandmarkModel& model, const std::vector<Sample>& sampl
     }
     right += class_of_diagnosis(p.diagnosis) == s.diagnosis_class;
     coarse_right += p.coarse_type == s.diagnosis.type;
+    // A landmark the prediction lacks (wrong type) counts with the error of the scan's extent.
+    const auto error = [](const Landmarks& found, const std::string& name, const Eigen::Vector3d& truth) {
+      const auto it = found.find(name);
+      return it == found.end() ? 20.0 : (it->second - truth).norm();
+    };
     for (const auto& [name, truth] : s.truth) {
-      // A landmark the prediction lacks (wrong type) counts with the error of the scan's extent.
-      const auto it2 = p.landmarks.find(name);
-      sum2 += it2 == p.landmarks.end() ? 20.0 : (it2->second - truth).norm();
-      ++count2;
-      const auto it1 = p.coarse_landmarks.find(name);
-      sum1 += it1 == p.coarse_landmarks.end() ? 20.0 : (it1->second - truth).norm();
-      ++count1;
+      sum1 += error(p.coarse_landmarks, name, truth);
+      sum2 += error(p.stage2_landmarks, name, truth);
+      sum3 += error(p.landmarks, name, truth);
+      ++count;
     }
   }
   Evaluation e;
-  e.stage1_error = sum1 / std::max(1, count1);
-  e.stage2_error = sum2 / std::max(1, count2);
+  e.stage1_error = sum1 / std::max(1, count);
+  e.stage2_error = sum2 / std::max(1, count);
+  e.local_error = sum3 / std::max(1, count);
   e.type_accuracy = static_cast<double>(right) / std::max<size_t>(1, samples.size());
   e.coarse_type_accuracy = static_cast<double>(coarse_right) / std::max<size_t>(1, samples.size());
   return e;
@@ -291,6 +370,11 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
   // One thread inside each operation: the workers run whole scans in parallel instead, which
   // keeps the cores busy with useful work rather than with thread pools waiting on each other.
   set_single_threaded_kernels();
+  // A training step allocates and frees its tensors thousands of times per epoch. By default
+  // glibc returns large freed blocks to the kernel and takes page faults on the next allocation
+  // (a fifth of the time at 700 scans); freed memory stays in the process instead.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   torch::manual_seed(options.seed);
 
   // Data.
@@ -305,7 +389,7 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
     const auto make = [&](std::uint64_t seed, int index, bool keep) {
       const Phantom phantom =
           make_phantom(training_phantom_options(seed, index, options.min_triangles, options.max_triangles));
-      return make_sample(phantom.scan, phantom.landmarks, phantom.diagnosis, options.target_sigma, keep);
+      return make_sample(phantom.scan, phantom.landmarks, phantom.diagnosis, options.target_sigma, keep, seed);
     };
     const int total = options.train_scans + options.validation_scans;
     const auto report = [&](int done) {
@@ -319,7 +403,8 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
     }, [&](int done) { report(options.train_scans + done); });
   }
 
-  LandmarkModel model = LandmarkModel::create(ModelShape{options.width, options.blocks, options.dropout});
+  LandmarkModel model = LandmarkModel::create(
+      ModelShape{options.width, options.blocks, options.dropout, options.local_width, options.local_blocks});
   torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(options.learning_rate));
   const std::string checkpoint = options.checkpoint.empty() ? options.output + ".checkpoint" : options.checkpoint;
   int first_epoch = 0;
@@ -391,11 +476,13 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
     }
     model.set_training(false);
     const Evaluation e = evaluate(model, validation);
-    summary = TrainingSummary{epoch + 1, first_epoch, e.stage1_error, e.stage2_error, e.type_accuracy, seconds_since(start)};
-    say(format("epoch %d/%d  loss %.3f  validation: stage 1 %.2f mm (type %.1f%%), stage 2 %.2f mm (type+side %.1f%%)  "
-               "lr %.2g  %.0f s (total %.0f s)",
+    summary = TrainingSummary{epoch + 1,     first_epoch,     e.stage1_error,       e.stage2_error,
+                              e.local_error, e.type_accuracy, seconds_since(start)};
+    say(format("epoch %d/%d  loss %.3f  validation: stage 1 %.2f mm (type %.1f%%), stage 2 %.2f mm (type+side %.1f%%), "
+               "local %.2f mm  lr %.2g  %.0f s (total %.0f s)",
                epoch + 1, options.epochs, loss_sum / train.size(), e.stage1_error, 100 * e.coarse_type_accuracy,
-               e.stage2_error, 100 * e.type_accuracy, rate, seconds_since(epoch_start), seconds_since(start)));
+               e.stage2_error, 100 * e.type_accuracy, e.local_error, rate, seconds_since(epoch_start),
+               seconds_since(start)));
     model.save(checkpoint);
     torch::save(optimizer, checkpoint + ".optimizer");
     write_file_atomically(checkpoint + ".json", nlohmann::json{{"epochs_done", epoch + 1}}.dump() + "\n");

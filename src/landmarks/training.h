@@ -18,6 +18,8 @@ struct TrainingOptions {
   int halving_epochs = 5;
   int width = 64;                // DiffusionNet channels
   int blocks = 4;                // DiffusionNet blocks
+  int local_width = 32;          // channels of the local stage's network; 0: no local stage
+  int local_blocks = 4;
   double dropout = 0.1;
   double target_sigma = 2.0;     // mm: width of the probability maps around each landmark
   int min_triangles = 40000;     // phantom scan sizes, drawn uniformly
@@ -35,6 +37,7 @@ struct TrainingSummary {
   int resumed_after = 0;      // epochs already done in the checkpoint this run resumed from
   double stage1_error = 0;    // mean landmark error on the validation scans, mm
   double stage2_error = 0;
+  double local_error = 0;     // after the local stage (stage 2's when there is none)
   double type_accuracy = 0;   // stage 2, fraction
   double seconds = 0;
 };

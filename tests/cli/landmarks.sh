@@ -18,6 +18,7 @@ truth = json.load(open(sys.argv[1]))["landmarks"]
 pred = json.load(open(sys.argv[2]))
 assert pred["cleft"] == {"type": "uclp", "side": "right"}, pred["cleft"]
 assert set(pred["landmarks"]) == set(truth), (sorted(pred["landmarks"]), sorted(truth))
+assert set(pred["stage2"]["landmarks"]) == set(truth), "stage 2's landmarks are kept beside the answer"
 errors = [math.dist(truth[k], pred["landmarks"][k]) for k in truth]
 print(sum(errors) / len(errors), max(errors))
 PY
@@ -41,13 +42,13 @@ expect "a triangle is not a jaw" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$w
 
 # Training: a tiny run writes weights and a sidecar with the command; a run cut after one epoch
 # and resumed gives the very same weights as one that ran through (deterministic for a seed).
-tiny="--scans 4 --validation 1 --width 8 --blocks 1 --min-triangles 8000 --max-triangles 8000"
+tiny="--scans 4 --validation 1 --width 8 --blocks 1 --local-width 8 --local-blocks 1 --min-triangles 8000 --max-triangles 8000"
 mkdir -p "$work/a" "$work/b"
 "$cleftplate" train -o "$work/a/net.pt" $tiny --epochs 2 >"$work/train.out"; status=$?
 expect "train exits 0" '[ $status -eq 0 ]'
 expect "train prints an epoch line with the validation error in mm" 'grep -q "^epoch 2/2 .*mm" "$work/train.out"'
 expect "the sidecar names the command, the seed and the generator version" \
-  'grep -q "\"command\": \"cleftplate train" "$work/a/net.json" && grep -q "\"seed\": 1" "$work/a/net.json" && grep -q "phantom_generator_version" "$work/a/net.json"'
+  'grep -q "\"command\": \"cleftplate train.* --local-width 8 --local-blocks 1" "$work/a/net.json" && grep -q "\"seed\": 1" "$work/a/net.json" && grep -q "phantom_generator_version" "$work/a/net.json"'
 "$cleftplate" train -o "$work/b/net.pt" $tiny --epochs 1 >/dev/null
 "$cleftplate" train -o "$work/b/net.pt" $tiny --epochs 2 --resume >"$work/resume.out"; status=$?
 expect "resume continues after the last finished epoch" '[ $status -eq 0 ] && grep -q "resumed" "$work/resume.out" && grep -q "^epoch 2/2" "$work/resume.out" && ! grep -q "^epoch 1/2" "$work/resume.out"'

@@ -82,7 +82,7 @@ TEST(LandmarkModel, SaveLoadRoundTripGivesIdenticalOutputs) {
   torch::manual_seed(11);
   const NetworkOperators ops = phantom_operators(CleftType::Bclp, 8);
   const OperatorTensors t = to_tensors(ops);
-  LandmarkModel model = LandmarkModel::create(ModelShape{24, 2, 0.1});
+  LandmarkModel model = LandmarkModel::create(ModelShape{24, 2, 0.1, 16, 3});
   model.set_training(false);
   const std::string path = (std::filesystem::temp_directory_path() / "cleftplate_roundtrip.pt").string();
   model.save(path);
@@ -92,8 +92,49 @@ TEST(LandmarkModel, SaveLoadRoundTripGivesIdenticalOutputs) {
   EXPECT_TRUE(torch::equal(model.stage1->forward(x, t), loaded.stage1->forward(x, t)));
   const torch::Tensor x2 = stage2_input(ops, Eigen::Matrix4d::Identity());
   EXPECT_TRUE(torch::equal(model.stage2->forward(x2, t), loaded.stage2->forward(x2, t)));
+  const Eigen::Vector3d centre = ops.mesh.vertex(0);
+  const NetworkOperators patch = compute_patch_operators(ops.mesh, centre);
+  const OperatorTensors pt = to_tensors(patch, false, kLocalLength);
+  const torch::Tensor x3 = local_input(patch, centre, Eigen::Matrix3d::Identity());
+  ASSERT_FALSE(loaded.local.is_empty());
+  EXPECT_TRUE(torch::equal(model.local->forward(x3, pt), loaded.local->forward(x3, pt)));
   EXPECT_EQ(loaded.shape.width, 24);
+  EXPECT_EQ(loaded.shape.local_width, 16);
+  EXPECT_EQ(loaded.shape.local_blocks, 3);
+
+  // Without the local stage the file is of the first format, and loads without one.
+  LandmarkModel two_stages = LandmarkModel::create(ModelShape{24, 2, 0.1, 0, 0});
+  two_stages.save(path);
+  const LandmarkModel loaded_two = LandmarkModel::load(path);
+  EXPECT_TRUE(loaded_two.local.is_empty());
+  EXPECT_EQ(loaded_two.parameters().size(), two_stages.parameters().size());
   std::filesystem::remove(path);
+}
+
+TEST(LocalStage, InputIsInTheTemplateFrameAboutTheCentreWithNormalsFacingTheTissueWay) {
+  const NetworkOperators ops = phantom_operators(CleftType::Cp, 3);
+  const Eigen::Vector3d centre = ops.mesh.vertex(ops.mesh.num_vertices() / 2);
+  const NetworkOperators patch = compute_patch_operators(ops.mesh, centre);
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const torch::Tensor x = local_input(patch, centre, turn);
+  ASSERT_EQ(x.size(0), patch.mesh.num_vertices());
+  ASSERT_EQ(x.size(1), kLocalInputs);
+  for (int v = 0; v < patch.mesh.num_vertices(); v += 97) {
+    const Eigen::Vector3d expected = turn * (patch.mesh.vertex(v) - centre) / kLocalLength;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(x[v][k].item<double>(), expected[k], 1e-5);
+  }
+  // The normals, turned, face −z on the whole (mass-weighted), whichever way the triangles face.
+  Mesh flipped = ops.mesh;
+  flipped.triangles.col(1).swap(flipped.triangles.col(2));
+  const NetworkOperators flipped_patch = compute_patch_operators(flipped, centre);
+  const torch::Tensor y = local_input(flipped_patch, centre, turn);
+  for (const auto& [features, p] : {std::pair{x, &patch}, std::pair{y, &flipped_patch}}) {
+    const torch::Tensor mass = to_tensor(p->mass).reshape({-1});
+    EXPECT_LT((features.select(1, 5) * mass).sum().item<double>(), 0);
+    EXPECT_NEAR(features.slice(1, 3, 6).norm(2, 1).mean().item<double>(), 1.0, 1e-4);
+  }
+  // So both facings give the same features.
+  EXPECT_TRUE(torch::allclose(x.slice(1, 3, 6), y.slice(1, 3, 6), 1e-4, 1e-4));
 }
 
 TEST(LandmarkModel, RefusesFilesThatAreNotNetworks) {
@@ -142,6 +183,29 @@ INSTANTIATE_TEST_SUITE_P(Diagnoses, ShippedNetwork, ::testing::Range(0, kDiagnos
                            std::replace(name.begin(), name.end(), '-', '_');
                            return name;
                          }(); });
+
+// The local stage earns its place: on held-out phantoms of every diagnosis its landmarks are
+// closer to the truth than stage 2's, on the whole and for most landmarks.
+TEST(ShippedNetwork, LocalStageMovesTheLandmarksCloserThanStage2) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  if (!network.has_local_stage()) GTEST_SKIP() << "the shipped weights have no local stage (format 1)";
+  double stage2 = 0, local = 0;
+  int count = 0, closer = 0;
+  for (int c = 0; c < kDiagnosisClasses; ++c) {
+    const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(2000 + c), c, 80000, 80000));
+    const LandmarkPrediction p = network.predict(phantom.scan);
+    for (const auto& [name, truth] : phantom.landmarks) {
+      if (!p.landmarks.count(name) || !p.stage2_landmarks.count(name)) continue;
+      const double before = (p.stage2_landmarks.at(name) - truth).norm(), after = (p.landmarks.at(name) - truth).norm();
+      stage2 += before, local += after, ++count;
+      closer += after < before;
+    }
+  }
+  ASSERT_GT(count, 30);
+  EXPECT_LT(local / count, 0.8 * stage2 / count) << "mm: stage 2 " << stage2 / count << ", local " << local / count;
+  EXPECT_GT(closer, count / 2);
+}
 
 TEST(ShippedNetworkInference, IsDeterministic) {
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());

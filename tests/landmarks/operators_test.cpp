@@ -1,6 +1,7 @@
 #include "landmarks/operators.h"
 
 #include "anatomy/phantom.h"
+#include "mesh/error.h"
 #include "mesh/geometry.h"
 #include "mesh/laplacian.h"
 #include "mesh/spatial.h"
@@ -147,6 +148,36 @@ TEST(NetworkOperators, ShapesAndDeterminism) {
   EXPECT_TRUE(a.mesh.vertices == b.mesh.vertices);
   EXPECT_TRUE(a.eigenpairs.vectors == b.eigenpairs.vectors);
   EXPECT_TRUE(a.hks == b.hks);
+}
+
+TEST(PatchOperators, TheConnectedSurfaceAroundAPointAtTheFinerSpacing) {
+  // A sphere of radius 10 mm, and a small separate sphere 3–5 mm from the centre point that the
+  // patch must leave out: it is not connected to the surface at the point.
+  Mesh scan = testing::icosphere(10.0, 5);
+  const Mesh other = testing::icosphere(1.0, 2);
+  const int offset = scan.num_vertices();
+  scan.vertices.conservativeResize(offset + other.num_vertices(), 3);
+  scan.vertices.bottomRows(other.num_vertices()) = other.vertices.rowwise() + Eigen::RowVector3d(0, 0, 14);
+  scan.triangles.conservativeResize(scan.num_triangles() + other.num_triangles(), 3);
+  scan.triangles.bottomRows(other.num_triangles()) = other.triangles.array() + offset;
+
+  const Eigen::Vector3d centre(0, 0, 10);
+  PatchOptions options;  // 7 mm, cells of 0.45 mm
+  const NetworkOperators patch = compute_patch_operators(scan, centre, options);
+  double farthest = 0;
+  for (int v = 0; v < patch.mesh.num_vertices(); ++v) {
+    const Eigen::Vector3d p = patch.mesh.vertex(v);
+    EXPECT_LE((p - centre).norm(), options.radius + 1e-9);
+    EXPECT_NEAR(p.norm(), 10.0, 0.05);  // on the big sphere only
+    farthest = std::max(farthest, (p - centre).norm());
+  }
+  EXPECT_GT(farthest, options.radius - 0.6);  // the whole disc, to within a cell
+  // The finer copy: its spacing near the asked cell, whatever the scan's (0.4 mm here).
+  EXPECT_NEAR(mean_edge_length(patch.mesh), options.cell, 0.25 * options.cell);
+  EXPECT_EQ(patch.eigenpairs.vectors.cols(), options.eigenpairs);
+  EXPECT_NEAR(patch.eigenpairs.values[0], 0.0, 1e-6);
+  EXPECT_EQ(patch.gradient.normals.rows(), patch.mesh.num_vertices());
+  EXPECT_THROW(compute_patch_operators(scan, Eigen::Vector3d(0, 0, 40), options), InputError);
 }
 
 }  // namespace
