@@ -359,12 +359,21 @@ Eigen::VectorXd geodesic_distances(const Mesh& mesh, const std::vector<std::vect
   return distance;
 }
 
+namespace {
+
+/// The mass, eigenpairs and gradient of the resampled copy in `ops.mesh`.
+void add_operators(NetworkOperators& ops, int eigenpairs) {
+  ops.mass = lumped_mass(ops.mesh);
+  ops.eigenpairs = laplacian_eigenpairs(cotangent_laplacian(ops.mesh), ops.mass, eigenpairs);
+  ops.gradient = tangent_gradient(ops.mesh);
+}
+
+}  // namespace
+
 NetworkOperators compute_network_operators(const Mesh& scan, const OperatorOptions& options) {
   NetworkOperators ops;
   ops.mesh = resample_for_network(scan, options.resample);
-  ops.mass = lumped_mass(ops.mesh);
-  ops.eigenpairs = laplacian_eigenpairs(cotangent_laplacian(ops.mesh), ops.mass, options.eigenpairs);
-  ops.gradient = tangent_gradient(ops.mesh);
+  add_operators(ops, options.eigenpairs);
   ops.hks = heat_kernel_signature(ops.eigenpairs, ops.mass, default_hks_times());
   return ops;
 }
@@ -401,10 +410,7 @@ NetworkOperators compute_patch_operators(const Mesh& scan, const Eigen::Vector3d
   resample.target_vertices = std::max(100, static_cast<int>(lumped_mass(patch).sum() / (options.cell * options.cell)));
   resample.min_component_vertices = 30;
   ops.mesh = resample_for_network(patch, resample);
-  ops.mass = lumped_mass(ops.mesh);
-  ops.eigenpairs = laplacian_eigenpairs(cotangent_laplacian(ops.mesh), ops.mass,
-                                        std::min(options.eigenpairs, ops.mesh.num_vertices() - 2));
-  ops.gradient = tangent_gradient(ops.mesh);
+  add_operators(ops, options.eigenpairs);
   return ops;
 }
 
