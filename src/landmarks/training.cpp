@@ -36,6 +36,14 @@ struct Patch {
   int channel = 0;             // the landmark's map
 };
 
+/// Drops the double-precision basis and gradients, which the float tensors carry: training keeps
+/// only the mesh, the mass, the normals and the HKS, or a large training set takes twice the memory.
+void drop_double_operators(NetworkOperators& operators) {
+  operators.eigenpairs.vectors.resize(0, 0);
+  operators.gradient.grad_x = {};
+  operators.gradient.grad_y = {};
+}
+
 /// How far stage 2 misses, as the local stage is trained to correct: about its measured error
 /// (RMS 0.5–1.3 mm per axis), in every direction, at most 3.5 mm.
 Eigen::Vector3d stage2_miss(Random& random) {
@@ -93,9 +101,7 @@ std::vector<Patch> make_patches(const Mesh& scan, const Landmarks& truth, std::u
     Eigen::VectorXd map = target_map(patch.operators, on_patch, it->second, kLocalSigma);
     if (!(map.sum() > 0)) continue;  // the landmark fell outside its patch
     patch.target = to_tensor(map / map.sum());
-    patch.operators.eigenpairs = {};
-    patch.operators.gradient.grad_x = {};
-    patch.operators.gradient.grad_y = {};
+    drop_double_operators(patch.operators);
     patches.push_back(std::move(patch));
   }
   return patches;
@@ -108,11 +114,7 @@ Sample make_sample(const Mesh& scan, const Landmarks& truth, const CleftDiagnosi
   s.tensors = to_tensors(s.operators);
   s.flipped_grad_y = -s.tensors.grad_y;
   s.hks = stage1_input(s.operators);
-  // The network needs only the tensors, the mesh, the mass and the HKS: the double-precision
-  // basis and gradients would double the memory of a large training set.
-  s.operators.eigenpairs.vectors.resize(0, 0);
-  s.operators.gradient.grad_x = {};
-  s.operators.gradient.grad_y = {};
+  drop_double_operators(s.operators);
   const int n = s.operators.mesh.num_vertices();
   Eigen::MatrixXd target1 = Eigen::MatrixXd::Zero(n, kCoarseGroups), target2 = Eigen::MatrixXd::Zero(n, kLandmarkCount);
   Eigen::VectorXd mask1 = Eigen::VectorXd::Zero(kCoarseGroups), mask2 = Eigen::VectorXd::Zero(kLandmarkCount);
