@@ -377,6 +377,9 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
   // (a fifth of the time at 700 scans); freed memory stays in the process instead.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // The helper thread's arena grows in 64 MB heaps, and glibc unmaps a heap as soon as it is
+  // empty, whatever the trim threshold; a top pad of a whole heap keeps them mapped.
+  mallopt(M_TOP_PAD, 64 << 20);
   torch::manual_seed(options.seed);
 
   // Data.
@@ -471,7 +474,11 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
         if (count > 1)
           for (const auto& p : master) p.mutable_grad().div_(static_cast<double>(count));
       }
-      torch::nn::utils::clip_grad_norm_(replicas[0].parameters(), 5.0);
+      // Each stage has its own loss, so each is clipped on its own: a large step of one does not
+      // shrink the others'.
+      torch::nn::utils::clip_grad_norm_(replicas[0].stage1->parameters(), 5.0);
+      torch::nn::utils::clip_grad_norm_(replicas[0].stage2->parameters(), 5.0);
+      if (!replicas[0].local.is_empty()) torch::nn::utils::clip_grad_norm_(replicas[0].local->parameters(), 5.0);
       optimizer.step();
       synchronise(replicas);
       for (double l : losses) loss_sum += l;
