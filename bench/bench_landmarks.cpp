@@ -10,6 +10,7 @@ namespace {
 using namespace cleftplate;
 
 void Landmarks150k(benchmark::State& state) {
+  keep_freed_memory();  // as the command line does
   PhantomOptions options;
   options.diagnosis = {CleftType::Uclp, Side::Left};
   options.triangles = 150000;

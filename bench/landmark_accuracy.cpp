@@ -48,6 +48,7 @@ void print_row(const std::string& label, const Errors& stage1, const Errors& sta
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_freed_memory();  // as the command line does
   std::string network_path = default_network_path();
   int scans = 100, triangles = 150000;
   bool validation = false;  // the training's validation seeds (seed 1) instead of held-out ones
@@ -61,7 +62,7 @@ int main(int argc, char** argv) {
   }
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
-  Errors all1, all2, all3, seconds, local_seconds;
+  Errors all1, all2, all3, seconds, local_seconds, stage1_fits, landmark_fits;
   int right = 0, coarse_right = 0, missing = 0;
   std::map<std::string, std::pair<int, int>> accuracy;  // class → (right, total)
   for (int i = 0; i < scans; ++i) {
@@ -80,6 +81,8 @@ int main(int argc, char** argv) {
     }
     seconds.add(p.timings.total);
     local_seconds.add(p.timings.local);
+    stage1_fits.add(p.fit_residual);
+    landmark_fits.add(p.landmark_fit_residual);
     const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
     right += ok;
     coarse_right += p.coarse_type == phantom.diagnosis.type;
@@ -107,8 +110,12 @@ int main(int argc, char** argv) {
               "because of a wrong type: %d\n",
               100.0 * right / scans, right, scans, 100.0 * coarse_right / scans, missing);
   for (const auto& [cls, ra] : accuracy) std::printf("  %-10s %d/%d\n", cls.c_str(), ra.first, ra.second);
-  std::printf("inference: mean %.2f s, max %.2f s per scan (the local stage: mean %.2f s, max %.2f s)\n\n", seconds.mean(),
+  std::printf("inference: mean %.2f s, max %.2f s per scan (the local stage: mean %.2f s, max %.2f s)\n", seconds.mean(),
               seconds.max(), local_seconds.mean(), local_seconds.max());
+  std::printf("template fit (RMS, mm): stage 1 median %.2f, p95 %.2f, max %.2f; final crest landmarks median %.2f, "
+              "p95 %.2f, max %.2f\n\n",
+              stage1_fits.percentile(0.5), stage1_fits.percentile(0.95), stage1_fits.max(), landmark_fits.percentile(0.5),
+              landmark_fits.percentile(0.95), landmark_fits.max());
   std::printf("| %-22s | %5s | %6s | %6s | %6s | %6s | %6s | %6s | %6s | %6s | %6s |\n", "landmark errors (mm)", "n",
               "s1 mean", "s1 p95", "s1 max", "s2 mean", "s2 p95", "s2 max", "mean", "p95", "max");
   std::printf("|%s|\n", std::string(121, '-').c_str());

@@ -1,5 +1,6 @@
 // cleftplate: automatic design of presurgical plates for newborns with cleft lip and palate.
 #include "app/commands.h"
+#include "landmarks/landmarker.h"
 #include "mesh/error.h"
 
 #include <cstdio>
@@ -20,6 +21,7 @@ int report_error(const char* message, int code) {
 
 int main(int argc, char** argv) {
   using namespace cleftplate::app;
+  cleftplate::keep_freed_memory();
   CLI::App app{"cleftplate " CLEFTPLATE_VERSION
                ": designs 3D-printable presurgical plates for newborns with cleft lip and palate\n"
                "from an intraoral scan or a digitised cast. Units are millimetres.",

@@ -7,12 +7,15 @@
 #include "mesh/topology.h"
 #include "registration/procrustes.h"
 
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
+#include <numeric>
 #include <optional>
+#include <tuple>
 
 #include <tbb/parallel_for.h>
 
@@ -63,6 +66,7 @@ struct PeakFinder {
 
 constexpr int kCrestPeakCandidates = 3;   // peaks of each stage-1 crest map tried
 constexpr double kArchFitResidual = 3.0;   // mm: above this RMS the strongest peaks are no arch
+constexpr double kDistinctPeaks = 4.0;     // mm: candidates closer than this are one point of the crest
 
 Eigen::VectorXd column(const torch::Tensor& matrix, int c) {
   const torch::Tensor col = matrix.select(1, c).contiguous().to(torch::kDouble);
@@ -84,39 +88,50 @@ struct CrestPeaks {
   Eigen::Vector3d incisal, tuberosity[2], canine[2];
 };
 
-/// Stage 1 maps → coarse landmarks from the given crest peaks, the sides from the scan's geometry
-/// (patient_left).
-Landmarks coarse_landmarks(const PeakFinder& peaks, const torch::Tensor& log_maps, const Eigen::VectorXd& mass,
-                           CleftType type, const CrestPeaks& crest) {
-  const Mesh& mesh = peaks.mesh;
+/// The peaks of stage 1's cleft maps, found once: they do not depend on the crest peaks chosen.
+struct CleftPeaks {
+  Eigen::Vector3d medial[2], lateral[2], apex;
+};
+
+CleftPeaks cleft_peaks(const PeakFinder& peaks, const torch::Tensor& log_maps) {
+  const Eigen::VectorXd medial_map = column(log_maps, 3), lateral_map = column(log_maps, 4);
+  CleftPeaks c;
+  c.medial[0] = peaks.find(medial_map, {}, 0);
+  c.medial[1] = peaks.find(medial_map, {c.medial[0]}, 8.0);
+  c.lateral[0] = peaks.find(lateral_map, {}, 0);
+  c.lateral[1] = peaks.find(lateral_map, {c.lateral[0]}, 8.0);
+  c.apex = peaks.find(column(log_maps, 5), {}, 0);
+  return c;
+}
+
+/// Stage 1's peaks → coarse landmarks, the sides from the scan's geometry (patient_left).
+Landmarks coarse_landmarks(const Mesh& mesh, const Eigen::VectorXd& mass, CleftType type, const CrestPeaks& crest,
+                           const CleftPeaks& cleft) {
   const Eigen::Vector3d incisal = crest.incisal, t1 = crest.tuberosity[0], t2 = crest.tuberosity[1];
   const Eigen::Vector3d c1 = crest.canine[0], c2 = crest.canine[1];
   const Eigen::Vector3d middle = 0.5 * (t1 + t2);
   const Eigen::Vector3d left = patient_left(incisal, t1, t2, (mesh.vertices.transpose() * mass) / mass.sum());
   const auto left_of = [&](const Eigen::Vector3d& p) { return (p - middle).dot(left); };
+  // The pair's member further to the patient's left, then the other.
+  const auto sorted = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return left_of(a) > left_of(b) ? std::pair{a, b} : std::pair{b, a};
+  };
 
   Landmarks out;
   out[landmark::kIncisal] = incisal;
-  out[landmark::kTuberosityLeft] = left_of(t1) > left_of(t2) ? t1 : t2;
-  out[landmark::kTuberosityRight] = left_of(t1) > left_of(t2) ? t2 : t1;
-  out[landmark::kCanineLeft] = left_of(c1) > left_of(c2) ? c1 : c2;
-  out[landmark::kCanineRight] = left_of(c1) > left_of(c2) ? c2 : c1;
-  const Eigen::VectorXd medial_map = column(log_maps, 3), lateral_map = column(log_maps, 4);
+  std::tie(out[landmark::kTuberosityLeft], out[landmark::kTuberosityRight]) = sorted(t1, t2);
+  std::tie(out[landmark::kCanineLeft], out[landmark::kCanineRight]) = sorted(c1, c2);
   if (type == CleftType::Uclp) {
-    const Eigen::Vector3d medial = peaks.find(medial_map, {}, 0);
-    const Eigen::Vector3d lateral = peaks.find(lateral_map, {}, 0);
+    const Eigen::Vector3d medial = cleft.medial[0], lateral = cleft.lateral[0];
     const bool on_left = left_of(medial) + left_of(lateral) > 0;
     out[on_left ? landmark::kCleftLeftMedial : landmark::kCleftRightMedial] = medial;
     out[on_left ? landmark::kCleftLeftLateral : landmark::kCleftRightLateral] = lateral;
   } else if (type == CleftType::Bclp) {
-    const Eigen::Vector3d m1 = peaks.find(medial_map, {}, 0), m2 = peaks.find(medial_map, {m1}, 8.0);
-    const Eigen::Vector3d l1 = peaks.find(lateral_map, {}, 0), l2 = peaks.find(lateral_map, {l1}, 8.0);
-    out[landmark::kCleftLeftMedial] = left_of(m1) > left_of(m2) ? m1 : m2;
-    out[landmark::kCleftRightMedial] = left_of(m1) > left_of(m2) ? m2 : m1;
-    out[landmark::kCleftLeftLateral] = left_of(l1) > left_of(l2) ? l1 : l2;
-    out[landmark::kCleftRightLateral] = left_of(l1) > left_of(l2) ? l2 : l1;
+    std::tie(out[landmark::kCleftLeftMedial], out[landmark::kCleftRightMedial]) = sorted(cleft.medial[0], cleft.medial[1]);
+    std::tie(out[landmark::kCleftLeftLateral], out[landmark::kCleftRightLateral]) =
+        sorted(cleft.lateral[0], cleft.lateral[1]);
   } else {
-    out[landmark::kCleftApex] = peaks.find(column(log_maps, 5), {}, 0);
+    out[landmark::kCleftApex] = cleft.apex;
   }
   return out;
 }
@@ -183,19 +198,21 @@ const Landmarks& reference_landmarks(const CleftDiagnosis& diagnosis) {
   return it->second;
 }
 
-Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual) {
+Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual,
+                                int left_out) {
   const Landmarks& reference = reference_landmarks(diagnosis);
   std::vector<Eigen::Vector3d> source, target;
-  for (const char* name : {landmark::kTuberosityLeft, landmark::kTuberosityRight, landmark::kCanineLeft,
-                           landmark::kCanineRight, landmark::kIncisal}) {
+  for (const char* name : kCrestLandmarks) {
     source.push_back(coarse.at(name));
     target.push_back(reference.at(name));
   }
-  const SimilarityTransform fit = weighted_procrustes(source, target, std::vector<double>(source.size(), 1.0), false);
+  std::vector<double> weights(source.size(), 1.0);
+  if (left_out >= 0) weights.at(left_out) = 0;
+  const SimilarityTransform fit = weighted_procrustes(source, target, weights, false);
   if (residual) {
     double sum = 0;
-    for (size_t k = 0; k < source.size(); ++k) sum += (fit.apply(source[k]) - target[k]).squaredNorm();
-    *residual = std::sqrt(sum / source.size());
+    for (size_t k = 0; k < source.size(); ++k) sum += weights[k] * (fit.apply(source[k]) - target[k]).squaredNorm();
+    *residual = std::sqrt(sum / std::accumulate(weights.begin(), weights.end(), 0.0));
   }
   return fit.matrix();
 }
@@ -344,27 +361,50 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
     while (static_cast<int>(incisals.size()) < count) incisals.push_back(peaks.find(incisal_map, incisals, 8.0));
   };
   more_peaks(2);
-  const auto fit = [&](const CrestPeaks& crest, Landmarks& coarse, double& residual) {
-    coarse = coarse_landmarks(peaks, maps1, operators.mass, prediction.coarse_type, crest);
-    return fit_to_template(coarse, coarse_diagnosis_of(prediction.coarse_type, coarse), &residual);
+  const CleftPeaks cleft = cleft_peaks(peaks, maps1);
+  // `robust`: the best of the fits that leave one of the five crest points out, too.
+  const auto fit = [&](const CrestPeaks& crest, Landmarks& coarse, double& residual, bool robust) {
+    coarse = coarse_landmarks(operators.mesh, operators.mass, prediction.coarse_type, crest, cleft);
+    const CleftDiagnosis diagnosis = coarse_diagnosis_of(prediction.coarse_type, coarse);
+    Eigen::Matrix4d best = fit_to_template(coarse, diagnosis, &residual);
+    for (int k = 0; robust && k < static_cast<int>(std::size(kCrestLandmarks)); ++k) {
+      double without = 0;
+      const Eigen::Matrix4d m = fit_to_template(coarse, diagnosis, &without, k);
+      if (without < residual) residual = without, best = m;
+    }
+    return best;
   };
   Landmarks coarse;
-  prediction.scan_to_template =
-      fit({incisals[0], {tuberosities[0], tuberosities[1]}, {canines[0], canines[1]}}, coarse, prediction.fit_residual);
+  const CrestPeaks strongest{incisals[0], {tuberosities[0], tuberosities[1]}, {canines[0], canines[1]}};
+  prediction.scan_to_template = fit(strongest, coarse, prediction.fit_residual, false);
   // The strongest peaks are wrong now and then (a second mode at a hole's edge or the scan's
-  // border): when they do not make the shape of an arch, the combination of candidates that fits
-  // the template's arch best is taken instead.
+  // border, a tuberosity whose strongest response is in the canine map, a canine with no peak
+  // where sparse buccal data and holes meet): when they do not make the shape of an arch, the
+  // combination of candidates that fits the template's arch best, with one crest point left out
+  // if that fits better, is taken instead. The tuberosity and canine maps' candidates are tried
+  // in both roles.
   if (prediction.fit_residual > kArchFitResidual) {
+    prediction.scan_to_template = fit(strongest, coarse, prediction.fit_residual, true);
     more_peaks(kCrestPeakCandidates);
-    for (int i = 0; i < kCrestPeakCandidates; ++i)
-      for (int ta = 0; ta < kCrestPeakCandidates; ++ta)
-        for (int tb = ta + 1; tb < kCrestPeakCandidates; ++tb)
-          for (int ca = 0; ca < kCrestPeakCandidates; ++ca)
-            for (int cb = ca + 1; cb < kCrestPeakCandidates; ++cb) {
+    std::vector<Eigen::Vector3d> pool = tuberosities;
+    pool.insert(pool.end(), canines.begin(), canines.end());
+    const int n = static_cast<int>(pool.size());
+    const auto apart = [&](const std::array<int, 4>& picked) {
+      for (int i = 0; i < 4; ++i)
+        for (int j = i + 1; j < 4; ++j)
+          if ((pool[picked[i]] - pool[picked[j]]).norm() < kDistinctPeaks) return false;
+      return true;
+    };
+    for (const auto& incisal : incisals)
+      for (int ta = 0; ta < n; ++ta)
+        for (int tb = ta + 1; tb < n; ++tb)
+          for (int ca = 0; ca < n; ++ca)
+            for (int cb = ca + 1; cb < n; ++cb) {
+              if (!apart({ta, tb, ca, cb})) continue;  // one point in two roles, too
               Landmarks candidate;
               double residual = 0;
               const Eigen::Matrix4d m =
-                  fit({incisals[i], {tuberosities[ta], tuberosities[tb]}, {canines[ca], canines[cb]}}, candidate, residual);
+                  fit({incisal, {pool[ta], pool[tb]}, {pool[ca], pool[cb]}}, candidate, residual, true);
               if (residual < prediction.fit_residual) {
                 prediction.fit_residual = residual;
                 prediction.scan_to_template = m;
@@ -394,8 +434,12 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   prediction.stage2_landmarks = prediction.landmarks;
   prediction.timings.stage2 = seconds_since(start2);
 
+  const auto finish = [&] {
+    fit_to_template(prediction.landmarks, prediction.diagnosis, &prediction.landmark_fit_residual);
+    return prediction;
+  };
   // The local stage, on the diagnosis's landmarks (the others of all_landmarks stay stage 2's).
-  if (model.local.is_empty()) return prediction;
+  if (model.local.is_empty()) return finish();
   const auto start3 = Clock::now();
   const Mesh& surface = scan ? *scan : operators.mesh;
   const Eigen::Matrix3d to_template = prediction.scan_to_template.topLeftCorner<3, 3>();
@@ -418,7 +462,7 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
     prediction.all_landmarks[name] = point;
   }
   prediction.timings.local = seconds_since(start3);
-  return prediction;
+  return finish();
 }
 
 struct LandmarkNetwork::Impl {

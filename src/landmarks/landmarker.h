@@ -51,6 +51,9 @@ struct LandmarkPrediction {
   double coarse_confidence = 0;
   Eigen::Matrix4d scan_to_template = Eigen::Matrix4d::Identity();  // the rigid fit between the stages
   double fit_residual = 0;                   // RMS distance of that fit, mm
+  // The final crest landmarks (tuberosities, canines, incisal) rigidly onto the diagnosis's
+  // template, RMS, mm: a jaw's are a few mm from the template's, a shape that is no jaw's more.
+  double landmark_fit_residual = 0;
   StageTimings timings;
 };
 
@@ -94,6 +97,12 @@ Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector
 /// for callers that run several networks in parallel threads, or where thread pools cost more
 /// than they give.
 void set_single_threaded_kernels();
+
+/// Keeps freed memory in the process instead of giving it back to the kernel at once. A network
+/// pass allocates and frees large tensors many times; by default glibc unmaps them, and every
+/// next allocation takes page faults (a fifth of a training epoch, a fifth of a cold inference).
+/// For the whole process: call it at its start.
+void keep_freed_memory();
 
 /// assets/landmarks/network.pt (CLEFTPLATE_ASSETS overrides the asset folder).
 std::string default_network_path();

@@ -60,7 +60,11 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
 
 /// The rigid fit of stage 1: coarse landmarks (scan coordinates) onto the reference landmarks of
 /// `diagnosis` (tuberosities, canines, incisal). Returns scan → template.
-/// `residual`, if given, receives the RMS distance of the fit (mm).
-Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual = nullptr);
+/// `residual`, if given, receives the RMS distance of the fit (mm). `left_out` ≥ 0 leaves that
+/// one of kCrestLandmarks out of the fit and of the residual.
+inline constexpr const char* kCrestLandmarks[] = {landmark::kTuberosityLeft, landmark::kTuberosityRight,
+                                                  landmark::kCanineLeft, landmark::kCanineRight, landmark::kIncisal};
+Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual = nullptr,
+                                int left_out = -1);
 
 }  // namespace cleftplate

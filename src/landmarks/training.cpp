@@ -16,7 +16,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <malloc.h>
 #include <numeric>
 #include <thread>
 
@@ -372,14 +371,7 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
   // One thread inside each operation: the workers run whole scans in parallel instead, which
   // keeps the cores busy with useful work rather than with thread pools waiting on each other.
   set_single_threaded_kernels();
-  // A training step allocates and frees its tensors thousands of times per epoch. By default
-  // glibc returns large freed blocks to the kernel and takes page faults on the next allocation
-  // (a fifth of the time at 700 scans); freed memory stays in the process instead.
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  // The helper thread's arena grows in 64 MB heaps, and glibc unmaps a heap as soon as it is
-  // empty, whatever the trim threshold; a top pad of a whole heap keeps them mapped.
-  mallopt(M_TOP_PAD, 64 << 20);
+  keep_freed_memory();  // a step allocates and frees its tensors thousands of times per epoch
   torch::manual_seed(options.seed);
 
   // Data.

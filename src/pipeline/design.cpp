@@ -3,6 +3,7 @@
 #include "mesh/error.h"
 #include "registration/procrustes.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -14,15 +15,18 @@ double seconds_since(Clock::time_point start) { return std::chrono::duration<dou
 
 std::string diagnosis_text(const CleftDiagnosis& d) { return class_name(class_of_diagnosis(d)); }
 
-constexpr double kMaxFitResidual = 6.0;  // mm: stage-1 landmarks against the template's, RMS
+// mm, RMS against the template's crest landmarks: stage 1's and the final ones. On 100 held-out
+// phantoms they reach 2.7 and 3.4 mm; on spheres of radius 12–30 mm, 5.2–6.9 and 10.9–15.7 mm.
+constexpr double kMaxFitResidual = 6.0;
 constexpr double kMinConfidence = 0.5;   // of the type and side
 
 }  // namespace
 
 bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why) {
   char text[256];
-  if (p.fit_residual > kMaxFitResidual) {
-    std::snprintf(text, sizeof text, "its landmarks do not have the shape of a jaw's (%.1f mm from the template's)", p.fit_residual);
+  const double residual = std::max(p.fit_residual, p.landmark_fit_residual);
+  if (residual > kMaxFitResidual) {
+    std::snprintf(text, sizeof text, "its landmarks do not have the shape of a jaw's (%.1f mm from the template's)", residual);
     *why = text;
     return false;
   }

@@ -57,8 +57,9 @@ struct DesignResult {
 /// not a jaw, landmarks missing, impossible options.
 DesignResult design_plate(const Mesh& scan, const DesignOptions& options);
 
-/// The landmark network's verdict on whether a scan is an upper jaw at all: the stage-1 landmarks
-/// must fit the template's within `max_fit_residual` mm (RMS) and the type must be clear.
+/// The landmark network's verdict on whether a scan is an upper jaw at all: stage 1's crest
+/// landmarks and the final ones must both fit the template's within 6 mm (RMS), and the type
+/// must be clear.
 bool looks_like_a_jaw(const LandmarkPrediction& prediction, std::string* why);
 
 }  // namespace cleftplate

@@ -153,6 +153,42 @@ TEST(LandmarkGroups, EveryLandmarkHasAGroupAndCountsMatchTheDiagnosis) {
   for (int c = 0; c < kDiagnosisClasses; ++c) EXPECT_EQ(class_of_diagnosis(diagnosis_of_class(c)), c);
 }
 
+// The frame between the stages: a rigid pose of the template's crest points is found exactly; with
+// one point 15 mm off, the full fit misses by millimetres and leaving that point out (what the
+// fallback of stage 1 tries) finds the pose again, better than leaving out any other.
+TEST(TemplateFit, LeavingOutTheWrongCrestPointRecoversThePose) {
+  const CleftDiagnosis bclp = make_diagnosis(CleftType::Bclp, Side::None);
+  const Landmarks& reference = reference_landmarks(bclp);
+  const Eigen::Matrix3d rotation =
+      (Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()) * Eigen::AngleAxisd(2.0, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  const Eigen::Vector3d shift(40, -12, 7);
+  Landmarks scan;
+  for (const char* name : kCrestLandmarks) scan[name] = rotation * reference.at(name) + shift;
+  double residual = 1;
+  const Eigen::Matrix4d exact = fit_to_template(scan, bclp, &residual);
+  EXPECT_LT(residual, 1e-9);
+  EXPECT_LT((exact.topLeftCorner<3, 3>() - rotation.transpose()).norm(), 1e-9);
+
+  scan[landmark::kCanineLeft] += Eigen::Vector3d(9, -12, 0);  // 15 mm
+  fit_to_template(scan, bclp, &residual);
+  EXPECT_GT(residual, 3.0);
+  const int wrong = 2;
+  ASSERT_STREQ(kCrestLandmarks[wrong], landmark::kCanineLeft);
+  const Eigen::Matrix4d without = fit_to_template(scan, bclp, &residual, wrong);
+  EXPECT_LT(residual, 1e-9);
+  const Eigen::Vector3d truth = reference.at(landmark::kCanineLeft);
+  const Eigen::Vector3d moved_back =
+      without.topLeftCorner<3, 3>() * (rotation * truth + shift) + without.topRightCorner<3, 1>();
+  EXPECT_LT((moved_back - truth).norm(), 1e-9);  // the true canine maps onto the template's
+  for (int k = 0; k < static_cast<int>(std::size(kCrestLandmarks)); ++k) {
+    if (k == wrong) continue;
+    double other = 0;
+    fit_to_template(scan, bclp, &other, k);
+    EXPECT_GT(other, 1.0) << kCrestLandmarks[k];
+  }
+}
+
 // The shipped weights on held-out phantoms (seeds outside every training and validation range),
 // one of each diagnosis, in the training mix of styles and artefacts.
 class ShippedNetwork : public ::testing::TestWithParam<int> {};
