@@ -11,7 +11,7 @@ source "$(dirname "$0")/common.sh"
 expect "landmarks exits 0" '[ $status -eq 0 ]'
 expect "the type and side are found" 'grep -q "uclp-right" "$work/out"'
 # The landmarks' mean error within 2 mm and every one within 4.5 mm (on held-out phantoms the
-# mean is 0.52 mm and the 95th percentile 1.16 mm).
+# mean is 0.44 mm and the 95th percentile 1.11 mm).
 read -r mean worst < <(python3 - "$work/truth.json" "$work/predicted.json" <<'PY'
 import json, math, sys
 truth = json.load(open(sys.argv[1]))["landmarks"]

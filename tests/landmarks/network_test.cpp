@@ -208,7 +208,7 @@ TEST_P(ShippedNetwork, FindsTheDiagnosisAndTheLandmarksOfAHeldOutPhantom) {
     EXPECT_LT(error, 4.0) << name;  // mm
     sum += error;
   }
-  // mm: the held-out mean is 0.52 mm (bench/landmark_accuracy); one scan's mean varies around it.
+  // mm: the held-out mean is 0.44 mm (bench/landmark_accuracy); one scan's mean varies around it.
   EXPECT_LT(sum / phantom.landmarks.size(), 2.0);
   EXPECT_GT(p.presence.at(landmark::kIncisal), 0.5);
 }

@@ -31,7 +31,7 @@ TEST_P(AutomaticDesign, NetworkLandmarksGiveAValidPlateOfTheRightType) {
     ASSERT_TRUE(r.landmarks.count(name)) << name;
     sum += (r.landmarks.at(name) - truth).norm();
   }
-  // mm: the held-out mean is 0.52 mm (bench/landmark_accuracy); one scan's mean varies around it.
+  // mm: the held-out mean is 0.44 mm (bench/landmark_accuracy); one scan's mean varies around it.
   EXPECT_LT(sum / phantom.landmarks.size(), 2.0);
   const PrintabilityReport& c = r.plate.checks;
   EXPECT_TRUE(c.closed);
