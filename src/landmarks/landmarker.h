@@ -50,7 +50,7 @@ struct LandmarkPrediction {
   CleftType coarse_type = CleftType::Uclp;
   double coarse_confidence = 0;
   Eigen::Matrix4d scan_to_template = Eigen::Matrix4d::Identity();  // the rigid fit between the stages
-  double fit_residual = 0;                   // RMS distance of that fit, mm
+  double fit_residual = 0;                   // RMS distance of that fit, mm (of four points if one was left out)
   // The final crest landmarks (tuberosities, canines, incisal) rigidly onto the diagnosis's
   // template, RMS, mm: a jaw's are a few mm from the template's, a shape that is no jaw's more.
   double landmark_fit_residual = 0;

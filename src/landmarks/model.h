@@ -58,8 +58,9 @@ torch::Tensor local_input(const NetworkOperators& patch, const Eigen::Vector3d& 
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
                                       const OperatorTensors& tensors, const Mesh* scan);
 
-/// The rigid fit of stage 1: coarse landmarks (scan coordinates) onto the reference landmarks of
-/// `diagnosis` (tuberosities, canines, incisal). Returns scan → template.
+/// The rigid fit of crest landmarks (scan coordinates: stage 1's between the stages, the final ones
+/// for the jaw check) onto the reference landmarks of `diagnosis` (tuberosities, canines,
+/// incisal). Returns scan → template.
 /// `residual`, if given, receives the RMS distance of the fit (mm). `left_out` ≥ 0 leaves that
 /// one of kCrestLandmarks out of the fit and of the residual.
 inline constexpr const char* kCrestLandmarks[] = {landmark::kTuberosityLeft, landmark::kTuberosityRight,
