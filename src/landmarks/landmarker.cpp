@@ -334,6 +334,31 @@ Eigen::Vector3d refine_landmark(const LandmarkModel& model, const NetworkOperato
   return on_scan(locator, peaks.find(column(map, 0), {}, 0, kLocalPeakRadius));
 }
 
+/// The local stage on `refined`: each landmark moves from its stage-2 place in all_landmarks to
+/// the peak of the local map around it, in all_landmarks and, where it is one, in landmarks.
+void refine_landmarks(const LandmarkModel& model, const Mesh& surface, const SurfaceLocator* locator,
+                      const std::vector<std::string>& refined, LandmarkPrediction& prediction) {
+  const auto& names = all_landmark_names();
+  const Eigen::Matrix3d to_template = prediction.scan_to_template.topLeftCorner<3, 3>();
+  // The patches' operators in parallel (each depends on its landmark only), then the network.
+  std::vector<std::optional<NetworkOperators>> patches(refined.size());
+  tbb::parallel_for(size_t{0}, refined.size(), [&](size_t k) {
+    try {
+      patches[k] = compute_patch_operators(surface, prediction.all_landmarks.at(refined[k]));
+    } catch (const InputError&) {
+      // The landmark at a scrap of surface: it stays stage 2's.
+    }
+  });
+  for (size_t k = 0; k < refined.size(); ++k) {
+    if (!patches[k]) continue;
+    const std::string& name = refined[k];
+    Eigen::Vector3d& point = prediction.all_landmarks.at(name);
+    const int channel = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
+    point = refine_landmark(model, *patches[k], locator, point, to_template, channel);
+    if (prediction.landmarks.count(name)) prediction.landmarks[name] = point;
+  }
+}
+
 }  // namespace
 
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
@@ -444,26 +469,9 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   // The local stage, on the diagnosis's landmarks (the others of all_landmarks stay stage 2's).
   if (model.local.is_empty()) return finish();
   const auto start3 = Clock::now();
-  const Mesh& surface = scan ? *scan : operators.mesh;
-  const Eigen::Matrix3d to_template = prediction.scan_to_template.topLeftCorner<3, 3>();
-  // The patches' operators in parallel (each depends on its landmark only), then the network.
-  std::vector<std::pair<const std::string, Eigen::Vector3d>*> todo;
-  for (auto& entry : prediction.landmarks) todo.push_back(&entry);
-  std::vector<std::optional<NetworkOperators>> patches(todo.size());
-  tbb::parallel_for(size_t{0}, todo.size(), [&](size_t k) {
-    try {
-      patches[k] = compute_patch_operators(surface, todo[k]->second);
-    } catch (const InputError&) {
-      // The landmark at a scrap of surface: it stays stage 2's.
-    }
-  });
-  for (size_t k = 0; k < todo.size(); ++k) {
-    if (!patches[k]) continue;
-    auto& [name, point] = *todo[k];
-    const int channel = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
-    point = refine_landmark(model, *patches[k], locator.get(), point, to_template, channel);
-    prediction.all_landmarks[name] = point;
-  }
+  std::vector<std::string> refined;
+  for (const auto& [name, point] : prediction.landmarks) refined.push_back(name);
+  refine_landmarks(model, scan ? *scan : operators.mesh, locator.get(), refined, prediction);
   prediction.timings.local = seconds_since(start3);
   return finish();
 }
@@ -482,6 +490,17 @@ LandmarkNetwork LandmarkNetwork::load(const std::string& path) {
 }
 
 bool LandmarkNetwork::has_local_stage() const { return !impl_->model.local.is_empty(); }
+
+void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction) const {
+  if (!has_local_stage()) return;
+  std::vector<std::string> stage2_only;
+  for (const auto& name : landmark_names(diagnosis))
+    if (!prediction.landmarks.count(name) && prediction.all_landmarks.count(name)) stage2_only.push_back(name);
+  if (stage2_only.empty()) return;
+  torch::NoGradGuard no_grad;
+  const SurfaceLocator locator(scan);
+  refine_landmarks(impl_->model, scan, &locator, stage2_only, prediction);
+}
 
 LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, const Mesh* scan) const {
   return run_landmark_model(impl_->model, operators, to_tensors(operators), scan);

@@ -76,6 +76,10 @@ public:
   LandmarkPrediction predict(const NetworkOperators& operators, const Mesh* scan) const;
   /// Whether the weights hold the local stage (files of the first format do not).
   bool has_local_stage() const;
+  /// The local stage on the landmarks of `diagnosis` that `prediction` (of `scan`) has from
+  /// stage 2 only: those its own diagnosis lacks, for a diagnosis the user gives. They move in
+  /// `prediction.all_landmarks`. Once per prediction; nothing happens without a local stage.
+  void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction) const;
 
   struct Impl;
 

@@ -145,6 +145,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       r.diagnosis.side = *options.side;
       r.diagnosis_source = "given";
     }
+    network.refine(scan, r.diagnosis, *r.prediction);  // a given diagnosis's own landmarks
     for (const auto& name : landmark_names(r.diagnosis)) r.landmarks[name] = p.all_landmarks.at(name);
   }
   if (options.plate.include_premaxilla && r.diagnosis.type != CleftType::Bclp)

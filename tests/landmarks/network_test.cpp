@@ -243,6 +243,41 @@ TEST(ShippedNetwork, LocalStageMovesTheLandmarksCloserThanStage2) {
   EXPECT_GT(closer, count / 2);
 }
 
+// A diagnosis given by the user gets the local stage on the landmarks the network's own diagnosis
+// lacks: on a bclp phantom whose prediction is cut back to the crest landmarks, as if the network
+// had said another type, `refine` gives the cleft landmarks exactly what the full prediction gave
+// them, and leaves the others alone.
+TEST(ShippedNetwork, RefineGivesAGivenDiagnosisTheLocalStage) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  if (!network.has_local_stage()) GTEST_SKIP() << "the shipped weights have no local stage (format 1)";
+  const CleftDiagnosis bclp = make_diagnosis(CleftType::Bclp, Side::None);
+  const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(3002), class_of_diagnosis(bclp), 80000, 80000));
+  const LandmarkPrediction full = network.predict(phantom.scan);
+  ASSERT_EQ(class_of_diagnosis(full.diagnosis), class_of_diagnosis(bclp));
+  LandmarkPrediction cut = full;
+  const std::vector<std::string> cleft = {landmark::kCleftLeftMedial, landmark::kCleftLeftLateral,
+                                          landmark::kCleftRightMedial, landmark::kCleftRightLateral};
+  for (const auto& name : cleft) {
+    cut.landmarks.erase(name);
+    cut.all_landmarks[name] = full.stage2_landmarks.at(name);
+  }
+  network.refine(phantom.scan, bclp, cut);
+  double stage2 = 0, local = 0;
+  for (const auto& name : cleft) {
+    EXPECT_LT((cut.all_landmarks.at(name) - full.landmarks.at(name)).norm(), 1e-9) << name;
+    EXPECT_FALSE(cut.landmarks.count(name)) << name;
+    stage2 += (full.stage2_landmarks.at(name) - phantom.landmarks.at(name)).norm();
+    local += (cut.all_landmarks.at(name) - phantom.landmarks.at(name)).norm();
+  }
+  EXPECT_LT(local, stage2);
+  for (const auto& [name, point] : cut.landmarks) EXPECT_EQ(point, full.landmarks.at(name)) << name;
+  // The network's own diagnosis has nothing left to refine.
+  LandmarkPrediction again = full;
+  network.refine(phantom.scan, full.diagnosis, again);
+  EXPECT_EQ(again.all_landmarks, full.all_landmarks);
+}
+
 TEST(ShippedNetworkInference, IsDeterministic) {
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
   PhantomOptions options;
