@@ -17,6 +17,7 @@ add_executable(cleftplate_tests
   plate/printability_test.cpp
   anatomy/phantom_test.cpp
   anatomy/template_test.cpp
+  anatomy/handedness_test.cpp
   registration/procrustes_test.cpp
   registration/arap_test.cpp
   registration/register_test.cpp
@@ -28,7 +29,8 @@ target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_m
 gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)
 
 # The network's own tests link libtorch; kept apart so that the rest builds and links fast.
-add_executable(cleftplate_network_tests landmarks/network_test.cpp landmarks/cleftmeter_test.cpp pipeline/design_test.cpp)
+add_executable(cleftplate_network_tests landmarks/network_test.cpp landmarks/cleftmeter_test.cpp pipeline/design_test.cpp
+                                        pipeline/handedness_test.cpp)
 target_link_libraries(cleftplate_network_tests PRIVATE cleftplate_pipeline cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_network_tests DISCOVERY_TIMEOUT 60)
 

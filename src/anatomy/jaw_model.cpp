@@ -93,15 +93,21 @@ struct CrestQuery {
 
 struct JawModel::Impl {
   JawParameters given;  // as the caller passed them
-  JawParameters p;      // as used: uclp right is built as uclp left and mirrored
-  bool mirrored = false;  // uclp right: the left model, mirrored
+  JawParameters p;      // as used: uclp right is built as uclp left
+  // The model is built in its own model frame, the mirror image of the canonical one: the
+  // patient's left at +x, and a unilateral cleft always on the left. The canonical frame
+  // (DESIGN.md §2, right-handed, the patient's left at −x) is its mirror image, x → −x. A right
+  // unilateral cleft is the left one's mirror image, so it is the model frame itself with the
+  // sides' names swapped.
+  bool mirror_x = true;     // the answers' x = −(model x): the canonical frame (JawFrame::Mirrored: false)
+  bool swap_sides = false;  // uclp right: left and right names (and the arch parameter) swapped
   std::vector<CrestPoint> crest;
   std::unique_ptr<PointIndex> crest_index;
   CleftPath path_left, path_right;  // left: the only path of uclp; right: bclp's second
   double premaxilla_back = 0;       // bclp: y where the premaxilla ends and the palatal cleft begins
   double apex_y = 0;                // cp/prs
   double vomer_start_y = 0;         // uclp: the vomer shows behind the alveolar gap (model frame)
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // model frame − canonical frame
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // the canonical origin in the model frame
   Landmarks landmarks;
 
   struct Bump {
@@ -382,11 +388,12 @@ struct JawModel::Impl {
     return make_path(control, half_width);
   }
 
-  void build(const JawParameters& parameters) {
+  void build(const JawParameters& parameters, JawFrame frame) {
     given = parameters;
     p = parameters;
-    mirrored = p.diagnosis.type == CleftType::Uclp && p.diagnosis.side == Side::Right;
-    if (mirrored) p.diagnosis.side = Side::Left;
+    swap_sides = p.diagnosis.type == CleftType::Uclp && p.diagnosis.side == Side::Right;
+    mirror_x = !swap_sides != (frame == JawFrame::Mirrored);
+    if (swap_sides) p.diagnosis.side = Side::Left;
     Random random(p.seed ^ 0x5eedULL);
     for (auto& w : waves) {
       const double k = random.uniform(0.15, 0.5), angle = random.uniform(0, 2 * M_PI);
@@ -527,23 +534,25 @@ struct JawModel::Impl {
     landmarks = xy;
     for (auto& [name, q] : landmarks) q.z() = sample_model(q.head<2>(), true).height;
     offset = 0.5 * (landmarks.at(kTuberosityLeft) + landmarks.at(kTuberosityRight));
-    for (auto& [name, q] : landmarks) q -= offset;
-    if (mirrored) {
-      Landmarks swapped;
-      for (const auto& [name, q] : landmarks) swapped[mirrored_landmark_name(name)] = {-q.x(), q.y(), q.z()};
-      landmarks = swapped;
+    Landmarks canonical;
+    for (const auto& [name, q] : landmarks) {
+      const Eigen::Vector3d c = q - offset;
+      canonical[swap_sides ? mirrored_landmark_name(name) : name] = {mirror_x ? -c.x() : c.x(), c.y(), c.z()};
     }
+    landmarks = canonical;
   }
 
-  // Canonical frame ↔ model frame.
+  // The frame it answers in (canonical, or JawFrame::Mirrored) → model frame.
   Eigen::Vector2d to_model(const Eigen::Vector2d& xy) const {
-    return Eigen::Vector2d(mirrored ? -xy.x() : xy.x(), xy.y()) + offset.head<2>();
+    return Eigen::Vector2d(mirror_x ? -xy.x() : xy.x(), xy.y()) + offset.head<2>();
   }
 };
 
 // -------------------------------------------------------------------------------------------
 
-JawModel::JawModel(const JawParameters& parameters) : impl_(std::make_unique<Impl>()) { impl_->build(parameters); }
+JawModel::JawModel(const JawParameters& parameters, JawFrame frame) : impl_(std::make_unique<Impl>()) {
+  impl_->build(parameters, frame);
+}
 JawModel::~JawModel() = default;
 JawModel::JawModel(JawModel&&) noexcept = default;
 JawModel& JawModel::operator=(JawModel&&) noexcept = default;
@@ -553,14 +562,14 @@ const JawParameters& JawModel::parameters() const { return impl_->given; }
 JawSample JawModel::sample(const Eigen::Vector2d& xy) const {
   JawSample s = impl_->sample_model(impl_->to_model(xy), true);
   s.height -= impl_->offset.z();
-  if (impl_->mirrored) s.arch_parameter = 1 - s.arch_parameter;
+  if (impl_->swap_sides) s.arch_parameter = 1 - s.arch_parameter;
   return s;
 }
 
 JawSample JawModel::sample_uncarved(const Eigen::Vector2d& xy) const {
   JawSample s = impl_->sample_model(impl_->to_model(xy), false);
   s.height -= impl_->offset.z();
-  if (impl_->mirrored) s.arch_parameter = 1 - s.arch_parameter;
+  if (impl_->swap_sides) s.arch_parameter = 1 - s.arch_parameter;
   return s;
 }
 
@@ -579,7 +588,7 @@ double JawModel::outline_radius(double angle, const std::function<double(double)
     // Only the crest coordinates matter here: no heights.
     const SegmentMotion* motion = impl_->motion_at(q);
     const CrestQuery c = impl_->query_crest(motion ? invert(*motion, q) : q);
-    const double s = impl_->mirrored ? 1 - c.s : c.s;
+    const double s = impl_->swap_sides ? 1 - c.s : c.s;
     return c.signed_distance <= impl_->p.fold_distance + beyond_fold(s);
   };
   double r = 0;

@@ -1,7 +1,8 @@
 #pragma once
 // The anatomy model: an analytic newborn upper jaw of any cleft type, in the canonical frame of
-// DESIGN.md §2 (+x patient left, +y anterior, +z superior, tissue facing −z, origin between the
-// tuberosities).
+// DESIGN.md §2 (right-handed: +x the patient's right, +y anterior, +z superior, tissue facing −z,
+// origin between the tuberosities). Inside, the jaw is built in the mirror image of that frame
+// (the patient's left at +x); SegmentMotion and the cleft paths are in that model frame.
 //
 // The tissue surface seen from the tongue is close to a height field z = h(x, y), and the model
 // is one. A healthy jaw is built first: a horseshoe crest curve (a superellipse, per-side
@@ -39,7 +40,8 @@ struct JawParameters {
   CleftDiagnosis diagnosis;
   std::uint64_t seed = 0;  // for the undulation, rugae and bumps
 
-  // Arch (healthy crest curve): tuberosities at (∓half_width, 0), incisal point at (0, depth).
+  // Arch (healthy crest curve, model frame): tuberosities at (∓half_width, 0), incisal point at
+  // (0, depth).
   double half_width_left = 17.5, half_width_right = 17.5;
   double depth = 25;
   double exponent = 2.6;      // superellipse exponent: larger is a squarer U
@@ -90,23 +92,29 @@ JawParameters mean_jaw(const CleftDiagnosis& diagnosis);
 
 /// What the model says about one point of the oral plane.
 struct JawSample {
-  double height = 0;        // z of the tissue surface, canonical frame
+  double height = 0;        // z of the tissue surface
   Region region = Region::Outside;
   double cleft_weight = 0;  // 0 on tissue, 1 in the groove core; the walls in between
   double buccal_distance = 0;  // signed distance from the crest in the segment's healthy frame (+ buccal)
   double arch_parameter = 0;   // 0 right tuberosity, 0.5 incisal, 1 left tuberosity
 };
 
+/// The frame a JawModel answers in. Mirrored is the canonical frame's mirror image x → −x, with
+/// every landmark keeping its name: phantoms and templates are drawn there and mirrored at the end,
+/// so that each is exactly the mirror image of what generator version 2 drew while the canonical
+/// frame itself was mirrored (DESIGN.md §2 before 2026-12-15).
+enum class JawFrame { Canonical, Mirrored };
+
 class JawModel {
 public:
-  explicit JawModel(const JawParameters& parameters);
+  explicit JawModel(const JawParameters& parameters, JawFrame frame = JawFrame::Canonical);
   ~JawModel();
   JawModel(JawModel&&) noexcept;
   JawModel& operator=(JawModel&&) noexcept;
 
   const JawParameters& parameters() const;
 
-  /// The surface at (x, y) of the canonical frame.
+  /// The surface at (x, y) of the model's frame (canonical unless asked otherwise).
   JawSample sample(const Eigen::Vector2d& xy) const;
   /// The same without the groove: the healthy tissue of each segment, seams included.
   JawSample sample_uncarved(const Eigen::Vector2d& xy) const;
@@ -114,7 +122,7 @@ public:
   /// bclp: y (canonical) where the premaxilla's palatal part ends and the palatal cleft begins.
   double premaxilla_back() const;
 
-  /// Landmarks on the analytic surface, canonical frame (exactly those of the diagnosis).
+  /// Landmarks on the analytic surface (exactly those of the diagnosis).
   const Landmarks& landmarks() const;
 
   /// A point inside the jaw from which the outline is star-shaped.

@@ -218,7 +218,7 @@ Phantom make_left_or_unsided(const PhantomOptions& options) {
   Phantom phantom;
   phantom.diagnosis = options.diagnosis;
   phantom.jaw = sample_jaw(options.diagnosis, options.seed);
-  const JawModel model(phantom.jaw);
+  const JawModel model(phantom.jaw, JawFrame::Mirrored);
   const JawParameters& jaw = phantom.jaw;
   // One stream per feature, so that switching a feature on leaves everything else as it was.
   Random streams(options.seed * 0xD1B54A32D192ED03ULL + 17);
@@ -370,20 +370,23 @@ Phantom make_phantom(const PhantomOptions& options) {
     throw InputError("--triangles must lie between 2000 and 2000000 (asked for " + std::to_string(options.triangles) + ")");
   if (!(options.noise >= 0 && options.noise <= 1.0))
     throw InputError("--noise must lie between 0 and 1 mm");
-  Phantom phantom;
-  if (options.diagnosis.type == CleftType::Uclp && options.diagnosis.side == Side::Right) {
-    PhantomOptions left = options;
-    left.diagnosis.side = Side::Left;
-    phantom = make_left_or_unsided(left);
-    mirror_x(phantom.scan);
-    Landmarks mirrored;
-    for (const auto& [name, l] : phantom.landmarks) mirrored[mirrored_landmark_name(name)] = {-l.x(), l.y(), l.z()};
-    phantom.landmarks = mirrored;
-    phantom.diagnosis = options.diagnosis;
-    phantom.jaw.diagnosis = options.diagnosis;
+  // Drawn in the jaw model's mirrored frame (JawFrame::Mirrored), then mirrored into the canonical
+  // one. uclp right is the mirror image of uclp left: drawn as uclp left, its mirror image is the
+  // drawing itself, with the sides' names swapped.
+  const bool right = options.diagnosis.type == CleftType::Uclp && options.diagnosis.side == Side::Right;
+  PhantomOptions drawn = options;
+  if (right) drawn.diagnosis.side = Side::Left;
+  Phantom phantom = make_left_or_unsided(drawn);
+  Landmarks canonical;
+  if (right) {
+    for (const auto& [name, l] : phantom.landmarks) canonical[mirrored_landmark_name(name)] = l;
   } else {
-    phantom = make_left_or_unsided(options);
+    mirror_x(phantom.scan);
+    for (const auto& [name, l] : phantom.landmarks) canonical[name] = {-l.x(), l.y(), l.z()};
   }
+  phantom.landmarks = canonical;
+  phantom.diagnosis = options.diagnosis;
+  phantom.jaw.diagnosis = options.diagnosis;
   if (options.random_pose) {
     Random r(options.seed * 0xA24BAED4963EE407ULL + 99);
     phantom.pose = random_pose(r);

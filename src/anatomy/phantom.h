@@ -13,7 +13,8 @@
 namespace cleftplate {
 
 /// Changes whenever a phantom of given options changes shape: recorded with trained weights.
-inline constexpr int kPhantomGeneratorVersion = 2;
+/// 3: the phantoms of version 2 in the right-handed frame (DESIGN.md §2 of 2026-12-15).
+inline constexpr int kPhantomGeneratorVersion = 3;
 
 struct PhantomOptions {
   CleftDiagnosis diagnosis;
@@ -35,7 +36,8 @@ struct Phantom {
 };
 
 /// Makes a phantom; deterministic for its options. uclp right is the mirror of uclp left with
-/// the same seed. Throws InputError for a triangle count outside 2,000–2,000,000.
+/// the same seed. Each is exactly the mirror image x → −x (before its pose) of what generator
+/// version 2 made with the same options. Throws InputError for a triangle count outside 2,000–2,000,000.
 Phantom make_phantom(const PhantomOptions& options);
 
 /// The signed distance (mm, positive buccally) from the crest, in the jaw's healthy frame, of a

@@ -66,7 +66,9 @@ Region Template::region(int vertex) const {
 Template build_template(CleftType type, double edge_length) {
   Template t;
   t.diagnosis = make_diagnosis(type, type == CleftType::Uclp ? Side::Left : Side::None);
-  const JawModel model(mean_jaw(t.diagnosis));
+  // Drawn in the jaw model's mirrored frame, like the phantoms, and mirrored into the canonical one
+  // at the end (the names keep their sides).
+  const JawModel model(mean_jaw(t.diagnosis), JawFrame::Mirrored);
 
   // The structured grid of the phantoms (without their irregularities), on the template's outline.
   const Eigen::Vector2d centre = model.outline_centre();
@@ -192,6 +194,7 @@ Template build_template(CleftType type, double edge_length) {
       }
   }
   t.buccal_handles = ordered_by(handles, arch);
+  mirror_x(t.mesh);
   return t;
 }
 

@@ -50,6 +50,7 @@ Command add_register_command(CLI::App& app);
 Command add_design_command(CLI::App& app);
 Command add_landmarks_command(CLI::App& app);
 Command add_train_command(CLI::App& app);
+Command add_convert_network_command(CLI::App& app);
 Command add_batch_command(CLI::App& app);
 Command add_serve_command(CLI::App& app);
 

@@ -10,6 +10,8 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <memory>
 
 namespace cleftplate::app {
@@ -59,6 +61,34 @@ Command add_landmarks_command(CLI::App& app) {
                   class_name(class_of_diagnosis(prediction.diagnosis)).c_str(), prediction.confidence,
                   prediction.timings.total);
     }
+    return kSuccess;
+  };
+}
+
+Command add_convert_network_command(CLI::App& app) {
+  struct Arguments {
+    std::string input, output;
+  };
+  auto args = std::make_shared<Arguments>();
+  CLI::App* cmd = app.add_subcommand(
+      "convert-network", "Convert landmark weights trained in the mirrored frame (before 2026-12-15) into the canonical one.");
+  cmd->add_option("FROM", args->input, "weights trained while DESIGN.md §2 had +x on the patient's left")->required();
+  cmd->add_option("-o,--output", args->output, "converted weights to write")->required();
+  return [args]() {
+    convert_mirrored_network(args->input, args->output);
+    // The sidecar keeps how the weights were trained and adds how they were converted.
+    std::filesystem::path from_sidecar(args->input), to_sidecar(args->output);
+    from_sidecar.replace_extension(".json");
+    to_sidecar.replace_extension(".json");
+    std::ifstream in(from_sidecar);
+    std::stringstream text;
+    text << in.rdbuf();
+    nlohmann::json sidecar = nlohmann::json::parse(text.str(), nullptr, false);
+    if (!sidecar.is_object()) sidecar = nlohmann::json::object();  // none, or not JSON: only the conversion is recorded
+    sidecar["converted"] = {{"command", "cleftplate convert-network " + args->input + " -o " + args->output},
+                            {"frame", "canonical (DESIGN.md §2: +x the patient's right); trained in its mirror image"}};
+    write_file_atomically(to_sidecar.string(), sidecar.dump(2) + "\n");
+    std::printf("%s: converted into the canonical frame; sidecar %s\n", args->output.c_str(), to_sidecar.string().c_str());
     return kSuccess;
   };
 }

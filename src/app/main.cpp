@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   remember(add_picture_command(app));
   remember(add_landmarks_command(app));
   remember(add_train_command(app));
+  remember(add_convert_network_command(app));
   remember(add_batch_command(app));
   remember(add_serve_command(app));
 

@@ -15,9 +15,9 @@ struct Image {
 };
 
 enum class View {
-  Below,  // the oral view: from the tongue, looking superior (+z), anterior up
-  Side,   // from the patient's left, looking right (−x), anterior to the left... superior up
-  Front,  // from anterior, looking posterior (−y), superior up
+  Below,  // the oral view: from the tongue, looking superior (+z), anterior up, the patient's left on the right
+  Side,   // from the patient's right, looking left (−x), anterior on the right, superior up
+  Front,  // from anterior, looking posterior (−y), superior up, the patient's left on the right
 };
 
 struct RenderOptions {

@@ -248,7 +248,8 @@ std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) 
   for (const auto& [name, p] : meshes.landmarks) marks[name] = {p.x(), p.y(), p.z()};
   data += ",\"landmarks\":" + marks.dump();
   // The view from below (the tissue side, as the clinician sees the palate): canonical frame, then
-  // a half turn about y so that −z faces the camera, anterior up and the patient's left on the left.
+  // a half turn about y so that −z faces the camera, anterior up and the patient's left on the right
+  // (as the clinician facing the patient sees it).
   const Eigen::Matrix3d below = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix() * meshes.scan_to_canonical;
   data += ",\"view\":[";
   for (int r = 0; r < 3; ++r)

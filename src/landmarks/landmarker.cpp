@@ -157,7 +157,7 @@ Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector
   if (superior.norm() < 1e-9) throw InputError("the incisal and tuberosity landmarks lie on one line: is this a jaw?");
   superior.normalize();
   if (superior.dot(centroid - incisal) < 0) superior = -superior;
-  return (incisal - 0.5 * (tuberosity_a + tuberosity_b)).cross(superior).normalized();
+  return superior.cross(incisal - 0.5 * (tuberosity_a + tuberosity_b)).normalized();
 }
 
 CleftDiagnosis diagnosis_of_class(int index) { return kClasses[index]; }
@@ -297,6 +297,12 @@ std::vector<torch::Tensor> LandmarkModel::parameters() const {
   if (!local.is_empty())
     for (const auto& p : local->parameters()) all.push_back(p);
   return all;
+}
+
+void LandmarkModel::mirror_frame() {
+  stage1->mirror({});  // heat kernel signatures are intrinsic
+  stage2->mirror({0});  // x in the template frame
+  if (!local.is_empty()) local->mirror({0, 3});  // x of the position and of the normal
 }
 
 torch::Tensor stage1_input(const NetworkOperators& operators) { return to_tensor(operators.hks.array().log().matrix()); }
@@ -520,6 +526,12 @@ std::string default_network_path() {
   const char* assets = std::getenv("CLEFTPLATE_ASSETS");
   const std::string root = assets && *assets ? assets : CLEFTPLATE_ASSET_DIR;
   return root + "/landmarks/network.pt";
+}
+
+void convert_mirrored_network(const std::string& from, const std::string& to) {
+  LandmarkModel model = LandmarkModel::load(from);
+  model.mirror_frame();
+  model.save(to);
 }
 
 }  // namespace cleftplate

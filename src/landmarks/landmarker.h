@@ -91,8 +91,8 @@ private:
 
 /// The patient's left (unit) from three crest landmarks in any pose: the surface lies mostly
 /// superior to the plane of the incisal point and the tuberosities (the vault, the buccal slopes,
-/// a cast's base), which fixes superior; anterior points to the incisal point; left = anterior ×
-/// superior (DESIGN.md §2). `centroid` is the scan surface's area-weighted centroid. Throws
+/// a cast's base), which fixes superior; anterior points to the incisal point; left = superior ×
+/// anterior (DESIGN.md §2's right-handed frame, in any pose). `centroid` is the scan surface's area-weighted centroid. Throws
 /// InputError when the three points are collinear.
 Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a,
                              const Eigen::Vector3d& tuberosity_b, const Eigen::Vector3d& centroid);
@@ -110,5 +110,10 @@ void keep_freed_memory();
 
 /// assets/landmarks/network.pt (CLEFTPLATE_ASSETS overrides the asset folder).
 std::string default_network_path();
+
+/// Reads weights trained in the mirror image of the canonical frame (DESIGN.md §2 before
+/// 2026-12-15, +x the patient's left) and writes them converted into the canonical frame
+/// (LandmarkModel::mirror_frame), atomically. Throws InputError when `from` is no landmark network.
+void convert_mirrored_network(const std::string& from, const std::string& to);
 
 }  // namespace cleftplate

@@ -43,6 +43,11 @@ struct LandmarkModel {
   static LandmarkModel load(const std::string& path);
   void set_training(bool on);
   std::vector<torch::Tensor> parameters() const;
+  /// Converts weights trained in the mirror image of the canonical frame (DESIGN.md §2 before
+  /// 2026-12-15: +x the patient's left) into the canonical frame: on the mirror image of a scan,
+  /// in the mirrored template frame, the converted model gives what the old one gave, with every
+  /// landmark and side keeping its anatomical name.
+  void mirror_frame();
 };
 
 torch::Tensor stage1_input(const NetworkOperators& operators);

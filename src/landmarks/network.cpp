@@ -128,6 +128,14 @@ void DiffusionNetImpl::set_dropout_seed(std::uint64_t seed) {
   for (size_t b = 0; b < blocks->size(); ++b) blocks[b]->as<DiffusionNetBlock>()->dropout_seed = seed * 31 + b;
 }
 
+void DiffusionNetImpl::mirror(const std::vector<int>& mirrored_inputs) {
+  torch::NoGradGuard no_grad;
+  for (int channel : mirrored_inputs) first->weight.select(1, channel).neg_();
+  const int64_t c = options_.width;
+  for (const auto& block : *blocks)
+    block->as<DiffusionNetBlock>()->gradient_features->complex_weights->weight.slice(0, c, 2 * c).neg_();
+}
+
 torch::Tensor DiffusionNetImpl::forward(const torch::Tensor& x, const OperatorTensors& ops) {
   torch::Tensor h = first(x);
   for (const auto& block : *blocks) h = block->as<DiffusionNetBlock>()->forward(h, ops);

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace cleftplate {
 
@@ -77,6 +78,12 @@ public:
   const DiffusionNetOptions& options() const { return options_; }
   /// Seeds the dropout masks of the next training pass (deterministic, thread-independent).
   void set_dropout_seed(std::uint64_t seed);
+  /// Turns the weights into those that give, on a scan's mirror image, what these gave on the scan.
+  /// `mirrored_inputs`: the input channels that change sign under the mirror (the x coordinate, a
+  /// normal's x component). A mirror also reverses the handedness of the tangent frames (the
+  /// gradient's second component changes sign), which conjugates each block's complex gradient map
+  /// A of eq. 8: its imaginary part changes sign. Diffusion is intrinsic and does not change.
+  void mirror(const std::vector<int>& mirrored_inputs);
 
 private:
   DiffusionNetOptions options_;

@@ -111,6 +111,64 @@ TEST(LandmarkModel, SaveLoadRoundTripGivesIdenticalOutputs) {
   std::filesystem::remove(path);
 }
 
+/// `ops` of the mirror image x → −x of its mesh (faces flipped, so that they face as before):
+/// the tangent frames recomputed on the mirrored mesh; mass, eigenpairs and HKS are intrinsic.
+NetworkOperators mirrored_operators(const NetworkOperators& ops) {
+  NetworkOperators m = ops;
+  mirror_x(m.mesh);
+  m.gradient = tangent_gradient(m.mesh);
+  return m;
+}
+
+// A model converted into the mirrored frame gives, on the mirror image of a mesh (whose inputs
+// are in the mirrored template frame), what the model gave on the mesh: each of the three stages.
+TEST(LandmarkModel, ConvertedIntoTheMirroredFrameItGivesTheSameOnTheMirrorImage) {
+  torch::set_num_threads(1);
+  torch::manual_seed(17);
+  const NetworkOperators ops = phantom_operators(CleftType::Uclp, 9);
+  const NetworkOperators mirror = mirrored_operators(ops);
+  LandmarkModel model = LandmarkModel::create(ModelShape{24, 2, 0.1, 16, 2});
+  model.set_training(false);
+  const std::string path = (std::filesystem::temp_directory_path() / "cleftplate_mirror.pt").string();
+  model.save(path);
+  LandmarkModel converted = LandmarkModel::load(path);
+  std::filesystem::remove(path);
+  converted.mirror_frame();
+  torch::NoGradGuard no_grad;
+  const OperatorTensors t = to_tensors(ops), tm = to_tensors(mirror);
+  // Some pose, and the same pose seen in the mirror: M R M (a rotation) after M.
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, -2, 1).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d flip = Eigen::Vector3d(-1, 1, 1).asDiagonal();
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity(), mirrored_pose = Eigen::Matrix4d::Identity();
+  pose.topLeftCorner<3, 3>() = turn;
+  pose.topRightCorner<3, 1>() = Eigen::Vector3d(3, -1, 2);
+  mirrored_pose.topLeftCorner<3, 3>() = flip * turn * flip;
+  mirrored_pose.topRightCorner<3, 1>() = flip * Eigen::Vector3d(3, -1, 2);
+  const auto expect_same = [](const torch::Tensor& a, const torch::Tensor& b, const char* what) {
+    const double scale = a.abs().max().item<double>();
+    EXPECT_LT((a - b).abs().max().item<double>(), 1e-4 * scale) << what;
+  };
+  const auto expect_different = [](const torch::Tensor& a, const torch::Tensor& b, const char* what) {
+    EXPECT_GT((a - b).abs().max().item<double>(), 1e-2 * a.abs().max().item<double>()) << what;
+  };
+  const torch::Tensor out1 = model.stage1->forward(stage1_input(ops), t);
+  expect_same(out1, converted.stage1->forward(stage1_input(mirror), tm), "stage 1");
+  // Unconverted, the mirror image changes stage 1's answer: the tangent frames turned the other way.
+  expect_different(out1, model.stage1->forward(stage1_input(mirror), tm), "stage 1 unconverted");
+  const torch::Tensor out2 = model.stage2->forward(stage2_input(ops, pose), t);
+  expect_same(out2, converted.stage2->forward(stage2_input(mirror, mirrored_pose), tm), "stage 2");
+  expect_different(out2, model.stage2->forward(stage2_input(mirror, mirrored_pose), tm), "stage 2 unconverted");
+  const int centre_vertex = ops.mesh.num_vertices() / 3;
+  const NetworkOperators patch = compute_patch_operators(ops.mesh, ops.mesh.vertex(centre_vertex));
+  const NetworkOperators patch_mirror = mirrored_operators(patch);
+  const Eigen::Vector3d centre = ops.mesh.vertex(centre_vertex), centre_mirror = flip * centre;
+  const torch::Tensor out3 = model.local->forward(local_input(patch, centre, turn), to_tensors(patch, false, kLocalLength));
+  expect_same(out3,
+              converted.local->forward(local_input(patch_mirror, centre_mirror, flip * turn * flip),
+                                       to_tensors(patch_mirror, false, kLocalLength)),
+              "local stage");
+}
+
 TEST(LocalStage, InputIsInTheTemplateFrameAboutTheCentreWithNormalsFacingTheTissueWay) {
   const NetworkOperators ops = phantom_operators(CleftType::Cp, 3);
   const Eigen::Vector3d centre = ops.mesh.vertex(ops.mesh.num_vertices() / 2);

@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 namespace cleftplate::testing {
 
@@ -141,5 +143,49 @@ double border_shift(const Mesh& from, const std::vector<int>& vertices, const Me
   }
   return sum / static_cast<double>(vertices.size());
 }
+
+namespace {
+
+/// Area-weighted sum of the face normals (length: area) and of the centroids of the faces wholly in
+/// `region`, and their total area.
+struct RegionFaces {
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero(), centroid = Eigen::Vector3d::Zero();
+  double area = 0;
+};
+RegionFaces region_faces(const Mesh& jaw, Region wanted) {
+  const auto* region = jaw.property("region");
+  if (!region) throw std::invalid_argument("the jaw has no region property");
+  RegionFaces out;
+  for (int f = 0; f < jaw.num_triangles(); ++f) {
+    bool inside = true;
+    for (int k = 0; k < 3; ++k)
+      inside = inside && static_cast<Region>(static_cast<int>(region->values[jaw.triangles(f, k)])) == wanted;
+    if (!inside) continue;
+    const Eigen::Vector3d a = jaw.vertex(jaw.triangles(f, 0)), b = jaw.vertex(jaw.triangles(f, 1)),
+                          c = jaw.vertex(jaw.triangles(f, 2));
+    const Eigen::Vector3d n = 0.5 * (b - a).cross(c - a);
+    out.normal += n;
+    out.centroid += n.norm() * (a + b + c) / 3;
+    out.area += n.norm();
+  }
+  if (!(out.area > 0)) throw std::invalid_argument(std::string("the jaw has no faces in region ") + region_name(wanted));
+  out.centroid /= out.area;
+  return out;
+}
+
+}  // namespace
+
+PatientAxes patient_axes(const Mesh& jaw, const Landmarks& landmarks) {
+  using namespace landmark;
+  PatientAxes axes;
+  axes.superior = -region_faces(jaw, Region::Palate).normal.normalized();
+  axes.origin = 0.5 * (landmarks.at(kTuberosityLeft) + landmarks.at(kTuberosityRight));
+  const Eigen::Vector3d forward = landmarks.at(kIncisal) - axes.origin;
+  axes.anterior = (forward - forward.dot(axes.superior) * axes.superior).normalized();
+  axes.left = axes.superior.cross(axes.anterior);
+  return axes;
+}
+
+Eigen::Vector3d region_centroid(const Mesh& jaw, Region region) { return region_faces(jaw, region).centroid; }
 
 }  // namespace cleftplate::testing

@@ -44,4 +44,19 @@ double border_shift(const Mesh& from, const std::vector<int>& vertices, const Me
 /// Share of the scan's points of a region that lie beneath the intaglio (as for the crest).
 double region_coverage(const Phantom& phantom, const Mesh& intaglio, Region region);
 
+/// The patient's axes of a jaw from first principles, in the jaw's own coordinates, with no sided
+/// name in them: superior is opposite to the mean outward normal of the palatal vault (it faces
+/// the tongue), anterior runs from the midpoint of the tuberosity pair to the incisal point
+/// (made orthogonal to superior), and, the world being right-handed, left = superior × anterior.
+/// `jaw` needs the "region" property; `landmarks` the incisal point and both tuberosities.
+struct PatientAxes {
+  Eigen::Vector3d origin, superior, anterior, left;  // origin: between the tuberosities
+  /// mm towards the patient's left of `p`, from the origin.
+  double leftward(const Eigen::Vector3d& p) const { return (p - origin).dot(left); }
+};
+PatientAxes patient_axes(const Mesh& jaw, const Landmarks& landmarks);
+
+/// The area-weighted centroid of the faces of `jaw` whose three vertices are all in `region`.
+Eigen::Vector3d region_centroid(const Mesh& jaw, Region region);
+
 }  // namespace cleftplate::testing
