@@ -246,7 +246,11 @@ void LandmarkModel::save(const std::string& path) const {
     archive.write("local", third);
   }
   const std::string temporary = path + ".part";
-  archive.save_to(temporary);
+  try {
+    archive.save_to(temporary);
+  } catch (const c10::Error&) {
+    throw InputError("cannot write the landmark network '" + path + "': is its folder there and writable?");
+  }
   std::filesystem::rename(temporary, path);
 }
 

@@ -37,7 +37,8 @@ struct LandmarkModel {
   ModelShape shape;
 
   static LandmarkModel create(const ModelShape& shape);
-  /// Writes both networks and the shape to one file (torch archive), atomically.
+  /// Writes both networks and the shape to one file (torch archive), atomically. Throws InputError
+  /// when the file cannot be written.
   void save(const std::string& path) const;
   /// Throws InputError when the file is missing or not a landmark network.
   static LandmarkModel load(const std::string& path);

@@ -58,4 +58,18 @@ cp "$work/a/net.pt" "$work/net.pt"
 expect "the weights it wrote load (an untrained network may still fail to find a jaw: exit 0 or 1)" '[ $status -eq 0 ] || [ $status -eq 1 ]'
 "$cleftplate" train -o "$work/net.pt" --scans 1 2>"$work/err"; status=$?
 expect "one training scan is refused as a usage error" '[ $status -eq 2 ]'
+
+# Conversion of weights trained in the mirrored frame: converted twice it is the same network
+# again (byte for byte, written under the same name), the sidecar keeps the training record.
+mkdir -p "$work/c" "$work/d"
+"$cleftplate" convert-network "$work/a/net.pt" -o "$work/c/net.pt" >/dev/null; status=$?
+expect "convert-network exits 0 and keeps the training record in the sidecar" \
+  '[ $status -eq 0 ] && grep -q "\"command\": \"cleftplate train" "$work/c/net.json" && grep -q "\"converted\"" "$work/c/net.json"'
+expect "the converted weights differ from the trained ones" '! cmp -s "$work/a/net.pt" "$work/c/net.pt"'
+"$cleftplate" convert-network "$work/c/net.pt" -o "$work/d/net.pt" >/dev/null
+expect "converted back, they are the trained weights again" 'cmp -s "$work/a/net.pt" "$work/d/net.pt"'
+"$cleftplate" convert-network "$work/a/net.pt" -o "$work/no-such-folder/net.pt" 2>"$work/err"; status=$?
+expect "an output folder that is not there: exit 1, one error line" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ $(wc -l <"$work/err") -eq 1 ]'
+"$cleftplate" convert-network "$work/fake.pt" -o "$work/e.pt" 2>"$work/err"; status=$?
+expect "a file that is not a network is not converted, nothing written" '[ $status -eq 1 ] && [ ! -e "$work/e.pt" ]'
 finish
