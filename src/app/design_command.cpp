@@ -121,6 +121,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   nlohmann::json points = nlohmann::json::object();
   for (const auto& [name, p] : result.landmarks) points[name] = {p.x() / to_mm, p.y() / to_mm, p.z() / to_mm};
   report["landmarks"] = points;
+  report["landmark_sources"] = result.landmark_sources;
   report["parameters"] = {{"buccal_extension_mm", args.buccal_extension}, {"thickness_mm", args.thickness},
                           {"include_premaxilla", args.include_premaxilla}, {"nasal_stent", args.nasal_stent},
                           {"angle_filter", !args.no_angle_filter}, {"angle_threshold", args.angle_threshold},
@@ -176,7 +177,9 @@ Command add_design_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("design", "Design a plate for a scan: plate.stl, report.json, report.html.");
   cmd->add_option("SCAN", args->scan, "scan file")->required();
   cmd->add_option("-o,--output", args->output, "output folder");
-  cmd->add_option("--landmarks", args->landmarks, "landmark file (JSON) in the scan's coordinates; default: the network's");
+  cmd->add_option("--landmarks", args->landmarks,
+                  "landmarks in the scan's coordinates: JSON, or CleftMeter points (.txt); those the file lacks "
+                  "come from the network; default: all the network's");
   add_design_options(cmd, *args);
   return [args]() {
     const nlohmann::json report = design_one(*args, args->scan, args->landmarks, args->output,

@@ -1,8 +1,13 @@
 #include "anatomy/phantom.h"
 #include "app/commands.h"
+#include "landmarks/cleftmeter.h"
 #include "mesh/clean.h"
 #include "mesh/io.h"
 #include "mesh/units.h"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
 
 namespace cleftplate::app {
 
@@ -12,11 +17,15 @@ ScanInput load_scan(const std::string& scan_path, const std::string& units_name,
   input.vertices = input.scan.num_vertices();
   input.triangles = input.scan.num_triangles();
   const Units units = parse_units(units_name);
+  // A CleftMeter point file's sides come from the scan, both in the file's own units.
+  std::string extension = std::filesystem::path(landmark_path).extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (!landmark_path.empty() && extension == ".txt") input.landmarks = read_cleftmeter(landmark_path, input.scan).landmarks;
   to_millimetres(input.scan, units, scan_path);
   clean(input.scan);
   input.millimetres_per_unit = millimetres_per_unit(units);
   if (!landmark_path.empty()) {
-    input.landmarks = read_landmarks(landmark_path);
+    if (extension != ".txt") input.landmarks = read_landmarks(landmark_path);
     for (auto& [name, p] : input.landmarks) p *= input.millimetres_per_unit;
   }
   return input;

@@ -13,11 +13,18 @@
 #include <fstream>
 #include <sstream>
 #include <memory>
+#include <regex>
 
 namespace cleftplate::app {
 namespace {
 
 nlohmann::json point_json(const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); }
+
+/// JSON indented for a person to edit: every point [x, y, z] on one line.
+std::string editable_json(const nlohmann::json& j) {
+  static const std::regex point(R"(\[\s*(-?[0-9.eE+-]+),\s*(-?[0-9.eE+-]+),\s*(-?[0-9.eE+-]+)\s*\])");
+  return std::regex_replace(j.dump(2), point, "[$1, $2, $3]") + "\n";
+}
 
 }  // namespace
 
@@ -52,7 +59,7 @@ Command add_landmarks_command(CLI::App& app) {
     const LandmarkNetwork network = LandmarkNetwork::load(args->network.empty() ? default_network_path() : args->network);
     const ScanInput input = load_scan(args->scan, args->units, "");
     const LandmarkPrediction prediction = network.predict(input.scan);
-    const std::string text = prediction_json(prediction, input.millimetres_per_unit).dump(2) + "\n";
+    const std::string text = editable_json(prediction_json(prediction, input.millimetres_per_unit));
     if (args->output.empty()) {
       std::fputs(text.c_str(), stdout);
     } else {

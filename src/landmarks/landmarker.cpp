@@ -372,7 +372,7 @@ void refine_landmarks(const LandmarkModel& model, const Mesh& surface, const Sur
 }  // namespace
 
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
-                                      const OperatorTensors& tensors, const Mesh* scan) {
+                                      const OperatorTensors& tensors, const Mesh* scan, const Landmarks* known) {
   torch::NoGradGuard no_grad;
   const auto start = Clock::now();
   LandmarkPrediction prediction;
@@ -451,6 +451,19 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
             }
   }
   for (const auto& [name, p] : coarse) prediction.coarse_landmarks[name] = on_scan(locator.get(), p);
+  if (known) {
+    // The user's crest landmarks, where there are enough of them, fix the frame.
+    const Landmarks& reference = reference_landmarks(coarse_diagnosis_of(prediction.coarse_type, coarse));
+    std::vector<Eigen::Vector3d> source, target;
+    for (const char* name : kCrestLandmarks)
+      if (known->count(name)) {
+        source.push_back(known->at(name));
+        target.push_back(reference.at(name));
+      }
+    if (source.size() >= 3)
+      prediction.scan_to_template =
+          weighted_procrustes(source, target, std::vector<double>(source.size(), 1.0), false).matrix();
+  }
   prediction.timings.stage1 = seconds_since(start);
 
   // Stage 2: xyz in the template frame.
@@ -514,6 +527,16 @@ void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, 
 
 LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, const Mesh* scan) const {
   return run_landmark_model(impl_->model, operators, to_tensors(operators), scan);
+}
+
+LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& known) const {
+  const auto start = Clock::now();
+  const NetworkOperators operators = compute_network_operators(scan);
+  const double operator_seconds = seconds_since(start);
+  LandmarkPrediction prediction = run_landmark_model(impl_->model, operators, to_tensors(operators), &scan, &known);
+  prediction.timings.operators = operator_seconds;
+  prediction.timings.total = seconds_since(start);
+  return prediction;
 }
 
 LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan) const {

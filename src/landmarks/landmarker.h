@@ -74,6 +74,13 @@ public:
   /// The same from operators already computed; landmarks are projected onto `scan` when given,
   /// otherwise onto the resampled copy.
   LandmarkPrediction predict(const NetworkOperators& operators, const Mesh* scan) const;
+  /// The network's landmarks for a scan on which the user placed some (`known`, scan coordinates,
+  /// mm): as predict(), but with three or more of the crest landmarks (tuberosities, canines,
+  /// incisal point) known, the template frame of stage 2 and of the local stage is fitted to them
+  /// rather than found by stage 1, so that the rest follow the user's placement where stage 1 is
+  /// lost (a scan unlike the training data). The known landmarks themselves are not in the answer's
+  /// stead: the caller keeps them.
+  LandmarkPrediction complete(const Mesh& scan, const Landmarks& known) const;
   /// Whether the weights hold the local stage (files of the first format do not).
   bool has_local_stage() const;
   /// The local stage on the landmarks of `diagnosis` that `prediction` (of `scan`) has from

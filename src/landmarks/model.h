@@ -60,9 +60,12 @@ torch::Tensor stage2_input(const NetworkOperators& operators, const Eigen::Matri
 /// scan → template); the normals are flipped, all together, to face −z (the tissue's facing).
 torch::Tensor local_input(const NetworkOperators& patch, const Eigen::Vector3d& centre, const Eigen::Matrix3d& to_template);
 
-/// The full two-stage prediction on computed operators (no gradient).
+/// The full prediction on computed operators (no gradient). `known`: landmarks placed by the user
+/// (scan coordinates); with three crest landmarks or more among them, stage 2 and the local stage
+/// work in the template frame fitted to those instead of stage 1's.
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
-                                      const OperatorTensors& tensors, const Mesh* scan);
+                                      const OperatorTensors& tensors, const Mesh* scan,
+                                      const Landmarks* known = nullptr);
 
 /// The rigid fit of crest landmarks (scan coordinates: stage 1's between the stages, the final ones
 /// for the jaw check) onto the reference landmarks of `diagnosis` (tuberosities, canines,

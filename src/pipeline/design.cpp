@@ -22,7 +22,7 @@ constexpr double kMinConfidence = 0.5;   // of the type and side
 
 }  // namespace
 
-bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why) {
+bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why, bool type_given) {
   char text[256];
   const double residual = std::max(p.fit_residual, p.landmark_fit_residual);
   if (residual > kMaxFitResidual) {
@@ -30,7 +30,7 @@ bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why) {
     *why = text;
     return false;
   }
-  if (p.confidence < kMinConfidence) {
+  if (!type_given && p.confidence < kMinConfidence) {
     std::snprintf(text, sizeof text, "the cleft type is unclear (confidence %.2f)", p.confidence);
     *why = text;
     return false;
@@ -105,8 +105,16 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
 
   // Landmarks and diagnosis.
   auto stage = Clock::now();
+  const auto load_network = [&] {
+    return LandmarkNetwork::load(options.network_path.empty() ? default_network_path() : options.network_path);
+  };
   if (options.landmarks) {
+    // The user's landmarks are kept as given; the network supplies only what they leave open (the
+    // type, when neither the options nor the file nor the names say it, and the landmarks of the
+    // type that the file lacks), and never refuses the scan.
     r.landmarks = *options.landmarks;
+    for (const auto& [name, p] : r.landmarks) r.landmark_sources[name] = "given";
+    std::optional<CleftDiagnosis> named = diagnosis_from_landmark_names(r.landmarks);
     if (options.type) {
       r.diagnosis_source = "given";
       const Side side = *options.type == CleftType::Uclp ? options.side.value_or(Side::None) : Side::None;
@@ -114,19 +122,53 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     } else if (options.landmark_diagnosis) {
       r.diagnosis_source = "landmark file";
       r.diagnosis = *options.landmark_diagnosis;
-    } else {
+    } else if (named) {
       r.diagnosis_source = "landmark names";
-      const auto named = diagnosis_from_landmark_names(r.landmarks);
-      if (!named) throw InputError("the cleft type cannot be told from the landmarks (cp or prs?): pass --type");
       r.diagnosis = *named;
     }
+    const bool diagnosis_open = r.diagnosis_source.empty();
+    std::vector<std::string> missing;
+    if (!diagnosis_open)
+      for (const auto& name : landmark_names(r.diagnosis))
+        if (!r.landmarks.count(name)) missing.push_back(name);
+    if (diagnosis_open || !missing.empty()) {
+      const LandmarkNetwork network = load_network();
+      r.prediction = network.complete(scan, r.landmarks);
+      LandmarkPrediction& p = *r.prediction;
+      if (diagnosis_open) {
+        r.diagnosis = p.diagnosis;
+        r.diagnosis_source = "network";
+        std::snprintf(line, sizeof line, "the cleft type %s is the network's (confidence %.2f): the landmarks do not tell it",
+                      diagnosis_text(r.diagnosis).c_str(), p.confidence);
+        r.warnings.push_back(line);
+        for (const auto& name : landmark_names(r.diagnosis))
+          if (!r.landmarks.count(name)) missing.push_back(name);
+      }
+      network.refine(scan, r.diagnosis, p);
+      std::string why;
+      if (!looks_like_a_jaw(p, &why, !diagnosis_open))
+        r.warnings.push_back("the network does not recognise the scan as a jaw (" + why + "): check the landmarks it placed");
+      std::string listed;
+      for (const auto& name : missing) {
+        r.landmarks[name] = p.all_landmarks.at(name);
+        r.landmark_sources[name] = "network";
+        listed += (listed.empty() ? "" : ", ") + name;
+      }
+      if (!missing.empty()) r.warnings.push_back("landmarks from the network (not in the landmark file): " + listed);
+    }
   } else {
-    const LandmarkNetwork network =
-        LandmarkNetwork::load(options.network_path.empty() ? default_network_path() : options.network_path);
+    const LandmarkNetwork network = load_network();
     r.prediction = network.predict(scan);
     const LandmarkPrediction& p = *r.prediction;
     std::string why;
-    if (!looks_like_a_jaw(p, &why)) throw InputError("the scan does not look like an upper jaw: " + why);
+    if (!looks_like_a_jaw(p, &why, options.type.has_value()))
+      throw InputError("the scan does not look like an upper jaw: " + why +
+                       " (with --landmarks FILE, even a partial one, the design goes on from the landmarks given)");
+    if (p.confidence < kMinConfidence) {
+      std::snprintf(line, sizeof line, "the network is unsure of the cleft type (confidence %.2f): the plate follows the given type",
+                    p.confidence);
+      r.warnings.push_back(line);
+    }
     r.diagnosis = p.diagnosis;
     r.diagnosis_source = "network";
     if (options.type) {
@@ -146,7 +188,10 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       r.diagnosis_source = "given";
     }
     network.refine(scan, r.diagnosis, *r.prediction);  // a given diagnosis's own landmarks
-    for (const auto& name : landmark_names(r.diagnosis)) r.landmarks[name] = p.all_landmarks.at(name);
+    for (const auto& name : landmark_names(r.diagnosis)) {
+      r.landmarks[name] = p.all_landmarks.at(name);
+      r.landmark_sources[name] = "network";
+    }
   }
   if (options.plate.include_premaxilla && r.diagnosis.type != CleftType::Bclp)
     throw InputError("--include-premaxilla is for bilateral clefts (bclp) only, and this is " + diagnosis_text(r.diagnosis));

@@ -9,6 +9,7 @@
 #include "registration/register.h"
 
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,6 +43,7 @@ struct DesignResult {
   std::string diagnosis_source;      // "given", "landmark file", "landmark names", "network"
   std::optional<LandmarkPrediction> prediction;  // when the network ran
   Landmarks landmarks;               // those used, scan coordinates, mm
+  std::map<std::string, std::string> landmark_sources;  // each landmark's: "given" or "network"
   Template templ;                    // the template of the diagnosis
   Mesh registered;                   // the template registered to the scan
   Plate plate;
@@ -59,7 +61,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options);
 
 /// The landmark network's verdict on whether a scan is an upper jaw at all: stage 1's crest
 /// landmarks and the final ones must both fit the template's within 6 mm (RMS), and the type
-/// must be clear.
-bool looks_like_a_jaw(const LandmarkPrediction& prediction, std::string* why);
+/// must be clear unless `type_given` (a type the user gives makes an unsure network no reason to
+/// refuse).
+bool looks_like_a_jaw(const LandmarkPrediction& prediction, std::string* why, bool type_given = false);
 
 }  // namespace cleftplate

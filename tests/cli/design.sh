@@ -58,4 +58,34 @@ expect "a uclp stent on the side without the cleft is refused" '[ $status -eq 1 
 expect "--include-premaxilla on a cp scan is refused" '[ $status -eq 1 ] && grep -q "bclp" "$work/err"'
 "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --thickness 7 -o "$work/thick" 2>/dev/null; status=$?
 expect "an out-of-range thickness is a usage error" '[ $status -eq 2 ]'
+
+# Landmarks as a clinic has them: a CleftMeter point file (the sides from the scan), and a file
+# with some landmarks only, which the network completes.
+python3 - "$work/uclp.json" "$work/points.txt" "$work/partial.json" <<'PY'
+import json, sys
+l = json.load(open(sys.argv[1]))["landmarks"]
+names = {"I": "incisal", "T": "tuberosity_right", "T'": "tuberosity_left", "C": "canine_left", "C'": "canine_right",
+         "P": "cleft_right_medial", "P'": "cleft_right_lateral"}
+with open(sys.argv[2], "w") as f:
+    f.write("[POINTS]\n" + "".join("%s\t%.6f\t%.6f\t%.6f\n" % ((k,) + tuple(l[v])) for k, v in names.items()))
+json.dump({"landmarks": {k: l[k] for k in ("incisal", "tuberosity_left", "tuberosity_right", "canine_left")}},
+          open(sys.argv[3], "w"))
+PY
+"$cleftplate" design "$work/uclp.stl" --landmarks "$work/points.txt" -o "$work/cleftmeter" >/dev/null 2>&1; status=$?
+expect "a CleftMeter point file designs the plate of its cleft's side, with the landmarks given" \
+  '[ $status -eq 0 ] && python3 -c "
+import json,math,sys
+r=json.load(open(\"$work/cleftmeter/report.json\")); t=json.load(open(\"$work/uclp.json\"))[\"landmarks\"]
+ok=r[\"cleft\"][\"type\"]==\"uclp\" and r[\"cleft\"][\"side\"]==\"right\" and set(r[\"landmark_sources\"].values())=={\"given\"}
+ok=ok and all(math.dist(r[\"landmarks\"][k],t[k])<1e-4 for k in t)
+sys.exit(0 if ok else 1)"'
+"$cleftplate" design "$work/uclp.stl" --landmarks "$work/partial.json" -o "$work/partial" >/dev/null 2>"$work/err"; status=$?
+expect "a partial landmark file: the rest from the network, the plate made, the report says which is which" \
+  '[ $status -eq 0 ] && grep -q "^warning: landmarks from the network" "$work/err" && python3 -c "
+import json,math,sys
+r=json.load(open(\"$work/partial/report.json\")); t=json.load(open(\"$work/uclp.json\"))[\"landmarks\"]
+s=r[\"landmark_sources\"]
+ok=r[\"cleft\"][\"side\"]==\"right\" and sorted(k for k in s if s[k]==\"given\")==[\"canine_left\",\"incisal\",\"tuberosity_left\",\"tuberosity_right\"]
+ok=ok and set(s)==set(t) and all(math.dist(r[\"landmarks\"][k],t[k])<2.0 for k in t)
+sys.exit(0 if ok else 1)"'
 finish

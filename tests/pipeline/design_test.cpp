@@ -73,6 +73,48 @@ TEST(AutomaticDesignInput, AGivenTypeThatDisagreesIsUsedWithAWarning) {
   EXPECT_NE(r.warnings.front().find("disagrees"), std::string::npos);
 }
 
+// A landmark file with only the crest landmarks and no type: the given ones are kept to the
+// micrometre, the type and the cleft's landmarks come from the network, and the plate is made.
+TEST(AutomaticDesignInput, APartialLandmarkFileIsCompletedByTheNetwork) {
+  set_single_threaded_kernels();
+  const Phantom phantom = make_phantom(testing::noisy_cast({CleftType::Uclp, Side::Right}, 44, 50000));
+  Landmarks crest;
+  for (const char* name : {landmark::kTuberosityLeft, landmark::kTuberosityRight, landmark::kCanineLeft,
+                           landmark::kCanineRight, landmark::kIncisal})
+    crest[name] = phantom.landmarks.at(name);
+  DesignOptions options;
+  options.landmarks = crest;
+  const DesignResult r = design_plate(phantom.scan, options);
+  EXPECT_EQ(r.diagnosis_source, "network");
+  EXPECT_EQ(class_of_diagnosis(r.diagnosis), class_of_diagnosis({CleftType::Uclp, Side::Right}));
+  ASSERT_EQ(r.landmarks.size(), phantom.landmarks.size());
+  for (const auto& [name, truth] : phantom.landmarks) {
+    ASSERT_TRUE(r.landmarks.count(name)) << name;
+    const bool given = crest.count(name) > 0;
+    EXPECT_EQ(r.landmark_sources.at(name), given ? "given" : "network") << name;
+    if (given) EXPECT_EQ(r.landmarks.at(name), truth) << name;
+    else EXPECT_LT((r.landmarks.at(name) - truth).norm(), 2.0) << name;  // mm
+  }
+  EXPECT_TRUE(r.plate.checks.printable) << (r.plate.checks.problems.empty() ? "" : r.plate.checks.problems.front());
+  ASSERT_EQ(r.warnings.size(), 2u);  // the type is the network's; two landmarks are the network's
+  EXPECT_NE(r.warnings[1].find("cleft_right_medial"), std::string::npos);
+}
+
+// An unsure type is a reason to refuse only when nobody gives the type; a shape that is no jaw's
+// is one always.
+TEST(AutomaticDesignInput, AGivenTypeMakesAnUnsureNetworkNoReasonToRefuse) {
+  LandmarkPrediction unsure;
+  unsure.fit_residual = unsure.landmark_fit_residual = 2.0;  // mm: a jaw's shape
+  unsure.confidence = 0.35;
+  std::string why;
+  EXPECT_FALSE(looks_like_a_jaw(unsure, &why));
+  EXPECT_NE(why.find("unclear"), std::string::npos);
+  EXPECT_TRUE(looks_like_a_jaw(unsure, &why, true));
+  LandmarkPrediction shapeless = unsure;
+  shapeless.landmark_fit_residual = 11.0;
+  EXPECT_FALSE(looks_like_a_jaw(shapeless, &why, true));
+}
+
 TEST(AutomaticDesignInput, ASphereIsNotAJaw) {
   set_single_threaded_kernels();
   EXPECT_THROW(design_plate(testing::icosphere(20.0, 5), DesignOptions{}), InputError);
