@@ -2,6 +2,7 @@
 // The subcommands of the `cleftplate` executable (DESIGN.md §3). Each registers its options on
 // the CLI11 app and returns the exit code it wants when run.
 #include "anatomy/cleft.h"
+#include "landmarks/landmarker.h"
 #include "mesh/mesh.h"
 
 #include <CLI/CLI.hpp>
@@ -23,6 +24,10 @@ struct ScanInput {
 };
 ScanInput load_scan(const std::string& scan_path, const std::string& units, const std::string& landmark_path);
 
+/// The network's landmarks of a scan for a person to review (`cleftplate landmarks`, the GUI):
+/// in the scan's units (`millimetres_per_unit`).
+nlohmann::json prediction_json(const LandmarkPrediction& prediction, double millimetres_per_unit);
+
 /// The options `design` and `batch` share.
 struct DesignArguments {
   std::string type = "auto", side = "auto", units = "auto", network;
@@ -30,6 +35,7 @@ struct DesignArguments {
   bool include_premaxilla = false, nasal_stent = false, no_angle_filter = false;
   std::string stent_side = "cleft";  // bclp: left, right or both (cleft); uclp: the cleft's side
   double stent_length = 12.0, stent_elevation = 55.0, stent_diameter = 3.0, stent_bulb = 6.0;
+  nlohmann::json landmark_review;  // the GUI's record of who placed each landmark; copied into the report
 };
 void add_design_options(CLI::App* cmd, DesignArguments& args);
 /// Designs one plate and writes OUTPUT/plate.stl, report.json, report.html (and view.json, the 3D

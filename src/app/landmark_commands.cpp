@@ -40,6 +40,7 @@ nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_p
   j["stage1"]["confidence"] = p.coarse_confidence;
   for (const auto& [name, point] : p.coarse_landmarks) j["stage1"]["landmarks"][name] = point_json(point / millimetres_per_unit);
   for (const auto& [name, point] : p.stage2_landmarks) j["stage2"]["landmarks"][name] = point_json(point / millimetres_per_unit);
+  for (const auto& [name, point] : p.all_landmarks) j["all_landmarks"][name] = point_json(point / millimetres_per_unit);
   j["timings_s"] = {{"operators", p.timings.operators}, {"stage1", p.timings.stage1}, {"stage2", p.timings.stage2},
                     {"local", p.timings.local},         {"total", p.timings.total}};
   return j;

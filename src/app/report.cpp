@@ -228,6 +228,16 @@ std::vector<double> distance_to(const Mesh& mesh, const Mesh& surface) {
   return distance;
 }
 
+nlohmann::json oral_view(const Eigen::Matrix3d& scan_to_canonical) {
+  // The canonical frame, then a half turn about y so that −z (the tissue) faces the camera,
+  // anterior up and the patient's left on the right (as the clinician facing the patient sees it).
+  const Eigen::Matrix3d below = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix() * scan_to_canonical;
+  nlohmann::json m = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m.push_back(std::round(below(r, c) * 1e6) / 1e6);
+  return m;
+}
+
 std::string scan_view_json(const Mesh& scan) {
   std::string data = "{\"scan\":";
   append_scan(data, scan);
@@ -247,14 +257,7 @@ std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) 
   nlohmann::json marks = nlohmann::json::object();
   for (const auto& [name, p] : meshes.landmarks) marks[name] = {p.x(), p.y(), p.z()};
   data += ",\"landmarks\":" + marks.dump();
-  // The view from below (the tissue side, as the clinician sees the palate): canonical frame, then
-  // a half turn about y so that −z faces the camera, anterior up and the patient's left on the right
-  // (as the clinician facing the patient sees it).
-  const Eigen::Matrix3d below = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix() * meshes.scan_to_canonical;
-  data += ",\"view\":[";
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) data += (r || c ? "," : "") + number(below(r, c), "%.6f");
-  data += "]";
+  data += ",\"view\":" + oral_view(meshes.scan_to_canonical).dump();
   data += ",\"scales\":{\"fit\":[0,0.5],\"thickness\":[" + number(0.5 * thickness_wanted) + "," + number(1.5 * thickness_wanted) + "]}}";
   return data;
 }

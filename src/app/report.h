@@ -26,6 +26,10 @@ struct ReportMeshes {
 std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes);
 
 /// {scan} alone, as above: the view of a scan before any design.
+/// The rotation (row-major 3×3) that turns the scan into the oral view: the palate from below,
+/// anterior up, the patient's left on the right.
+nlohmann::json oral_view(const Eigen::Matrix3d& scan_to_canonical);
+
 std::string scan_view_json(const Mesh& scan);
 
 /// The page for a design's report.json with the view data of `view_json`. The interactive view

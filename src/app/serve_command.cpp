@@ -21,7 +21,7 @@ int stop_pipe[2] = {-1, -1};  // written by the signal handler, read by the watc
 
 Command add_serve_command(CLI::App& app) {
   struct Arguments {
-    std::string host = "127.0.0.1", data_dir, token, web_dir;
+    std::string host = "127.0.0.1", data_dir, token, web_dir, network;
     int port = 8080, workers = 1;
     double max_upload_mb = 256;
   };
@@ -34,6 +34,7 @@ Command add_serve_command(CLI::App& app) {
   cmd->add_option("--workers", args->workers, "designs run at once")->check(CLI::Range(1, 16));
   cmd->add_option("--max-upload-mb", args->max_upload_mb, "largest scan upload, MiB")->check(CLI::Range(1.0, 4096.0));
   cmd->add_option("--web-dir", args->web_dir, "built front end (default: the one built with cleftplate)");
+  cmd->add_option("--network", args->network, "landmark network weights (default: the shipped ones)");
   return [args]() {
     ServerOptions options;
     options.host = args->host;
@@ -42,6 +43,8 @@ Command add_serve_command(CLI::App& app) {
     options.token = args->token;
     if (options.token.empty() && !is_loopback(options.host)) options.token = random_token();
     options.workers = args->workers;
+    if (!args->network.empty()) LandmarkNetwork::load(args->network);  // a bad file is refused before the server starts
+    options.network = args->network;
     options.max_upload_bytes = static_cast<size_t>(args->max_upload_mb * (1 << 20));
     options.web_dir = args->web_dir.empty() ? std::filesystem::path(CLEFTPLATE_WEB_DIST) : std::filesystem::path(args->web_dir);
 

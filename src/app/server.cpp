@@ -4,11 +4,14 @@
 #include "app/commands.h"
 #include "app/report.h"
 #include "landmarks/landmarker.h"
+#include "pipeline/design.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
 
 #include <httplib.h>
 
+#include <algorithm>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
@@ -68,7 +71,8 @@ nlohmann::json checked_parameters(const nlohmann::json& asked) {
   if (!asked.is_object()) throw RequestError(400, "'parameters' must be a JSON object");
   nlohmann::json p = {{"type", "auto"},       {"side", "auto"},          {"buccal_extension", 0.0}, {"thickness", 2.0},
                       {"include_premaxilla", false}, {"nasal_stent", false}, {"stent_side", "cleft"},
-                      {"units", "auto"}};
+                      {"units", "auto"}, {"landmarks", nlohmann::json::object()},
+                      {"landmark_review", nlohmann::json::object()}};
   for (const auto& [key, value] : asked.items()) {
     if (!p.contains(key)) throw RequestError(400, "unknown design parameter '" + key + "'");
     if (value.type() != p[key].type() && !(value.is_number() && p[key].is_number()))
@@ -89,6 +93,17 @@ nlohmann::json checked_parameters(const nlohmann::json& asked) {
   if (!(thickness >= 1.5 && thickness <= 3)) throw RequestError(400, "the thickness must be 1.5-3 mm");
   if (p["include_premaxilla"].get<bool>() && p["type"] != "auto" && p["type"] != "bclp")
     throw RequestError(400, "the premaxilla can be included for bilateral clefts (bclp) only");
+  // Reviewed landmarks (the scan's units): the design keeps them and the network gives the rest.
+  const auto& known = all_landmark_names();
+  for (const auto& [name, point] : p["landmarks"].items()) {
+    if (std::find(known.begin(), known.end(), name) == known.end()) throw RequestError(400, "unknown landmark '" + name + "'");
+    if (!point.is_array() || point.size() != 3 || !std::all_of(point.begin(), point.end(), [](const nlohmann::json& c) {
+          return c.is_number() && std::isfinite(c.get<double>());
+        }))
+      throw RequestError(400, "landmark '" + name + "' must be [x, y, z]");
+  }
+  for (const auto& [name, entry] : p["landmark_review"].items())
+    if (!entry.is_object()) throw RequestError(400, "the review of landmark '" + name + "' must be an object");
   return p;
 }
 
@@ -103,6 +118,7 @@ DesignArguments design_arguments(const nlohmann::json& p, const std::string& net
   args.stent_side = p["stent_side"].get<std::string>();
   args.units = p["units"].get<std::string>();
   args.network = network;
+  if (!p["landmark_review"].empty()) args.landmark_review = p["landmark_review"];
   return args;
 }
 
@@ -192,7 +208,14 @@ void DesignServer::Impl::run_design(int64_t id) {
     std::filesystem::remove_all(partial);
     std::filesystem::remove_all(dir);
     const DesignArguments args = design_arguments(design.parameters, options.network);
-    const nlohmann::json report = design_one(args, scan.path.string(), "", partial.string(), [&](const std::string& line) {
+    // Reviewed landmarks go in as a landmark file, kept with the design.
+    std::string landmark_file;
+    if (!design.parameters["landmarks"].empty()) {
+      std::filesystem::create_directories(partial);
+      landmark_file = (partial / "landmarks.json").string();
+      write_file_atomically(landmark_file, nlohmann::json{{"landmarks", design.parameters["landmarks"]}}.dump(1) + "\n");
+    }
+    const nlohmann::json report = design_one(args, scan.path.string(), landmark_file, partial.string(), [&](const std::string& line) {
       const double progress = progress_of(line);
       if (progress >= 0) store.set_progress(id, progress, line);
     }, /*with_view=*/true);
@@ -311,6 +334,33 @@ void DesignServer::Impl::routes() {
     const std::filesystem::path cached = scan->path.parent_path() / "view.json";
     // In the scan's own units, like a design's view (whatever they are: the view needs none).
     if (!std::filesystem::exists(cached)) write_file_atomically(cached.string(), scan_view_json(read_mesh(scan->path.string())));
+    res.set_content(read_file(cached), "application/json");
+  }));
+
+  // The network's landmarks of a scan for review, computed once and kept beside the scan. A scan
+  // the network cannot read or does not recognise still answers 200, with "jaw": false and why:
+  // the clinician then places the landmarks.
+  http.Post(R"(/api/scans/(\d+)/landmarks)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+    const auto scan = store.find_scan(id_of(req));
+    if (!scan) throw RequestError(404, "no scan " + req.matches[1].str());
+    const std::filesystem::path cached = scan->path.parent_path() / "landmarks.json";
+    if (!std::filesystem::exists(cached)) {
+      nlohmann::json answer;
+      try {
+        const ScanInput input = load_scan(scan->path.string(), "auto", "");
+        const LandmarkNetwork network = LandmarkNetwork::load(options.network.empty() ? default_network_path() : options.network);
+        const LandmarkPrediction prediction = network.predict(input.scan);
+        answer = prediction_json(prediction, input.millimetres_per_unit);
+        std::string why;
+        answer["jaw"] = looks_like_a_jaw(prediction, &why);
+        if (!answer["jaw"]) answer["why"] = why;
+        // The oral view of the design's 3D view, from the network's fit to the template frame.
+        if (answer["jaw"]) answer["view"] = oral_view(prediction.scan_to_template.topLeftCorner<3, 3>());
+      } catch (const InputError& e) {
+        answer = {{"landmarks", nlohmann::json::object()}, {"jaw", false}, {"why", e.what()}};
+      }
+      write_file_atomically(cached.string(), answer.dump());
+    }
     res.set_content(read_file(cached), "application/json");
   }));
 

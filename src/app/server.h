@@ -8,7 +8,13 @@
 //   GET  /api/cases/{id}                      the case with its scans and designs
 //   POST /api/cases/{id}/scans                multipart, field "scan" (STL, PLY, OBJ, OFF) → the scan (201)
 //   GET  /api/scans/{id}/view.json            the scan as the 3D view draws it
-//   POST /api/cases/{id}/designs              {scan_id, parameters{…}} → the queued design (202)
+//   POST /api/scans/{id}/landmarks            the network's landmarks for review (as `cleftplate landmarks`
+//                                             writes them, with "jaw": false and "why" when it does not
+//                                             recognise the scan)
+//   POST /api/cases/{id}/designs              {scan_id, parameters{…}} → the queued design (202); the
+//                                             parameters may carry reviewed "landmarks" {name: [x, y, z]}
+//                                             (the scan's units; the network gives the rest) and the
+//                                             "landmark_review" {name: {source, moved_mm, …}}, kept in the report
 //   GET  /api/designs/{id}                    status, progress, stage, result or error
 //   GET  /api/designs/{id}/{plate.stl,report.json,report.html,view.json}
 //

@@ -115,10 +115,18 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     r.landmarks = *options.landmarks;
     for (const auto& [name, p] : r.landmarks) r.landmark_sources[name] = "given";
     std::optional<CleftDiagnosis> named = diagnosis_from_landmark_names(r.landmarks);
+    // A uclp given without its side takes the side of the file or of the names, else the network's.
+    bool side_open = false;
     if (options.type) {
       r.diagnosis_source = "given";
-      const Side side = *options.type == CleftType::Uclp ? options.side.value_or(Side::None) : Side::None;
-      r.diagnosis = make_diagnosis(*options.type, side);
+      Side side = Side::None;
+      if (*options.type == CleftType::Uclp) {
+        if (options.side) side = *options.side;
+        else if (options.landmark_diagnosis && options.landmark_diagnosis->type == CleftType::Uclp) side = options.landmark_diagnosis->side;
+        else if (named && named->type == CleftType::Uclp) side = named->side;
+        side_open = side == Side::None;
+      }
+      r.diagnosis = side_open ? CleftDiagnosis{CleftType::Uclp, Side::Left} : make_diagnosis(*options.type, side);
     } else if (options.landmark_diagnosis) {
       r.diagnosis_source = "landmark file";
       r.diagnosis = *options.landmark_diagnosis;
@@ -128,13 +136,22 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     }
     const bool diagnosis_open = r.diagnosis_source.empty();
     std::vector<std::string> missing;
-    if (!diagnosis_open)
+    if (!diagnosis_open && !side_open)
       for (const auto& name : landmark_names(r.diagnosis))
         if (!r.landmarks.count(name)) missing.push_back(name);
-    if (diagnosis_open || !missing.empty()) {
+    if (diagnosis_open || side_open || !missing.empty()) {
       const LandmarkNetwork network = load_network();
       r.prediction = network.complete(scan, r.landmarks);
       LandmarkPrediction& p = *r.prediction;
+      if (side_open) {
+        const double left = p.class_probabilities[class_of_diagnosis({CleftType::Uclp, Side::Left})];
+        const double right = p.class_probabilities[class_of_diagnosis({CleftType::Uclp, Side::Right})];
+        r.diagnosis = make_diagnosis(CleftType::Uclp, left >= right ? Side::Left : Side::Right);
+        r.warnings.push_back(std::string("the cleft's side (") + side_name(r.diagnosis.side) +
+                             ") is the network's: neither the options nor the landmarks say it");
+        for (const auto& name : landmark_names(r.diagnosis))
+          if (!r.landmarks.count(name)) missing.push_back(name);
+      }
       if (diagnosis_open) {
         r.diagnosis = p.diagnosis;
         r.diagnosis_source = "network";

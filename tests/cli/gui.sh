@@ -9,9 +9,12 @@ here=$(dirname "$0")
 source "$here/common.sh"
 source "$here/serve_common.sh"
 "$cleftplate" phantom --type uclp --side left --seed 5 --triangles 30000 -o "$work/scan.stl" >/dev/null
+# Two more scans for the pictures of the landmark review: a bilateral cast and a cleft palate.
+"$cleftplate" phantom --type bclp --cast-base --seed 6 --triangles 30000 --pose random -o "$work/bclp.stl" >/dev/null
+"$cleftplate" phantom --type cp --seed 7 --triangles 30000 --pose random -o "$work/cp.stl" >/dev/null
 start_server "$work/server.log" --data-dir "$work/data"
 expect "the server starts and prints its address" '[ -n "$url" ]'
-node "$here/../web/gui_test.mjs" "$url" "$work/scan.stl" "$work/browser"; status=$?
+node "$here/../web/gui_test.mjs" "$url" "$work/scan.stl" "$work/browser" "$work/bclp.stl" "$work/cp.stl"; status=$?
 expect "the browser test passes" '[ $status -eq 0 ]'
 "$cleftplate" check "$work/browser/plate.stl" >"$work/check.txt"; status=$?
 expect "the downloaded plate parses and is printable" '[ $status -eq 0 ] && grep -q "printable" "$work/check.txt"'
@@ -20,4 +23,15 @@ cp "$work/browser/"*.png "$artifacts/" 2>/dev/null
 expect "a screenshot was saved" '[ -s "$artifacts/gui.png" ]'
 stop_server
 expect "SIGTERM stops the server cleanly" '[ $server_status -eq 0 ]'
+
+# A scan the network refuses (the server runs an untrained network): every landmark placed by
+# clicking, and a printable plate from them.
+"$cleftplate" train -o "$work/untrained.pt" --scans 2 --validation 1 --epochs 1 --width 8 --blocks 1 --local-width 8 \
+  --local-blocks 1 --min-triangles 8000 --max-triangles 8000 >/dev/null
+"$cleftplate" phantom --type uclp --side left --seed 8 --triangles 30000 -o "$work/refused.stl" --truth "$work/refused.json" >/dev/null
+start_server "$work/server2.log" --data-dir "$work/data2" --network "$work/untrained.pt"
+node "$here/../web/review_test.mjs" "$url" "$work/refused.stl" "$work/refused.json" "$work/browser2"; status=$?
+expect "the review test passes: a refused scan gets its plate from landmarks placed by hand" '[ $status -eq 0 ]'
+cp "$work/browser2/"*.png "$artifacts/" 2>/dev/null
+stop_server
 finish

@@ -2,13 +2,14 @@
 // creates a case, uploads a phantom scan (chosen, then dropped), sets the buccal extension to 1 mm, designs, waits for
 // the progress bar, sees the checks green and downloads the STL.
 //
-//   node gui_test.mjs URL SCAN OUTDIR      (OUTDIR gets gui.png and the downloaded plate.stl)
+//   node gui_test.mjs URL SCAN OUTDIR [SCAN…]   (OUTDIR gets gui.png, the downloaded plate.stl and
+//                                               review-NAME.png of the landmark review of each SCAN)
 import { createRequire } from 'node:module';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
 import fs from 'node:fs';
 
-const [url, scan, outdir] = process.argv.slice(2);
+const [url, scan, outdir, ...reviewScans] = process.argv.slice(2);
 if (!url || !scan || !outdir) { console.error('usage: node gui_test.mjs URL SCAN OUTDIR'); process.exit(2); }
 const web = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../../web');
 const { chromium } = createRequire(path.join(web, 'package.json'))('playwright-core');
@@ -55,6 +56,31 @@ try {
   check(await page.locator('#scan-select option').count() === 2, 'a dropped scan is the case\'s second scan');
   check((await page.locator('#scan-select option:checked').textContent()).startsWith('dropped.stl'), 'the dropped scan is selected');
 
+  // Landmark review: the network's landmarks of the selected scan are listed and drawn; the
+  // clinician drags one over the surface.
+  await page.waitForFunction(() => document.querySelectorAll('#landmark-list li[data-state="network"]').length === 7,
+                             null, { timeout: 60000 });
+  check((await page.textContent('#review-state')).includes('uclp left'), 'the review follows the case\'s type and the network\'s side');
+  const name = 'canine_left';
+  const before = await page.evaluate(n => window.cleftplateReview.points[n], name);
+  const [x, y] = await page.evaluate(p => window.cleftplateView.screenOf(p), before);
+  await page.mouse.move(x, y);
+  await page.mouse.down();
+  for (let k = 1; k <= 5; ++k) await page.mouse.move(x + 2 * k, y + k);
+  await page.mouse.up();
+  const row = page.locator(`#landmark-list li[data-landmark="${name}"]`);
+  check(await row.getAttribute('data-state') === 'clinician', 'the dragged landmark is the clinician\'s');
+  const moved = await page.evaluate(n => window.cleftplateReview.moved[n], name);
+  const after = await page.evaluate(n => window.cleftplateReview.points[n], name);
+  check(moved > 0.3 && moved < 5, `it moved ${moved.toFixed(2)} mm over the surface`);
+  check((await row.textContent()).includes('moved'), 'the list says how far: ' + await row.textContent());
+  fs.mkdirSync(outdir, { recursive: true });
+  await page.screenshot({ path: path.join(outdir, 'review-uclp.png') });
+  await page.click('#landmark-undo');
+  check(await row.getAttribute('data-state') === 'network', 'undo puts it back');
+  await page.click('#landmark-redo');
+  check(await row.getAttribute('data-state') === 'clinician', 'redo moves it again');
+
   // The range input takes keyboard steps of 0.5 mm, as a user would move it.
   await page.focus('#buccal-extension');
   await page.keyboard.press('ArrowRight');
@@ -79,6 +105,14 @@ try {
   const bad = await page.locator('#checks li.bad').allTextContents();
   check(checks.length >= 6 && bad.length === 0, `all ${checks.length} checks green (${bad.join('; ') || 'none red'})`);
   check((await page.textContent('#versions')).includes('v1'), 'the design is listed as version 1');
+  // The design used the reviewed set: the moved landmark where the clinician left it, on record.
+  const designId = await page.getAttribute('#versions li', 'data-design');
+  const report = await page.evaluate(async id => (await fetch(`/api/designs/${id}/report.json`)).json(), designId);
+  const used = report.landmarks[name];
+  check(Math.hypot(used[0] - after[0], used[1] - after[1], used[2] - after[2]) < 1e-6,
+        'the report lists the moved landmark at its new place');
+  check(report.landmark_review[name].source === 'clinician' && Math.abs(report.landmark_review[name].moved_mm - moved) < 1e-9 &&
+        report.landmark_review.incisal.source === 'network', 'the report records who placed each landmark and how far it moved');
   const parameters = await page.textContent('#versions li');
   check(parameters.includes('extension 1 mm'), 'version 1 records the 1 mm extension');
 
@@ -95,6 +129,22 @@ try {
   const triangles = bytes.readUInt32LE(80);
   check(bytes.length === 84 + 50 * triangles && triangles > 1000, `the downloaded STL is binary with ${triangles} triangles`);
   check(download.suggestedFilename() === 'GUI-001-v1-plate.stl', 'the download is named after the case and version');
+  // The review of other types (pictures for the record): the network's landmarks of each.
+  await page.selectOption('#param-type', 'auto');
+  for (const other of reviewScans) {
+    const count = await page.locator('#scan-select option').count();
+    await page.setInputFiles('#scan-input', other);
+    await page.waitForFunction(n => document.querySelectorAll('#scan-select option').length > n, count, { timeout: 60000 });
+    await page.waitForFunction(() => window.cleftplateReview.scanId === Number(document.getElementById('scan-select').value) &&
+                                     document.querySelectorAll('#landmark-list li[data-state="network"]').length >= 6 &&
+                                     document.querySelectorAll('#landmark-list li[data-state="missing"]').length === 0,
+                               null, { timeout: 60000 });
+    const name = path.basename(other, path.extname(other));
+    check((await page.textContent('#review-state')).startsWith(name), `the review of ${name} follows the network's type: ` +
+          await page.textContent('#review-state'));
+    await page.waitForTimeout(200);
+    await page.screenshot({ path: path.join(outdir, `review-${name}.png`) });
+  }
   check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
 } catch (e) {
   failed = true;

@@ -72,6 +72,8 @@ async function openCase(id, { keepDesign = false } = {}) {
   for (const li of $('case-list').children) li.classList.toggle('selected', Number(li.dataset.case) === id);
   if (!keepDesign) {
     const latest = c.designs.filter(d => d.scan_id === state.scanId).pop();
+    // A case's recorded type is the default of its first design.
+    if (!latest) $('param-type').value = c.cleft_type || 'auto';
     if (latest) await showDesign(latest.id); else await showScan();
   }
 }
@@ -142,9 +144,189 @@ $('scan-select').addEventListener('change', async e => {
 async function showScan() {
   state.designId = null;
   setDesignPanel(null);
-  if (!state.scanId) { viewer.clear(); viewer.draw(); return; }
+  if (!state.scanId) { viewer.clear(); viewer.draw(); $('review').hidden = true; return; }
   showView(await api(`scans/${state.scanId}/view.json`));
+  await reviewLandmarks(state.scanId);
 }
+
+// ---- landmark review ----
+// The network's landmarks appear on the scan as soon as it is shown; the clinician moves, places
+// and deletes them, and Design uses the set as reviewed. Where the network does not recognise
+// the scan, every landmark is placed by hand.
+
+const common = ['tuberosity_right', 'canine_right', 'incisal', 'canine_left', 'tuberosity_left'];
+function landmarkNames(type, side) {
+  if (type === 'uclp') return [...common, `cleft_${side}_medial`, `cleft_${side}_lateral`];
+  if (type === 'bclp') return [...common, 'cleft_left_medial', 'cleft_left_lateral', 'cleft_right_medial', 'cleft_right_lateral'];
+  return [...common, 'cleft_apex'];
+}
+
+// Where each landmark lies on a jaw seen from below (anterior up, the patient's left on the right).
+const schematic = {
+  tuberosity_right: [14, 82], canine_right: [22, 38], incisal: [60, 10], canine_left: [98, 38], tuberosity_left: [106, 82],
+  cleft_right_medial: [47, 13], cleft_right_lateral: [33, 21], cleft_left_medial: [73, 13], cleft_left_lateral: [87, 21],
+  cleft_apex: [60, 48],
+};
+
+function drawSchematic(names) {
+  const svg = $('landmark-schematic');
+  for (const dot of svg.querySelectorAll('circle')) dot.remove();
+  for (const name of names) {
+    const [x, y] = schematic[name];
+    const dot = document.createElementNS('http://www.w3.org/2000/svg', 'circle');
+    const selected = name === review.selected;
+    dot.setAttribute('cx', x);
+    dot.setAttribute('cy', y);
+    dot.setAttribute('r', selected ? 5 : 3);
+    dot.setAttribute('fill', selected ? '#f0c020' : !review.points[name] ? '#ffffff' : review.sources[name] === 'clinician' ? '#20a040' : '#d01010');
+    dot.setAttribute('stroke', '#333');
+    dot.setAttribute('stroke-width', '0.6');
+    dot.dataset.landmark = name;
+    svg.append(dot);
+  }
+}
+
+const review = { scanId: null, prediction: null, points: {}, sources: {}, moved: {}, selected: null, undo: [], redo: [] };
+window.cleftplateReview = review;  // for automation: the reviewed set as the page holds it
+
+/// The type and side the review follows: the ones set, else the network's, else the case's recorded type.
+function reviewDiagnosis() {
+  const p = review.prediction;
+  const predicted = p && p.jaw && p.cleft ? p.cleft : null;
+  let type = $('param-type').value;
+  if (type === 'auto') type = predicted ? predicted.type : (state.current && state.current.cleft_type) || 'uclp';
+  let side = $('param-side').value;
+  if (side === 'auto') side = predicted && predicted.type === 'uclp' && predicted.side !== 'none' ? predicted.side : 'left';
+  return { type, side };
+}
+
+async function reviewLandmarks(scanId) {
+  $('review').hidden = false;
+  // The scan under review already (shown again): its review goes on, edits and all.
+  if (review.scanId === scanId && review.prediction) {
+    if (review.prediction.view) viewer.orient(review.prediction.view);
+    renderReview();
+    return;
+  }
+  if (review.pending === scanId) return;
+  review.pending = scanId;
+  $('review-state').textContent = 'the network is looking…';
+  $('landmark-list').replaceChildren();
+  let prediction;
+  try {
+    prediction = await api(`scans/${scanId}/landmarks`, { method: 'POST' });
+  } catch (e) {
+    prediction = { jaw: false, why: e.message, landmarks: {} };
+  }
+  if (review.pending === scanId) review.pending = null;
+  if (state.scanId !== scanId) return;
+  Object.assign(review, { scanId, prediction, points: {}, sources: {}, moved: {}, selected: null, undo: [], redo: [] });
+  const candidates = prediction.jaw ? (prediction.all_landmarks || prediction.landmarks || {}) : {};
+  for (const [name, p] of Object.entries(candidates)) { review.points[name] = p; review.sources[name] = 'network'; }
+  if (prediction.view) viewer.orient(prediction.view);  // the palate from below, as in dental CAD
+  const banner = $('review-banner');
+  banner.hidden = prediction.jaw;
+  banner.textContent = prediction.jaw ? '' : `The network does not recognise this scan (${prediction.why}). ` +
+    'Set the type and place every landmark: select it in the list, then click on the scan.';
+  renderReview();
+}
+
+function snapshot() { return JSON.stringify({ points: review.points, sources: review.sources, moved: review.moved }); }
+function restore(text) { Object.assign(review, JSON.parse(text)); renderReview(); }
+function remember() { review.undo.push(snapshot()); review.redo = []; }
+
+function distance(a, b) { return Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]); }
+
+function setPoint(name, p) {
+  review.points[name] = p;
+  review.sources[name] = 'clinician';
+  const network = review.prediction && review.prediction.jaw && (review.prediction.all_landmarks || {})[name];
+  review.moved[name] = network ? distance(network, p) : null;
+}
+
+function renderReview() {
+  const { type, side } = reviewDiagnosis();
+  const names = landmarkNames(type, side);
+  const list = $('landmark-list');
+  list.replaceChildren();
+  const presence = (review.prediction && review.prediction.presence) || {};
+  let missing = 0;
+  for (const name of names) {
+    const placed = review.points[name];
+    const state = !placed ? 'missing' : review.sources[name];
+    missing += !placed;
+    const detail = !placed ? 'missing' : state === 'network'
+      ? `network${typeof presence[name] === 'number' ? ` ${(100 * presence[name]).toFixed(0)} %` : ''}`
+      : `clinician${typeof review.moved[name] === 'number' ? `, moved ${review.moved[name].toFixed(1)} mm` : ', placed'}`;
+    const li = element('li', { 'data-landmark': name, 'data-state': state, onclick: () => { review.selected = name; renderReview(); } },
+      name.replace(/_/g, ' '), element('small', {}, detail));
+    li.classList.toggle('selected', review.selected === name);
+    list.append(li);
+  }
+  const p = review.prediction;
+  $('review-state').textContent = `${type}${type === 'uclp' ? ' ' + side : ''}` +
+    (p && p.jaw ? ` · network ${p.cleft.type}${p.cleft.side && p.cleft.side !== 'none' ? ' ' + p.cleft.side : ''} (confidence ${(100 * p.confidence).toFixed(0)} %)` : '') +
+    (missing ? ` · ${missing} missing` : ' · complete');
+  $('landmark-undo').disabled = !review.undo.length;
+  $('landmark-redo').disabled = !review.redo.length;
+  $('landmark-delete').disabled = !review.selected || !review.points[review.selected];
+  drawSchematic(names);
+  const shown = {};
+  for (const name of names) if (review.points[name]) shown[name] = review.points[name];
+  const clinician = {};
+  for (const name of names) clinician[name] = review.sources[name] === 'clinician';
+  viewer.setLandmarks(shown, { selected: review.selected, clinician });
+}
+
+/// The reviewed set for a design: the landmarks of the type as they stand, and who placed each.
+function reviewedLandmarks() {
+  if (review.scanId !== state.scanId || !review.prediction) return {};
+  const { type, side } = reviewDiagnosis();
+  const landmarks = {}, landmark_review = {};
+  for (const name of landmarkNames(type, side)) {
+    if (!review.points[name]) continue;
+    landmarks[name] = review.points[name];
+    landmark_review[name] = { source: review.sources[name] };
+    if (typeof review.moved[name] === 'number') landmark_review[name].moved_mm = review.moved[name];
+  }
+  return { landmarks, landmark_review };
+}
+
+viewer.enableEditing({
+  onPlace: p => {
+    if (!review.selected || review.scanId !== state.scanId || state.designId) return;
+    remember();
+    setPoint(review.selected, p);
+    renderReview();
+  },
+  onMove: (name, p) => {
+    if (!review.dragging) { remember(); review.dragging = true; }
+    setPoint(name, p);
+    review.selected = name;
+    renderReview();
+  },
+  onMoved: () => { review.dragging = false; renderReview(); },
+});
+$('landmark-delete').addEventListener('click', () => {
+  if (!review.selected || !review.points[review.selected]) return;
+  remember();
+  delete review.points[review.selected];
+  delete review.sources[review.selected];
+  delete review.moved[review.selected];
+  renderReview();
+});
+$('landmark-undo').addEventListener('click', () => {
+  if (!review.undo.length) return;
+  review.redo.push(snapshot());
+  restore(review.undo.pop());
+});
+$('landmark-redo').addEventListener('click', () => {
+  if (!review.redo.length) return;
+  review.undo.push(snapshot());
+  restore(review.redo.pop());
+});
+for (const id of ['param-type', 'param-side']) $(id).addEventListener('change', () => { if (review.prediction) renderReview(); });
+window.cleftplateView = { screenOf: p => viewer.screenOf(p) };  // for automation: where a point shows
 
 // ---- parameters and designs ----
 
@@ -155,12 +337,12 @@ for (const [input, output] of [['buccal-extension', 'buccal-extension-value'], [
 }
 
 function parameters() {
-  return {
+  return Object.assign({
     type: $('param-type').value, side: $('param-side').value,
     buccal_extension: Number($('buccal-extension').value), thickness: Number($('thickness').value),
     include_premaxilla: $('param-premaxilla').checked, nasal_stent: $('param-stent').checked,
     units: $('param-units').value,
-  };
+  }, reviewedLandmarks());
 }
 
 function setParameters(p) {

@@ -107,17 +107,115 @@ export class Viewer {
       part.position.copy(centre).multiplyScalar(-1);
       this.pivot.add(part);
     }
-    if (data.view) {
-      const m = data.view;
-      this.pivot.quaternion.setFromRotationMatrix(new THREE.Matrix4().set(
-        m[0], m[1], m[2], 0, m[3], m[4], m[5], 0, m[6], m[7], m[8], 0, 0, 0, 0, 1));
-    }
+    this.orient(data.view || null);
     if (!keepCamera) {
       this.camera.position.set(0, 0, 3 * radius);
       this.controls.target.set(0, 0, 0);
       this.controls.update();
     }
     this.apply();
+  }
+
+  /// The landmarks under review ({name: [x, y, z]}, the scan's units), drawn over the scan: the
+  /// selected one yellow, those the clinician placed green, the network's red.
+  setLandmarks(points, { selected = null, clinician = {} } = {}) {
+    if (!this.renderer || !this.parts.scan) return;
+    if (this.parts.landmarks) {
+      this.pivot.remove(this.parts.landmarks);
+      this.parts.landmarks.traverse(o => { if (o.geometry) o.geometry.dispose(); if (o.material) o.material.dispose(); });
+    }
+    const marks = new THREE.Group();
+    const g = this.parts.scan.geometry;
+    if (!g.boundingSphere) g.computeBoundingSphere();
+    const radius = g.boundingSphere.radius;
+    for (const [name, p] of Object.entries(points)) {
+      const colour = name === selected ? 0xf0c020 : clinician[name] ? 0x20a040 : 0xd01010;
+      const s = new THREE.Mesh(new THREE.SphereGeometry(radius / (name === selected ? 45 : 60), 12, 8),
+        new THREE.MeshLambertMaterial({ color: colour }));
+      s.position.set(p[0], p[1], p[2]);
+      s.name = name;
+      marks.add(s);
+    }
+    marks.position.copy(this.parts.scan.position);
+    this.parts.landmarks = marks;
+    this.pivot.add(marks);
+    this.apply();
+  }
+
+  ray(clientX, clientY) {
+    const r = this.renderer.domElement.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((clientX - r.left) / r.width) * 2 - 1, -((clientY - r.top) / r.height) * 2 + 1);
+    const caster = new THREE.Raycaster();
+    caster.setFromCamera(ndc, this.camera);
+    return caster;
+  }
+
+  /// The scan's point under the pointer (the scan's coordinates), or null.
+  pick(clientX, clientY) {
+    if (!this.parts.scan) return null;
+    const hit = this.ray(clientX, clientY).intersectObject(this.parts.scan, false)[0];
+    if (!hit) return null;
+    const p = this.parts.scan.worldToLocal(hit.point.clone());
+    return [p.x, p.y, p.z];
+  }
+
+  /// The landmark drawn under the pointer, or null.
+  markerAt(clientX, clientY) {
+    if (!this.parts.landmarks || !this.parts.landmarks.visible) return null;
+    const hit = this.ray(clientX, clientY).intersectObjects(this.parts.landmarks.children, false)[0];
+    return hit ? hit.object.name : null;
+  }
+
+  /// Where a point of the scan (its coordinates) shows on the page: [clientX, clientY].
+  screenOf(p) {
+    const r = this.renderer.domElement.getBoundingClientRect();
+    const v = this.parts.scan.localToWorld(new THREE.Vector3(p[0], p[1], p[2])).project(this.camera);
+    return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
+  }
+
+  /// Editing by pointer, as in dental CAD: a click on the scan (without dragging the view) calls
+  /// onPlace(point); a landmark pressed and dragged slides over the surface, onMove(name, point),
+  /// until it is let go, onMoved(name). The view turns as before everywhere else.
+  enableEditing({ onPlace, onMove, onMoved }) {
+    if (!this.renderer) return;
+    const el = this.renderer.domElement;
+    let down = null, dragging = null;
+    // Capturing, so that a press on a landmark reaches this before the orbit controls.
+    el.addEventListener('pointerdown', e => {
+      down = e.button === 0 ? { x: e.clientX, y: e.clientY } : null;
+      const name = e.button === 0 ? this.markerAt(e.clientX, e.clientY) : null;
+      if (!name) return;
+      dragging = name;
+      e.stopImmediatePropagation();
+      el.setPointerCapture(e.pointerId);
+    }, { capture: true });
+    el.addEventListener('pointermove', e => {
+      if (!dragging) return;
+      const p = this.pick(e.clientX, e.clientY);
+      if (p) onMove(dragging, p);
+    });
+    el.addEventListener('pointerup', e => {
+      if (dragging) {
+        const name = dragging;
+        dragging = null;
+        down = null;
+        onMoved(name);
+        return;
+      }
+      if (down && Math.hypot(e.clientX - down.x, e.clientY - down.y) < 4) {
+        const p = this.pick(e.clientX, e.clientY);
+        if (p) onPlace(p);
+      }
+      down = null;
+    });
+  }
+
+  /// Turns the scan into a view (row-major 3×3, e.g. the oral view), or back to its own axes.
+  orient(m) {
+    if (m) this.pivot.quaternion.setFromRotationMatrix(new THREE.Matrix4().set(
+      m[0], m[1], m[2], 0, m[3], m[4], m[5], 0, m[6], m[7], m[8], 0, 0, 0, 0, 1));
+    else this.pivot.quaternion.identity();
+    this.draw();
   }
 
   set(options) {
