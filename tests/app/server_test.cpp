@@ -199,6 +199,30 @@ TEST(Server, UploadDesignPollDownloadRestartAndListAgain) {
   // The stent version (run by the restarted server) has a stent.
   const json stent = body_of(c.Get(("/api/designs/" + listed["designs"][3]["id"].dump() + "/report.json").c_str()));
   EXPECT_EQ(stent["nasal_stent"]["sides"].size(), 1u);
+
+  // The network's landmarks for review, then a design from the reviewed set: one landmark moved,
+  // one left out (the network gives it back), the review on record in the report.
+  const json predicted = post_json(c, "/api/scans/" + std::to_string(scan_id) + "/landmarks", json::object(), 200);
+  ASSERT_EQ(predicted["jaw"], true) << predicted.dump();
+  EXPECT_EQ(predicted["cleft"]["type"], "uclp");
+  EXPECT_EQ(predicted["cleft"]["side"], "left");
+  ASSERT_EQ(predicted["landmarks"].size(), 7u);
+  ASSERT_EQ(predicted["view"].size(), 9u);  // the oral view
+  json reviewed = predicted["landmarks"];
+  reviewed.erase("incisal");
+  const json moved = predicted["all_landmarks"]["canine_left"];
+  reviewed["canine_left"] = {moved[0].get<double>() + 0.5, moved[1], moved[2]};
+  const json review = {{"canine_left", {{"source", "clinician"}, {"moved_mm", 0.5}}}};
+  const json queued = post_json(c, "/api/cases/" + std::to_string(case_id) + "/designs",
+                                {{"scan_id", scan_id}, {"parameters", {{"landmarks", reviewed}, {"landmark_review", review}}}}, 202);
+  const json done = wait_for(c, queued["id"].get<int64_t>());
+  ASSERT_EQ(done["status"], "done") << done.dump();
+  const json report = body_of(c.Get(("/api/designs/" + queued["id"].dump() + "/report.json").c_str()));
+  EXPECT_EQ(report["landmarks"]["canine_left"], reviewed["canine_left"]);
+  EXPECT_EQ(report["landmark_sources"]["canine_left"], "given");
+  EXPECT_EQ(report["landmark_sources"]["incisal"], "network");
+  EXPECT_EQ(report["landmark_review"], review);
+  EXPECT_TRUE(std::filesystem::exists(dir / "designs" / queued["id"].dump() / "landmarks.json"));
   std::filesystem::remove_all(dir);
 }
 
@@ -236,6 +260,17 @@ TEST(Server, BadRequestsGetAClientErrorAndABrokenScanFailsOnlyItsJob) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 404);
 
+  // Reviewed landmarks must name known landmarks and be points.
+  r = upload(c, case_id, phantom_stl(12), "jaw.stl");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 201) << r->body;
+  const int64_t jaw = json::parse(r->body)["id"].get<int64_t>();
+  const std::string jaw_designs = "/api/cases/" + std::to_string(case_id) + "/designs";
+  post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"landmarks", {{"nose_tip", {1, 2, 3}}}}}}}, 400);
+  post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"landmarks", {{"incisal", {1, 2}}}}}}}, 400);
+  post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"landmarks", {{"incisal", {1, "a", 3}}}}}}}, 400);
+  post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"landmark_review", {{"incisal", 3}}}}}}, 400);
+
   // A mesh that reads but is no jaw: accepted as a scan, its design fails with the reason.
   r = upload(c, case_id, serialize_mesh(testing::icosphere(20, 5), MeshFormat::Stl), "ball.stl");
   ASSERT_TRUE(r);
@@ -246,6 +281,11 @@ TEST(Server, BadRequestsGetAClientErrorAndABrokenScanFailsOnlyItsJob) {
   post_json(c, designs, {{"scan_id", ball}, {"parameters", {{"colour", "red"}}}}, 400);
   post_json(c, designs, {{"scan_id", ball}, {"parameters", {{"type", "cp"}, {"include_premaxilla", true}}}}, 400);
   post_json(c, designs, {{"scan_id", 12345}}, 404);
+  // Its landmarks for review: an answer, not an error, that says the network does not recognise it.
+  const json ball_landmarks = post_json(c, "/api/scans/" + std::to_string(ball) + "/landmarks", json::object(), 200);
+  EXPECT_EQ(ball_landmarks["jaw"], false);
+  EXPECT_TRUE(ball_landmarks.contains("why"));
+  post_json(c, "/api/scans/4242/landmarks", json::object(), 404);
   const json queued = post_json(c, designs, {{"scan_id", ball}}, 202);
   const json failed = wait_for(c, queued["id"].get<int64_t>());
   EXPECT_EQ(failed["status"], "failed");
