@@ -539,15 +539,7 @@ LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& 
   return prediction;
 }
 
-LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan) const {
-  const auto start = Clock::now();
-  const NetworkOperators operators = compute_network_operators(scan);
-  const double operator_seconds = seconds_since(start);
-  LandmarkPrediction prediction = predict(operators, &scan);
-  prediction.timings.operators = operator_seconds;
-  prediction.timings.total = seconds_since(start);
-  return prediction;
-}
+LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan) const { return complete(scan, Landmarks{}); }
 
 std::string default_network_path() {
   const char* assets = std::getenv("CLEFTPLATE_ASSETS");

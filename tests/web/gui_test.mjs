@@ -4,31 +4,15 @@
 //
 //   node gui_test.mjs URL SCAN OUTDIR [SCAN…]   (OUTDIR gets gui.png, the downloaded plate.stl and
 //                                               review-NAME.png of the landmark review of each SCAN)
-import { createRequire } from 'node:module';
-import { fileURLToPath } from 'node:url';
 import path from 'node:path';
 import fs from 'node:fs';
+import { check, runInBrowser } from './browser.mjs';
 
 const [url, scan, outdir, ...reviewScans] = process.argv.slice(2);
 if (!url || !scan || !outdir) { console.error('usage: node gui_test.mjs URL SCAN OUTDIR'); process.exit(2); }
-const web = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../../web');
-const { chromium } = createRequire(path.join(web, 'package.json'))('playwright-core');
 
-function check(condition, message) {
-  if (!condition) throw new Error('FAILED: ' + message);
-  console.log('ok: ' + message);
-}
 
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-         '--disable-component-update', '--disable-sync', '--use-gl=swiftshader', '--enable-unsafe-swiftshader'],
-});
-let failed = false;
-const page = await browser.newPage({ viewport: { width: 1400, height: 900 }, acceptDownloads: true });
-const errors = [];
-page.on('pageerror', e => errors.push(e.message));
-try {
+await runInBrowser(outdir, 'gui-failed.png', async page => {
   await page.goto(url);
   await page.waitForSelector('#server-state:has-text("server")');
 
@@ -145,12 +129,4 @@ try {
     await page.waitForTimeout(200);
     await page.screenshot({ path: path.join(outdir, `review-${name}.png`) });
   }
-  check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
-} catch (e) {
-  failed = true;
-  console.error(e.message);
-  try { fs.mkdirSync(outdir, { recursive: true }); await page.screenshot({ path: path.join(outdir, 'gui-failed.png') }); } catch {}
-} finally {
-  await browser.close();
-}
-process.exit(failed ? 1 : 0);
+}, { acceptDownloads: true });

@@ -4,33 +4,17 @@
 // gets a printable plate designed from exactly those landmarks.
 //
 //   node review_test.mjs URL SCAN TRUTH OUTDIR      (OUTDIR gets review-refused.png)
-import { createRequire } from 'node:module';
-import { fileURLToPath } from 'node:url';
 import path from 'node:path';
 import fs from 'node:fs';
+import { check, runInBrowser } from './browser.mjs';
 
 const [url, scan, truthPath, outdir] = process.argv.slice(2);
 if (!url || !scan || !truthPath || !outdir) { console.error('usage: node review_test.mjs URL SCAN TRUTH OUTDIR'); process.exit(2); }
-const web = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '../../web');
-const { chromium } = createRequire(path.join(web, 'package.json'))('playwright-core');
 const truth = JSON.parse(fs.readFileSync(truthPath, 'utf8')).landmarks;
 
-function check(condition, message) {
-  if (!condition) throw new Error('FAILED: ' + message);
-  console.log('ok: ' + message);
-}
 const distance = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
 
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-         '--disable-component-update', '--disable-sync', '--use-gl=swiftshader', '--enable-unsafe-swiftshader'],
-});
-let failed = false;
-const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
-const errors = [];
-page.on('pageerror', e => errors.push(e.message));
-try {
+await runInBrowser(outdir, 'review-failed.png', async page => {
   await page.goto(url);
   await page.waitForSelector('#server-state:has-text("server")');
   await page.fill('#case-pseudonym', 'REVIEW-001');
@@ -79,12 +63,4 @@ try {
         'the design used the seven placed landmarks and none of the network\'s');
   check(Object.values(report.landmark_review).every(r => r.source === 'clinician'), 'the report records them as the clinician\'s');
   check(report.cleft.type === 'uclp' && report.cleft.side === 'left', 'the plate is of the type and side set');
-  check(errors.length === 0, 'no script errors on the page' + (errors.length ? ': ' + errors.join('; ') : ''));
-} catch (e) {
-  failed = true;
-  console.error(e.message);
-  try { fs.mkdirSync(outdir, { recursive: true }); await page.screenshot({ path: path.join(outdir, 'review-failed.png') }); } catch {}
-} finally {
-  await browser.close();
-}
-process.exit(failed ? 1 : 0);
+}, {});
