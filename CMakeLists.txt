@@ -99,6 +99,7 @@ add_library(cleftplate_app STATIC
   src/app/design_command.cpp
   src/app/inputs.cpp
   src/app/landmark_commands.cpp
+  src/app/annotation_commands.cpp
   src/app/batch_command.cpp
   src/app/report.cpp
   src/app/case_store.cpp

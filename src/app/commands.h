@@ -45,6 +45,9 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
                           const std::string& output, const std::function<void(const std::string&)>& progress,
                           bool with_view = false);
 
+/// A pseudonym made safe for a file name: letters, digits, '-' and '_', at most 60 characters.
+std::string safe_file_stem(const std::string& text);
+
 /// The body a subcommand runs once its options are parsed.
 using Command = std::function<int()>;
 
@@ -57,6 +60,7 @@ Command add_design_command(CLI::App& app);
 Command add_landmarks_command(CLI::App& app);
 Command add_train_command(CLI::App& app);
 Command add_convert_network_command(CLI::App& app);
+Command add_export_annotations_command(CLI::App& app);
 Command add_batch_command(CLI::App& app);
 Command add_serve_command(CLI::App& app);
 

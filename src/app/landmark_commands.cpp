@@ -121,6 +121,12 @@ Command add_train_command(CLI::App& app) {
   cmd->add_option("--data", options->data_folder, "folder of scans with NAME.json landmark files, instead of phantoms")
       ->check(CLI::ExistingDirectory);
   cmd->add_flag("--resume", options->resume, "continue from the checkpoint beside the output");
+  cmd->add_option("--fine-tune", options->fine_tune_from, "weights to start from (e.g. the shipped ones) instead of random ones")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--validation-data", options->validation_folder,
+                  "with --data: annotated scans to validate on (default: every fifth of --data)");
+  cmd->add_option("--mix-phantoms", options->mixed_phantoms, "with --data: phantoms trained on beside it")
+      ->check(CLI::Range(0, 100000));
   return [options]() {
     options->progress = [](const std::string& line) {
       std::printf("%s\n", line.c_str());
@@ -134,7 +140,10 @@ Command add_train_command(CLI::App& app) {
                  " --min-triangles " + std::to_string(options->min_triangles) + " --max-triangles " +
                  std::to_string(options->max_triangles);
     else
-      command += " --data " + options->data_folder;
+      command += " --data " + options->data_folder +
+                 (options->validation_folder.empty() ? "" : " --validation-data " + options->validation_folder) +
+                 (options->mixed_phantoms > 0 ? " --mix-phantoms " + std::to_string(options->mixed_phantoms) : "");
+    if (!options->fine_tune_from.empty()) command += " --fine-tune " + options->fine_tune_from;
     char rate[32];
     std::snprintf(rate, sizeof rate, "%g", options->learning_rate);
     command += " --epochs " + std::to_string(options->epochs) + " --learning-rate " + rate + " --halving " +
@@ -154,9 +163,16 @@ Command add_train_command(CLI::App& app) {
         {"seconds", summary.seconds},
         {"resumed_after_epoch", summary.resumed_after},
     };
+    if (!options->fine_tune_from.empty() && summary.before_local_error >= 0)
+      sidecar["validation_before_fine_tuning"] = {{"stage2_mean_error_mm", summary.before_stage2_error},
+                                                  {"local_mean_error_mm", summary.before_local_error},
+                                                  {"type_side_accuracy", summary.before_type_accuracy}};
     std::filesystem::path sidecar_path(options->output);
     sidecar_path.replace_extension(".json");
     write_file_atomically(sidecar_path.string(), sidecar.dump(2) + "\n");
+    if (summary.before_local_error >= 0)
+      std::printf("before fine-tuning: validation: mean error %.2f mm (stage 2 %.2f mm), type+side %.1f%%\n",
+                  summary.before_local_error, summary.before_stage2_error, 100 * summary.before_type_accuracy);
     std::printf("%s: trained in %.0f s; validation: mean error %.2f mm (stage 2 %.2f mm), type+side %.1f%%; sidecar %s\n",
                 options->output.c_str(), summary.seconds, summary.local_error, summary.stage2_error, 100 * summary.type_accuracy,
                 sidecar_path.string().c_str());

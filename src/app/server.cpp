@@ -18,6 +18,7 @@
 #include <deque>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -60,11 +61,6 @@ std::string read_file(const std::filesystem::path& path) {
   return bytes.str();
 }
 
-std::string safe_file_stem(const std::string& text) {
-  std::string out;
-  for (char c : text) out += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
-  return out.empty() ? std::string("case") : out.substr(0, 60);
-}
 
 /// The design parameters the GUI may set, checked, with every default filled in.
 nlohmann::json checked_parameters(const nlohmann::json& asked) {
@@ -136,6 +132,12 @@ const char* content_type_of(const std::string& file) {
 }
 
 }  // namespace
+
+std::string safe_file_stem(const std::string& text) {
+  std::string out;
+  for (char c : text) out += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
+  return out.empty() ? std::string("case") : out.substr(0, 60);
+}
 
 bool is_loopback(const std::string& host) {
   return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
@@ -277,6 +279,22 @@ void DesignServer::Impl::routes() {
   http.Get("/api/health", guarded([this](const httplib::Request&, httplib::Response& res) {
     std::lock_guard lock(mutex);
     send_json(res, 200, {{"status", "ok"}, {"version", CLEFTPLATE_VERSION}, {"workers", options.workers}, {"queued", queue.size()}});
+  }));
+
+  // The clinic's reviewed landmark sets (scans whose design used reviewed landmarks) and the
+  // commands that turn them into a fine-tuned network.
+  http.Get("/api/annotations", guarded([this](const httplib::Request&, httplib::Response& res) {
+    std::set<int64_t> reviewed;
+    for (const CaseRecord& c : store.cases())
+      for (const DesignRecord& d : store.designs(c.id))
+        if (d.status == DesignStatus::Done && !d.parameters.value("landmarks", nlohmann::json::object()).empty())
+          reviewed.insert(d.scan_id);
+    const std::string data = store.data_dir().string();
+    send_json(res, 200, {{"reviewed_scans", reviewed.size()},
+                         {"export", "cleftplate export-annotations --data-dir " + data + " -o annotations"},
+                         {"fine_tune", "cleftplate train --fine-tune " +
+                                           (options.network.empty() ? default_network_path() : options.network) +
+                                           " --data annotations --mix-phantoms 200 -o clinic-network.pt"}});
   }));
 
   http.Get("/api/cases", guarded([this](const httplib::Request&, httplib::Response& res) {

@@ -3,6 +3,8 @@
 // designs run by a bounded pool of workers, and the front end (web/, built by vite) as static files.
 //
 //   GET  /api/health                          version, workers, queued designs
+//   GET  /api/annotations                     how many scans have reviewed landmarks, and the commands
+//                                             that export them and fine-tune the network on them
 //   GET  /api/cases                           every case, with its counts of scans and designs
 //   POST /api/cases                           {pseudonym, notes?, cleft_type?} → the case (201)
 //   GET  /api/cases/{id}                      the case with its scans and designs

@@ -182,7 +182,9 @@ CleftDiagnosis diagnosis_of_annotation(const nlohmann::json& j, const Landmarks&
 /// Scans of a folder with their annotations: NAME.json (a landmark or truth file), or a CleftMeter
 /// point file NAME.txt (with NAME.json holding only {"cleft": …} where the points cannot tell the
 /// type).
-std::vector<Sample> folder_samples(const std::string& folder, double sigma, int threads) {
+/// `validation_only`: every scan validates (and keeps its full resolution); otherwise every fifth.
+std::vector<Sample> folder_samples(const std::string& folder, double sigma, int threads, bool validation_only = false) {
+  if (!std::filesystem::is_directory(folder)) throw InputError("'" + folder + "' is not a folder of annotated scans");
   std::vector<std::string> scans;
   for (const auto& entry : std::filesystem::directory_iterator(folder)) {
     const auto ext = entry.path().extension().string();
@@ -209,7 +211,8 @@ std::vector<Sample> folder_samples(const std::string& folder, double sigma, int 
     }
     if (stated.contains("landmarks")) {
       const Landmarks landmarks = read_landmarks(json.string());
-      return make_sample(scan, landmarks, diagnosis_of_annotation(stated, landmarks, json.string()), sigma, i % 5 == 4, i);
+      return make_sample(scan, landmarks, diagnosis_of_annotation(stated, landmarks, json.string()), sigma,
+                         validation_only || i % 5 == 4, i);
     }
     if (!std::filesystem::exists(txt)) throw InputError("'" + json.string() + "' has no \"landmarks\"");
     const CleftMeterPoints points = read_cleftmeter(txt.string(), scan);
@@ -220,7 +223,7 @@ std::vector<Sample> folder_samples(const std::string& folder, double sigma, int 
       throw InputError("'" + txt.string() + "' has no cleft points (P, P'), so cp and prs cannot be told apart: add " +
                        json.string() + " with {\"cleft\": {\"type\": \"cp\"}} or prs");
     }
-    return make_sample(scan, points.landmarks, diagnosis, sigma, i % 5 == 4, i);
+    return make_sample(scan, points.landmarks, diagnosis, sigma, validation_only || i % 5 == 4, i);
   }, [](int) {});
 }
 
@@ -376,18 +379,29 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
 
   // Data.
   std::vector<Sample> train, validation;
+  const auto make = [&](std::uint64_t seed, int index, bool keep) {
+    const Phantom phantom =
+        make_phantom(training_phantom_options(seed, index, options.min_triangles, options.max_triangles));
+    return make_sample(phantom.scan, phantom.landmarks, phantom.diagnosis, options.target_sigma, keep, seed);
+  };
   if (!options.data_folder.empty()) {
     std::vector<Sample> all = folder_samples(options.data_folder, options.target_sigma, options.threads);
-    // Every fifth scan validates.
-    for (size_t i = 0; i < all.size(); ++i) (i % 5 == 4 ? validation : train).push_back(std::move(all[i]));
+    if (options.validation_folder.empty()) {
+      // Every fifth scan validates.
+      for (size_t i = 0; i < all.size(); ++i) (i % 5 == 4 ? validation : train).push_back(std::move(all[i]));
+    } else {
+      train = std::move(all);
+      validation = folder_samples(options.validation_folder, options.target_sigma, options.threads, true);
+    }
     say(format("data: %zu training and %zu validation scans from %s", train.size(), validation.size(),
                options.data_folder.c_str()));
+    if (options.mixed_phantoms > 0) {
+      std::vector<Sample> phantoms = build_samples(options.mixed_phantoms, options.threads,
+                                                   [&](int i) { return make(training_seed(options.seed, i), i, false); }, [](int) {});
+      for (auto& p : phantoms) train.push_back(std::move(p));
+      say(format("data: %d phantoms beside them", options.mixed_phantoms));
+    }
   } else {
-    const auto make = [&](std::uint64_t seed, int index, bool keep) {
-      const Phantom phantom =
-          make_phantom(training_phantom_options(seed, index, options.min_triangles, options.max_triangles));
-      return make_sample(phantom.scan, phantom.landmarks, phantom.diagnosis, options.target_sigma, keep, seed);
-    };
     const int total = options.train_scans + options.validation_scans;
     const auto report = [&](int done) {
       if (done % 50 == 0 || done == total)
@@ -400,8 +414,10 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
     }, [&](int done) { report(options.train_scans + done); });
   }
 
-  LandmarkModel model = LandmarkModel::create(
-      ModelShape{options.width, options.blocks, options.dropout, options.local_width, options.local_blocks});
+  LandmarkModel model = options.fine_tune_from.empty()
+                            ? LandmarkModel::create(ModelShape{options.width, options.blocks, options.dropout,
+                                                               options.local_width, options.local_blocks})
+                            : LandmarkModel::load(options.fine_tune_from);
   torch::optim::Adam optimizer(model.parameters(), torch::optim::AdamOptions(options.learning_rate));
   const std::string checkpoint = options.checkpoint.empty() ? options.output + ".checkpoint" : options.checkpoint;
   int first_epoch = 0;
@@ -430,6 +446,15 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
 
   TrainingSummary summary;
   summary.resumed_after = first_epoch;
+  if (!options.fine_tune_from.empty() && first_epoch == 0) {
+    model.set_training(false);
+    const Evaluation e = evaluate(model, validation);
+    summary.before_local_error = e.local_error;
+    summary.before_stage2_error = e.stage2_error;
+    summary.before_type_accuracy = e.type_accuracy;
+    say(format("before fine-tuning: validation: stage 2 %.2f mm (type+side %.1f%%), local %.2f mm", e.stage2_error,
+               100 * e.type_accuracy, e.local_error));
+  }
   for (int epoch = first_epoch; epoch < options.epochs; ++epoch) {
     const auto epoch_start = Clock::now();
     // Everything random in an epoch derives from (seed, epoch), so a resumed run continues exactly.
@@ -477,8 +502,12 @@ TrainingSummary train_landmark_network(const TrainingOptions& options) {
     }
     model.set_training(false);
     const Evaluation e = evaluate(model, validation);
-    summary = TrainingSummary{epoch + 1,     first_epoch,     e.stage1_error,       e.stage2_error,
-                              e.local_error, e.type_accuracy, seconds_since(start)};
+    summary.epochs = epoch + 1;
+    summary.stage1_error = e.stage1_error;
+    summary.stage2_error = e.stage2_error;
+    summary.local_error = e.local_error;
+    summary.type_accuracy = e.type_accuracy;
+    summary.seconds = seconds_since(start);
     say(format("epoch %d/%d  loss %.3f  validation: stage 1 %.2f mm (type %.1f%%), stage 2 %.2f mm (type+side %.1f%%), "
                "local %.2f mm  lr %.2g  %.0f s (total %.0f s)",
                epoch + 1, options.epochs, loss_sum / train.size(), e.stage1_error, 100 * e.coarse_type_accuracy,

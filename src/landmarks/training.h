@@ -29,6 +29,9 @@ struct TrainingOptions {
   std::string checkpoint;        // written after every epoch; "" = output + ".checkpoint"
   bool resume = false;           // continue from the checkpoint
   std::string data_folder;       // scans with landmark files (NAME.stl + NAME.json) instead of phantoms
+  std::string validation_folder; // with data_folder: annotated scans to validate on (else every fifth of data_folder)
+  int mixed_phantoms = 0;        // with data_folder: phantoms trained on beside it, so that nothing is forgotten
+  std::string fine_tune_from;    // weights to start from (their shape, not width/blocks); "" = random
   std::function<void(const std::string&)> progress;  // one line per event
 };
 
@@ -40,6 +43,8 @@ struct TrainingSummary {
   double local_error = 0;     // after the local stage (stage 2's when there is none)
   double type_accuracy = 0;   // stage 2, fraction
   double seconds = 0;
+  // Fine-tuning: the same on the validation scans before the first step (negative otherwise).
+  double before_local_error = -1, before_stage2_error = -1, before_type_accuracy = -1;
 };
 
 /// Trains, writes `output` (atomically) and returns the last validation numbers. Deterministic

@@ -24,6 +24,17 @@ expect "a screenshot was saved" '[ -s "$artifacts/gui.png" ]'
 stop_server
 expect "SIGTERM stops the server cleanly" '[ $server_status -eq 0 ]'
 
+# The reviewed landmark set as an annotated scan, ready for `train --data`.
+"$cleftplate" export-annotations --data-dir "$work/data" -o "$work/annotations" >"$work/export.out"; status=$?
+expect "export-annotations writes the one reviewed scan with its landmarks, its review and a CleftMeter file" \
+  '[ $status -eq 0 ] && grep -q "^1 annotated scan" "$work/export.out" && [ $(ls "$work/annotations"/*.stl | wc -l) -eq 1 ] && python3 -c "
+import json,glob,sys
+a=json.load(open(glob.glob(\"$work/annotations/*.json\")[0]))
+ok=a[\"cleft\"][\"type\"]==\"uclp\" and len(a[\"landmarks\"])==7 and a[\"landmark_review\"][\"canine_left\"][\"source\"]==\"clinician\"
+sys.exit(0 if ok else 1)" && grep -q "^P'"'"'" "$work/annotations/"*.txt'
+"$cleftplate" export-annotations --data-dir "$work/nothing-here" -o "$work/none" 2>"$work/err"; status=$?
+expect "a folder without a case store is refused" '[ $status -eq 1 ] && grep -q "^error:" "$work/err"'
+
 # A scan the network refuses (the server runs an untrained network): every landmark placed by
 # clicking, and a printable plate from them.
 "$cleftplate" train -o "$work/untrained.pt" --scans 2 --validation 1 --epochs 1 --width 8 --blocks 1 --local-width 8 \

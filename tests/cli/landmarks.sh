@@ -59,6 +59,22 @@ expect "the weights it wrote load (an untrained network may still fail to find a
 "$cleftplate" train -o "$work/net.pt" --scans 1 2>"$work/err"; status=$?
 expect "one training scan is refused as a usage error" '[ $status -eq 2 ]'
 
+# Fine-tuning the tiny network on a folder of annotated scans (truth files), with phantoms beside
+# them: the validation error before and after, and the sidecar says how it was made.
+mkdir -p "$work/clinic"
+for seed in 1 2 3; do
+  "$cleftplate" phantom --type bclp --seed $((600 + seed)) --triangles 8000 --pose random \
+    -o "$work/clinic/c$seed.stl" --truth "$work/clinic/c$seed.json" >/dev/null
+done
+"$cleftplate" train --fine-tune "$work/a/net.pt" --data "$work/clinic" --validation-data "$work/clinic" --mix-phantoms 1 \
+  --epochs 1 -o "$work/ft.pt" --min-triangles 8000 --max-triangles 8000 >"$work/ft.out"; status=$?
+expect "fine-tuning exits 0 and reports the error before and after" \
+  '[ $status -eq 0 ] && grep -q "^before fine-tuning: validation: mean error" "$work/ft.out" && grep -q "^epoch 1/1" "$work/ft.out"'
+expect "its sidecar names the start, the data and the error before" \
+  'grep -q "\"command\": \"cleftplate train.*--data .*--mix-phantoms 1 --fine-tune" "$work/ft.json" && grep -q "validation_before_fine_tuning" "$work/ft.json"'
+"$cleftplate" train --fine-tune "$work/missing.pt" --data "$work/clinic" -o "$work/ft2.pt" 2>"$work/err"; status=$?
+expect "fine-tuning from weights that are not there is a usage error" '[ $status -eq 2 ]'
+
 # Conversion of weights trained in the mirrored frame: converted twice it is the same network
 # again (byte for byte, written under the same name), the sidecar keeps the training record.
 mkdir -p "$work/c" "$work/d"

@@ -89,6 +89,9 @@ await runInBrowser(outdir, 'gui-failed.png', async page => {
   const bad = await page.locator('#checks li.bad').allTextContents();
   check(checks.length >= 6 && bad.length === 0, `all ${checks.length} checks green (${bad.join('; ') || 'none red'})`);
   check((await page.textContent('#versions')).includes('v1'), 'the design is listed as version 1');
+  await page.waitForSelector('#annotations:not([hidden])');
+  check((await page.textContent('#annotation-count')).startsWith('1 scan'), 'the clinic has one scan with reviewed landmarks');
+  check((await page.textContent('#fine-tune-command')).includes('cleftplate train --fine-tune'), 'and the command to fine-tune on them');
   // The design used the reviewed set: the moved landmark where the clinician left it, on record.
   const designId = await page.getAttribute('#versions li', 'data-design');
   const report = await page.evaluate(async id => (await fetch(`/api/designs/${id}/report.json`)).json(), designId);

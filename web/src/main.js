@@ -44,6 +44,11 @@ function mm(v, digits = 2) { return (typeof v === 'number' ? v.toFixed(digits) :
 
 async function loadCases() {
   state.cases = (await api('cases')).cases;
+  const a = await api('annotations');
+  $('annotations').hidden = a.reviewed_scans === 0;
+  $('annotation-count').textContent = `${a.reviewed_scans} scan${a.reviewed_scans === 1 ? '' : 's'} with reviewed landmarks`;
+  $('export-command').textContent = a.export;
+  $('fine-tune-command').textContent = a.fine_tune;
   const list = $('case-list');
   list.replaceChildren();
   for (const c of [...state.cases].reverse()) {
