@@ -36,3 +36,24 @@ echo "unwarped held-out phantoms, shipped network:"
 build/release/bench/landmark_accuracy --scans 50 | grep -E "type\+side|\| all"
 echo "unwarped held-out phantoms, fine-tuned network:"
 build/release/bench/landmark_accuracy --scans 50 --network "$out/fine-tuned.pt" | grep -E "type\+side|\| all"
+# Per held-out case, both networks: the mean landmark error (mm) and the type, then the median and
+# the mean over the cases.
+for net in assets/landmarks/network.pt "$out/fine-tuned.pt"; do
+  for json in "$out"/held-out/*.json; do
+    "$cleftplate" landmarks "${json%.json}.stl" --network "$net" -o "$out/predicted-$(basename "$json")" >/dev/null 2>&1 \
+      || echo '{"landmarks": {}}' >"$out/predicted-$(basename "$json")"
+  done
+  python3 - "$out" "$net" <<'PY'
+import glob, json, math, statistics, sys
+out, net = sys.argv[1:3]
+errors, right = [], 0
+for truth_path in sorted(glob.glob(out + "/held-out/*.json")):
+    truth = json.load(open(truth_path))
+    p = json.load(open(out + "/predicted-" + truth_path.split("/")[-1]))
+    e = [math.dist(p["landmarks"][k], v) for k, v in truth["landmarks"].items() if k in p["landmarks"]]
+    errors.append(sum(e) / len(e) if e else float("inf"))
+    right += p.get("cleft") == {"type": truth["cleft"]["type"], "side": truth["cleft"]["side"] or "none"}
+print("%s: per-case mean error median %.2f mm, mean %.2f mm, worst %.2f mm; type+side %d/%d" %
+      (net, statistics.median(errors), sum(errors) / len(errors), max(errors), right, len(errors)))
+PY
+done

@@ -26,6 +26,10 @@ await runInBrowser(outdir, 'review-failed.png', async page => {
   await page.waitForSelector('#review-banner:not([hidden])', { timeout: 60000 });
   check((await page.textContent('#review-banner')).includes('does not recognise'), 'the GUI says the network does not recognise the scan');
   check(await page.locator('#landmark-list li[data-state="missing"]').count() === 7, 'every landmark of the case\'s type is missing');
+  await page.click('#design-button');
+  check((await page.textContent('#design-stage')).startsWith('Place the missing landmarks first'),
+        'Design asks for the landmarks instead of failing');
+  check(await page.locator('#versions li').count() === 0, 'and starts no design');
   await page.selectOption('#param-side', 'left');
   check(await page.locator('#landmark-list li[data-landmark="cleft_left_medial"]').count() === 1, 'the list follows the side set');
 
@@ -61,6 +65,7 @@ await runInBrowser(outdir, 'review-failed.png', async page => {
   check(report.plate.printable, 'the plate is printable');
   check(Object.values(report.landmark_sources).every(s => s === 'given') && Object.keys(report.landmark_sources).length === 7,
         'the design used the seven placed landmarks and none of the network\'s');
-  check(Object.values(report.landmark_review).every(r => r.source === 'clinician'), 'the report records them as the clinician\'s');
+  check(Object.values(report.landmark_review).every(r => r.source === 'clinician' && !Number.isNaN(Date.parse(r.at))),
+        'the report records them as the clinician\'s, with when each was placed');
   check(report.cleft.type === 'uclp' && report.cleft.side === 'left', 'the plate is of the type and side set');
 }, {});

@@ -225,9 +225,14 @@ async function reviewLandmarks(scanId) {
   }
   if (review.pending === scanId) review.pending = null;
   if (state.scanId !== scanId) return;
-  Object.assign(review, { scanId, prediction, points: {}, sources: {}, moved: {}, selected: null, undo: [], redo: [] });
+  Object.assign(review, { scanId, prediction, points: {}, sources: {}, moved: {}, when: {}, selected: null, undo: [], redo: [] });
   const candidates = prediction.jaw ? (prediction.all_landmarks || prediction.landmarks || {}) : {};
-  for (const [name, p] of Object.entries(candidates)) { review.points[name] = p; review.sources[name] = 'network'; }
+  const now = new Date().toISOString();
+  for (const [name, p] of Object.entries(candidates)) {
+    review.points[name] = p;
+    review.sources[name] = 'network';
+    review.when[name] = now;
+  }
   if (prediction.view) viewer.orient(prediction.view);  // the palate from below, as in dental CAD
   const banner = $('review-banner');
   banner.hidden = prediction.jaw;
@@ -236,7 +241,7 @@ async function reviewLandmarks(scanId) {
   renderReview();
 }
 
-function snapshot() { return JSON.stringify({ points: review.points, sources: review.sources, moved: review.moved }); }
+function snapshot() { return JSON.stringify({ points: review.points, sources: review.sources, moved: review.moved, when: review.when }); }
 function restore(text) { Object.assign(review, JSON.parse(text)); renderReview(); }
 function remember() { review.undo.push(snapshot()); review.redo = []; }
 
@@ -247,6 +252,7 @@ function setPoint(name, p) {
   review.sources[name] = 'clinician';
   const network = review.prediction && review.prediction.jaw && (review.prediction.all_landmarks || {})[name];
   review.moved[name] = network ? distance(network, p) : null;
+  review.when[name] = new Date().toISOString();
 }
 
 function renderReview() {
@@ -291,7 +297,7 @@ function reviewedLandmarks() {
   for (const name of landmarkNames(type, side)) {
     if (!review.points[name]) continue;
     landmarks[name] = review.points[name];
-    landmark_review[name] = { source: review.sources[name] };
+    landmark_review[name] = { source: review.sources[name], at: review.when[name] };
     if (typeof review.moved[name] === 'number') landmark_review[name].moved_mm = review.moved[name];
   }
   return { landmarks, landmark_review };
@@ -318,6 +324,7 @@ $('landmark-delete').addEventListener('click', () => {
   delete review.points[review.selected];
   delete review.sources[review.selected];
   delete review.moved[review.selected];
+  delete review.when[review.selected];
   renderReview();
 });
 $('landmark-undo').addEventListener('click', () => {
@@ -361,8 +368,23 @@ function setParameters(p) {
   for (const id of ['buccal-extension', 'thickness']) $(id).dispatchEvent(new Event('input'));
 }
 
+/// Why the reviewed set cannot make a design yet ('' when it can): where the network does not
+/// recognise the scan, the clinician places the landmarks first.
+function reviewIncomplete() {
+  if (review.scanId !== state.scanId || !review.prediction || review.prediction.jaw) return '';
+  const { type, side } = reviewDiagnosis();
+  const missing = landmarkNames(type, side).filter(name => !review.points[name]);
+  return missing.length ? `Place the missing landmarks first: ${missing.map(n => n.replace(/_/g, ' ')).join(', ')}.` : '';
+}
+
 $('design-button').addEventListener('click', async () => {
   if (!state.current || !state.scanId) return;
+  const incomplete = reviewIncomplete();
+  if (incomplete) {
+    $('design-stage').textContent = incomplete;
+    $('design-stage').className = 'error';
+    return;
+  }
   try {
     const d = await api(`cases/${state.current.id}/designs`, { method: 'POST', headers: { 'Content-Type': 'application/json' },
       body: JSON.stringify({ scan_id: state.scanId, parameters: parameters() }) });
