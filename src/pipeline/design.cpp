@@ -135,11 +135,13 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       r.diagnosis = *named;
     }
     const bool diagnosis_open = r.diagnosis_source.empty();
-    std::vector<std::string> missing;
-    if (!diagnosis_open && !side_open)
+    const auto missing_landmarks = [&] {
+      std::vector<std::string> missing;
       for (const auto& name : landmark_names(r.diagnosis))
         if (!r.landmarks.count(name)) missing.push_back(name);
-    if (diagnosis_open || side_open || !missing.empty()) {
+      return missing;
+    };
+    if (diagnosis_open || side_open || !missing_landmarks().empty()) {
       const LandmarkNetwork network = load_network();
       r.prediction = network.complete(scan, r.landmarks);
       LandmarkPrediction& p = *r.prediction;
@@ -149,8 +151,6 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
         r.diagnosis = make_diagnosis(CleftType::Uclp, left >= right ? Side::Left : Side::Right);
         r.warnings.push_back(std::string("the cleft's side (") + side_name(r.diagnosis.side) +
                              ") is the network's: neither the options nor the landmarks say it");
-        for (const auto& name : landmark_names(r.diagnosis))
-          if (!r.landmarks.count(name)) missing.push_back(name);
       }
       if (diagnosis_open) {
         r.diagnosis = p.diagnosis;
@@ -158,13 +158,12 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
         std::snprintf(line, sizeof line, "the cleft type %s is the network's (confidence %.2f): the landmarks do not tell it",
                       diagnosis_text(r.diagnosis).c_str(), p.confidence);
         r.warnings.push_back(line);
-        for (const auto& name : landmark_names(r.diagnosis))
-          if (!r.landmarks.count(name)) missing.push_back(name);
       }
       network.refine(scan, r.diagnosis, p);
       std::string why;
       if (!looks_like_a_jaw(p, &why, !diagnosis_open))
         r.warnings.push_back("the network does not recognise the scan as a jaw (" + why + "): check the landmarks it placed");
+      const std::vector<std::string> missing = missing_landmarks();
       std::string listed;
       for (const auto& name : missing) {
         r.landmarks[name] = p.all_landmarks.at(name);

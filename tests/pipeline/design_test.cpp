@@ -98,6 +98,15 @@ TEST(AutomaticDesignInput, APartialLandmarkFileIsCompletedByTheNetwork) {
   EXPECT_TRUE(r.plate.checks.printable) << (r.plate.checks.problems.empty() ? "" : r.plate.checks.problems.front());
   ASSERT_EQ(r.warnings.size(), 2u);  // the type is the network's; two landmarks are the network's
   EXPECT_NE(r.warnings[1].find("cleft_right_medial"), std::string::npos);
+
+  // The type given without its side: the side is the network's, and so are the cleft's landmarks.
+  options.type = CleftType::Uclp;
+  const DesignResult given = design_plate(phantom.scan, options);
+  EXPECT_EQ(given.diagnosis_source, "given");
+  EXPECT_EQ(given.diagnosis.side, Side::Right);
+  EXPECT_EQ(given.landmark_sources.at(landmark::kCleftRightLateral), "network");
+  ASSERT_FALSE(given.warnings.empty());
+  EXPECT_NE(given.warnings.front().find("side (right) is the network's"), std::string::npos);
 }
 
 // An unsure type is a reason to refuse only when nobody gives the type; a shape that is no jaw's
