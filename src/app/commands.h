@@ -41,9 +41,11 @@ void add_design_options(CLI::App* cmd, DesignArguments& args);
 /// Designs one plate and writes OUTPUT/plate.stl, report.json, report.html (and view.json, the 3D
 /// view's data, `with_view`); returns the report. `landmark_path` "" = the network's landmarks.
 /// Throws InputError for unusable input.
+/// It also writes OUTPUT/design-state.json: what a later design of the same scan that changes only
+/// the plate's parameters reuses (`earlier_state`: the path of such a file; "" = none).
 nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
                           const std::string& output, const std::function<void(const std::string&)>& progress,
-                          bool with_view = false);
+                          bool with_view = false, const std::string& earlier_state = "");
 
 /// A pseudonym made safe for a file name: letters, digits, '-' and '_', at most 60 characters.
 std::string safe_file_stem(const std::string& text);

@@ -61,9 +61,48 @@ void add_design_options(CLI::App* cmd, DesignArguments& args) {
   cmd->add_option("--network", args.network, "landmark network weights (default: the shipped ones)");
 }
 
+namespace {
+
+nlohmann::json point_mm(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
+
+/// The state a later design of the same scan may reuse: the diagnosis, the landmarks and the
+/// registered template in mm (JSON numbers round-trip doubles exactly), and the report's record of
+/// the network's verdict.
+nlohmann::json design_state(const DesignResult& r, const nlohmann::json& report) {
+  nlohmann::json landmarks = nlohmann::json::object();
+  for (const auto& [name, p] : r.landmarks) landmarks[name] = point_mm(p);
+  nlohmann::json registered = nlohmann::json::array();
+  for (int v = 0; v < r.registered.num_vertices(); ++v) registered.push_back(point_mm(r.registered.vertex(v)));
+  return {{"type", type_name(r.diagnosis.type)},
+          {"side", side_name(r.diagnosis.side)},
+          {"diagnosis_source", r.diagnosis_source},
+          {"landmarks_mm", landmarks},
+          {"landmark_sources", r.landmark_sources},
+          {"registered_mm", registered},
+          {"cleft", report["cleft"]},
+          {"landmark_presence", report.value("landmark_presence", nlohmann::json::object())}};
+}
+
+EarlierDesign earlier_design(const nlohmann::json& state) {
+  EarlierDesign e;
+  e.diagnosis = make_diagnosis(parse_type(state.at("type").get<std::string>()),
+                               state.at("side") == "none" ? Side::None : parse_side(state.at("side").get<std::string>()));
+  e.diagnosis_source = state.at("diagnosis_source").get<std::string>();
+  for (const auto& [name, p] : state.at("landmarks_mm").items())
+    e.landmarks[name] = {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
+  e.landmark_sources = state.at("landmark_sources").get<std::map<std::string, std::string>>();
+  const auto& registered = state.at("registered_mm");
+  e.registered.resize(static_cast<Eigen::Index>(registered.size()), 3);
+  for (size_t v = 0; v < registered.size(); ++v)
+    for (int k = 0; k < 3; ++k) e.registered(static_cast<Eigen::Index>(v), k) = registered[v][k].get<double>();
+  return e;
+}
+
+}  // namespace
+
 nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
                           const std::string& output, const std::function<void(const std::string&)>& progress,
-                          bool with_view) {
+                          bool with_view, const std::string& earlier_state) {
   const auto start = Clock::now();
   std::optional<NasalStentRequest> stent;
   if (args.nasal_stent) {
@@ -100,6 +139,14 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   options.plate.include_premaxilla = args.include_premaxilla;
   options.nasal_stent = stent;
   options.progress = progress;
+  nlohmann::json earlier = nullptr;
+  if (!earlier_state.empty()) {
+    std::ifstream in(earlier_state);
+    std::stringstream text;
+    text << in.rdbuf();
+    earlier = nlohmann::json::parse(text.str());  // written by an earlier design_one: a failure here is internal
+    options.earlier = earlier_design(earlier);
+  }
   const DesignResult result = design_plate(scan, options);
   const CleftDiagnosis diagnosis = result.diagnosis;
   const Plate& plate = result.plate;
@@ -117,6 +164,11 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
     report["cleft"]["predicted"] = class_name(class_of_diagnosis(p.diagnosis));
     for (int c = 0; c < kDiagnosisClasses; ++c) report["cleft"]["probabilities"][class_name(c)] = p.class_probabilities[c];
     for (const auto& [name, presence] : p.presence) report["landmark_presence"][name] = presence;
+  } else if (!earlier.is_null()) {
+    // The network's verdict as the earlier design recorded it.
+    report["cleft"] = earlier["cleft"];
+    if (!earlier["landmark_presence"].empty()) report["landmark_presence"] = earlier["landmark_presence"];
+    report["reused"] = "the landmarks and the registration of an earlier design of this scan (only the plate's parameters changed)";
   }
   nlohmann::json points = nlohmann::json::object();
   for (const auto& [name, p] : result.landmarks) points[name] = {p.x() / to_mm, p.y() / to_mm, p.z() / to_mm};
@@ -159,6 +211,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   std::filesystem::create_directories(output);
   write_mesh(solid, output + "/plate.stl");
   write_file_atomically(output + "/report.json", report.dump(2) + "\n");
+  write_file_atomically(output + "/design-state.json", design_state(result, report).dump() + "\n");
   Mesh intaglio = plate.intaglio;
   intaglio.vertices /= to_mm;
   ReportMeshes meshes{&scan_out, &solid, &intaglio, {}};

@@ -177,6 +177,9 @@ struct DesignServer::Impl {
   void routes();
   void work();
   void run_design(int64_t id);
+  /// The design-state.json of the latest finished design of the same scan that differs from
+  /// `design` only in the plate's parameters, or "".
+  std::string earlier_state(const DesignRecord& design) const;
   nlohmann::json case_json(const CaseRecord& record) const;
 };
 
@@ -217,10 +220,11 @@ void DesignServer::Impl::run_design(int64_t id) {
       landmark_file = (partial / "landmarks.json").string();
       write_file_atomically(landmark_file, nlohmann::json{{"landmarks", design.parameters["landmarks"]}}.dump(1) + "\n");
     }
+    const std::string earlier = earlier_state(design);
     const nlohmann::json report = design_one(args, scan.path.string(), landmark_file, partial.string(), [&](const std::string& line) {
       const double progress = progress_of(line);
       if (progress >= 0) store.set_progress(id, progress, line);
-    }, /*with_view=*/true);
+    }, /*with_view=*/true, earlier);
     std::filesystem::rename(partial, dir);
     store.set_done(id, report);
   } catch (const InputError& e) {
@@ -228,6 +232,23 @@ void DesignServer::Impl::run_design(int64_t id) {
   } catch (const std::exception& e) {
     fail(std::string("internal failure: ") + e.what());
   }
+}
+
+std::string DesignServer::Impl::earlier_state(const DesignRecord& design) const {
+  // The parameters that only the plate stage reads; the rest (type, side, units, landmarks, buccal
+  // extension) decide the landmarks and the registration.
+  const auto registration_part = [](nlohmann::json p) {
+    for (const char* key : {"thickness", "include_premaxilla", "nasal_stent", "stent_side", "landmark_review"}) p.erase(key);
+    return p;
+  };
+  const nlohmann::json wanted = registration_part(design.parameters);
+  const std::vector<DesignRecord> designs = store.designs(design.case_id);
+  for (auto d = designs.rbegin(); d != designs.rend(); ++d) {
+    if (d->id == design.id || d->scan_id != design.scan_id || d->status != DesignStatus::Done) continue;
+    const std::filesystem::path state = store.design_dir(d->id) / "design-state.json";
+    if (registration_part(d->parameters) == wanted && std::filesystem::exists(state)) return state.string();
+  }
+  return "";
 }
 
 nlohmann::json DesignServer::Impl::case_json(const CaseRecord& record) const {

@@ -108,7 +108,12 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   const auto load_network = [&] {
     return LandmarkNetwork::load(options.network_path.empty() ? default_network_path() : options.network_path);
   };
-  if (options.landmarks) {
+  if (options.earlier) {
+    r.diagnosis = options.earlier->diagnosis;
+    r.diagnosis_source = options.earlier->diagnosis_source;
+    r.landmarks = options.earlier->landmarks;
+    r.landmark_sources = options.earlier->landmark_sources;
+  } else if (options.landmarks) {
     // The user's landmarks are kept as given; the network supplies only what they leave open (the
     // type, when neither the options nor the file nor the names say it, and the landmarks of the
     // type that the file lacks), and never refuses the scan.
@@ -213,7 +218,10 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     throw InputError("--include-premaxilla is for bilateral clefts (bclp) only, and this is " + diagnosis_text(r.diagnosis));
   const std::vector<Side> stent_sides = options.nasal_stent ? nasal_stent_sides(r.diagnosis, *options.nasal_stent) : std::vector<Side>{};
   r.timings.landmarks = seconds_since(stage);
-  if (r.prediction)
+  if (options.earlier)
+    std::snprintf(line, sizeof line, "[1/4] landmarks: %zu of the earlier design, %s", r.landmarks.size(),
+                  diagnosis_text(r.diagnosis).c_str());
+  else if (r.prediction)
     std::snprintf(line, sizeof line, "[1/4] landmarks: %zu found, %s (confidence %.2f, %s) in %.2f s", r.landmarks.size(),
                   diagnosis_text(r.diagnosis).c_str(), r.prediction->confidence, r.diagnosis_source.c_str(), r.timings.landmarks);
   else
@@ -237,11 +245,21 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   r.templ = load_template(default_template_directory(), r.diagnosis);
   // The scan's search structures, for the registration, the plate stage and the fit measure.
   const ScanIndex scan_index(scan);
-  const RegistrationResult registered = register_template(r.templ, scan, r.landmarks, options.registration, &scan_index.locator());
-  r.registered = registered.registered;
-  r.timings.registration = seconds_since(stage);
-  std::snprintf(line, sizeof line, "[2/4] registered the %s template (%d solves) in %.2f s", type_name(r.diagnosis.type),
-                registered.nicp.iterations, r.timings.registration);
+  if (options.earlier) {
+    if (options.earlier->registered.rows() != r.templ.mesh.num_vertices())
+      throw std::runtime_error("the earlier design's registered template does not match the template");
+    r.registered = r.templ.mesh;
+    r.registered.vertices = options.earlier->registered;
+    r.timings.registration = seconds_since(stage);
+    std::snprintf(line, sizeof line, "[2/4] the %s template as the earlier design registered it", type_name(r.diagnosis.type));
+  } else {
+    const RegistrationResult registered =
+        register_template(r.templ, scan, r.landmarks, options.registration, &scan_index.locator());
+    r.registered = registered.registered;
+    r.timings.registration = seconds_since(stage);
+    std::snprintf(line, sizeof line, "[2/4] registered the %s template (%d solves) in %.2f s", type_name(r.diagnosis.type),
+                  registered.nicp.iterations, r.timings.registration);
+  }
   say(line);
 
   // Plate (its printability checks run inside make_plate and are timed apart below).

@@ -22,6 +22,18 @@ struct NasalStentRequest {
   std::optional<Side> side;  // bclp: that side only (default: both); uclp: must be the cleft's side
 };
 
+/// What an earlier design of the same scan settled, for a design that changes only the plate's
+/// parameters (thickness, premaxilla, nasal stent): its diagnosis, its landmarks and its
+/// registered template are taken as they are, and the landmark stage and the registration are
+/// skipped. The plate is the one a full design would give, since both stages are deterministic.
+struct EarlierDesign {
+  CleftDiagnosis diagnosis;
+  std::string diagnosis_source;
+  Landmarks landmarks;                                   // scan coordinates, mm
+  std::map<std::string, std::string> landmark_sources;
+  Vertices registered;                                   // the registered template's vertices, mm
+};
+
 struct DesignOptions {
   std::optional<CleftType> type;  // given by the user; nullopt: from the landmarks or the network
   std::optional<Side> side;       // uclp: given by the user
@@ -32,6 +44,7 @@ struct DesignOptions {
   PlateOptions plate;
   std::optional<NasalStentRequest> nasal_stent;
   std::function<void(const std::string&)> progress;  // one line per stage
+  std::optional<EarlierDesign> earlier;  // reuse the landmarks and the registration of that design
 };
 
 struct DesignTimings {

@@ -196,6 +196,14 @@ TEST(Server, UploadDesignPollDownloadRestartAndListAgain) {
   r = c.Get(("/api/designs/" + listed["designs"][2]["id"].dump() + "/plate.stl").c_str());
   ASSERT_TRUE(r);
   EXPECT_EQ(r->body, first_plate);
+  // That third design reused the first one's landmarks and registration (only the plate's
+  // parameters may differ), and its plate is still the one a full design gives, byte for byte.
+  const json third = body_of(c.Get(("/api/designs/" + listed["designs"][2]["id"].dump() + "/report.json").c_str()));
+  const json first_report = body_of(c.Get(("/api/designs/" + listed["designs"][0]["id"].dump() + "/report.json").c_str()));
+  EXPECT_TRUE(third.contains("reused"));
+  EXPECT_FALSE(first_report.contains("reused"));
+  EXPECT_EQ(third["landmarks"], first_report["landmarks"]);
+  EXPECT_EQ(third["cleft"], first_report["cleft"]);
   // The stent version (run by the restarted server) has a stent.
   const json stent = body_of(c.Get(("/api/designs/" + listed["designs"][3]["id"].dump() + "/report.json").c_str()));
   EXPECT_EQ(stent["nasal_stent"]["sides"].size(), 1u);
