@@ -390,13 +390,17 @@ void DesignServer::Impl::routes() {
         const LandmarkNetwork network = LandmarkNetwork::load(options.network.empty() ? default_network_path() : options.network);
         const LandmarkPrediction prediction = network.predict(input.scan);
         answer = prediction_json(prediction, input.millimetres_per_unit);
-        std::string why;
+        std::string why, shape_why;
         answer["jaw"] = looks_like_a_jaw(prediction, &why);
         if (!answer["jaw"]) answer["why"] = why;
+        // A jaw's shape with an unclear type: the landmarks are worth reviewing, the type is the
+        // clinician's to set.
+        const bool shape = looks_like_a_jaw(prediction, &shape_why, /*type_given=*/true);
+        answer["unsure"] = shape && !answer["jaw"].get<bool>();
         // The oral view of the design's 3D view, from the network's fit to the template frame.
-        if (answer["jaw"]) answer["view"] = oral_view(prediction.scan_to_template.topLeftCorner<3, 3>());
+        if (shape) answer["view"] = oral_view(prediction.scan_to_template.topLeftCorner<3, 3>());
       } catch (const InputError& e) {
-        answer = {{"landmarks", nlohmann::json::object()}, {"jaw", false}, {"why", e.what()}};
+        answer = {{"landmarks", nlohmann::json::object()}, {"jaw", false}, {"unsure", false}, {"why", e.what()}};
       }
       write_file_atomically(cached.string(), answer.dump());
     }

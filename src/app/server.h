@@ -12,7 +12,8 @@
 //   GET  /api/scans/{id}/view.json            the scan as the 3D view draws it
 //   POST /api/scans/{id}/landmarks            the network's landmarks for review (as `cleftplate landmarks`
 //                                             writes them, with "jaw": false and "why" when it does not
-//                                             recognise the scan)
+//                                             recognise the scan, and "unsure": true when only the type
+//                                             is unclear)
 //   POST /api/cases/{id}/designs              {scan_id, parameters{…}} → the queued design (202); the
 //                                             parameters may carry reviewed "landmarks" {name: [x, y, z]}
 //                                             (the scan's units; the network gives the rest) and the

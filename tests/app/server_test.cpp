@@ -212,6 +212,7 @@ TEST(Server, UploadDesignPollDownloadRestartAndListAgain) {
   // one left out (the network gives it back), the review on record in the report.
   const json predicted = post_json(c, "/api/scans/" + std::to_string(scan_id) + "/landmarks", json::object(), 200);
   ASSERT_EQ(predicted["jaw"], true) << predicted.dump();
+  EXPECT_EQ(predicted["unsure"], false);
   EXPECT_EQ(predicted["cleft"]["type"], "uclp");
   EXPECT_EQ(predicted["cleft"]["side"], "left");
   ASSERT_EQ(predicted["landmarks"].size(), 7u);
@@ -292,6 +293,7 @@ TEST(Server, BadRequestsGetAClientErrorAndABrokenScanFailsOnlyItsJob) {
   // Its landmarks for review: an answer, not an error, that says the network does not recognise it.
   const json ball_landmarks = post_json(c, "/api/scans/" + std::to_string(ball) + "/landmarks", json::object(), 200);
   EXPECT_EQ(ball_landmarks["jaw"], false);
+  EXPECT_EQ(ball_landmarks["unsure"], false);  // its landmarks have no jaw's shape either
   EXPECT_TRUE(ball_landmarks.contains("why"));
   post_json(c, "/api/scans/4242/landmarks", json::object(), 404);
   const json queued = post_json(c, designs, {{"scan_id", ball}}, 202);

@@ -226,7 +226,8 @@ async function reviewLandmarks(scanId) {
   if (review.pending === scanId) review.pending = null;
   if (state.scanId !== scanId) return;
   Object.assign(review, { scanId, prediction, points: {}, sources: {}, moved: {}, when: {}, selected: null, undo: [], redo: [] });
-  const candidates = prediction.jaw ? (prediction.all_landmarks || prediction.landmarks || {}) : {};
+  // A jaw whose type is unclear keeps the network's landmarks for review; a refused scan has none.
+  const candidates = prediction.jaw || prediction.unsure ? (prediction.all_landmarks || prediction.landmarks || {}) : {};
   const now = new Date().toISOString();
   for (const [name, p] of Object.entries(candidates)) {
     review.points[name] = p;
@@ -236,8 +237,10 @@ async function reviewLandmarks(scanId) {
   if (prediction.view) viewer.orient(prediction.view);  // the palate from below, as in dental CAD
   const banner = $('review-banner');
   banner.hidden = prediction.jaw;
-  banner.textContent = prediction.jaw ? '' : `The network does not recognise this scan (${prediction.why}). ` +
-    'Set the type and place every landmark: select it in the list, then click on the scan.';
+  banner.textContent = prediction.jaw ? '' : prediction.unsure
+    ? `The network is unsure of this scan (${prediction.why}). Set the type and side, and check every landmark.`
+    : `The network does not recognise this scan (${prediction.why}). ` +
+      'Set the type and place every landmark: select it in the list, then click on the scan.';
   renderReview();
 }
 
@@ -250,7 +253,7 @@ function distance(a, b) { return Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2
 function setPoint(name, p) {
   review.points[name] = p;
   review.sources[name] = 'clinician';
-  const network = review.prediction && review.prediction.jaw && (review.prediction.all_landmarks || {})[name];
+  const network = review.prediction && (review.prediction.jaw || review.prediction.unsure) && (review.prediction.all_landmarks || {})[name];
   review.moved[name] = network ? distance(network, p) : null;
   review.when[name] = new Date().toISOString();
 }
