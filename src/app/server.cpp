@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
+#include <functional>
 #include <fstream>
 #include <random>
 #include <set>
@@ -162,7 +163,7 @@ std::string random_token() {
 }
 
 struct DesignServer::Impl {
-  explicit Impl(ServerOptions o) : options(std::move(o)), store(options.data_dir) {}
+  explicit Impl(ServerOptions o) : options(std::move(o)), store(options.data_dir), network_id(network_identity()) {}
 
   ServerOptions options;
   CaseStore store;
@@ -173,6 +174,19 @@ struct DesignServer::Impl {
   std::deque<int64_t> queue;
   bool stopping = false;
   std::vector<std::thread> workers;
+  // Which weights the landmarks come from (their path, size and time): cached landmark answers and
+  // reusable design states are those of these weights only.
+  std::string network_id;
+
+  std::string network_identity() const {
+    const std::string path = options.network.empty() ? default_network_path() : options.network;
+    std::error_code error;
+    const auto size = std::filesystem::file_size(path, error);
+    const auto time = std::filesystem::last_write_time(path, error).time_since_epoch().count();
+    char id[32];
+    std::snprintf(id, sizeof id, "%016zx", std::hash<std::string>{}(path + "|" + std::to_string(size) + "|" + std::to_string(time)));
+    return id;
+  }
 
   void routes();
   void work();
@@ -225,6 +239,7 @@ void DesignServer::Impl::run_design(int64_t id) {
       const double progress = progress_of(line);
       if (progress >= 0) store.set_progress(id, progress, line);
     }, /*with_view=*/true, earlier);
+    write_file_atomically((partial / "network-id.txt").string(), network_id + "\n");
     std::filesystem::rename(partial, dir);
     store.set_done(id, report);
   } catch (const InputError& e) {
@@ -246,7 +261,11 @@ std::string DesignServer::Impl::earlier_state(const DesignRecord& design) const 
   for (auto d = designs.rbegin(); d != designs.rend(); ++d) {
     if (d->id == design.id || d->scan_id != design.scan_id || d->status != DesignStatus::Done) continue;
     const std::filesystem::path state = store.design_dir(d->id) / "design-state.json";
-    if (registration_part(d->parameters) == wanted && std::filesystem::exists(state)) return state.string();
+    if (registration_part(d->parameters) != wanted || !std::filesystem::exists(state)) continue;
+    // Only a state that these weights made: others may hold other landmarks.
+    std::ifstream id(store.design_dir(d->id) / "network-id.txt");
+    std::string made_by;
+    if (id >> made_by && made_by == network_id) return state.string();
   }
   return "";
 }
@@ -382,7 +401,7 @@ void DesignServer::Impl::routes() {
   http.Post(R"(/api/scans/(\d+)/landmarks)", guarded([this](const httplib::Request& req, httplib::Response& res) {
     const auto scan = store.find_scan(id_of(req));
     if (!scan) throw RequestError(404, "no scan " + req.matches[1].str());
-    const std::filesystem::path cached = scan->path.parent_path() / "landmarks.json";
+    const std::filesystem::path cached = scan->path.parent_path() / ("landmarks-" + network_id + ".json");
     if (!std::filesystem::exists(cached)) {
       nlohmann::json answer;
       try {

@@ -6,6 +6,7 @@
 #include "app/case_store.h"
 
 #include "anatomy/phantom.h"
+#include "landmarks/landmarker.h"
 #include "mesh/io.h"
 #include "plate/printability.h"
 #include "support/shapes.h"
@@ -232,6 +233,39 @@ TEST(Server, UploadDesignPollDownloadRestartAndListAgain) {
   EXPECT_EQ(report["landmark_sources"]["incisal"], "network");
   EXPECT_EQ(report["landmark_review"], review);
   EXPECT_TRUE(std::filesystem::exists(dir / "designs" / queued["id"].dump() / "landmarks.json"));
+  std::filesystem::remove_all(dir);
+}
+
+// Other weights (a clinic's fine-tuned network) make their own landmark answers and reuse no state
+// that the shipped weights made.
+TEST(Server, OtherWeightsReuseNothingTheShippedOnesMade) {
+  const auto dir = fresh_dir("weights");
+  int64_t case_id = 0, scan_id = 0;
+  {
+    RunningServer server(options_in(dir));
+    auto c = server.client();
+    case_id = post_json(c, "/api/cases", {{"pseudonym", "W-1"}}, 201)["id"].get<int64_t>();
+    auto r = upload(c, case_id, phantom_stl(9), "jaw.stl");
+    ASSERT_TRUE(r);
+    scan_id = json::parse(r->body)["id"].get<int64_t>();
+    post_json(c, "/api/scans/" + std::to_string(scan_id) + "/landmarks", json::object(), 200);
+    const json first = post_json(c, "/api/cases/" + std::to_string(case_id) + "/designs", {{"scan_id", scan_id}}, 202);
+    ASSERT_EQ(wait_for(c, first["id"].get<int64_t>())["status"], "done");
+  }
+  ServerOptions other = options_in(dir);
+  other.network = (dir / "clinic.pt").string();
+  std::filesystem::copy_file(default_network_path(), other.network);
+  RunningServer server(other);
+  auto c = server.client();
+  post_json(c, "/api/scans/" + std::to_string(scan_id) + "/landmarks", json::object(), 200);
+  int answers = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir / "scans" / std::to_string(scan_id)))
+    answers += entry.path().filename().string().rfind("landmarks-", 0) == 0;
+  EXPECT_EQ(answers, 2);  // one per set of weights
+  const json second = post_json(c, "/api/cases/" + std::to_string(case_id) + "/designs",
+                                {{"scan_id", scan_id}, {"parameters", {{"thickness", 2.5}}}}, 202);
+  ASSERT_EQ(wait_for(c, second["id"].get<int64_t>())["status"], "done");
+  EXPECT_FALSE(body_of(c.Get(("/api/designs/" + second["id"].dump() + "/report.json").c_str())).contains("reused"));
   std::filesystem::remove_all(dir);
 }
 
