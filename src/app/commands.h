@@ -24,6 +24,9 @@ struct ScanInput {
 };
 ScanInput load_scan(const std::string& scan_path, const std::string& units, const std::string& landmark_path);
 
+/// [x, y, z] as JSON.
+nlohmann::json point_json(const Eigen::Vector3d& p);
+
 /// The network's landmarks of a scan for a person to review (`cleftplate landmarks`, the GUI):
 /// in the scan's units (`millimetres_per_unit`).
 nlohmann::json prediction_json(const LandmarkPrediction& prediction, double millimetres_per_unit);

@@ -63,16 +63,14 @@ void add_design_options(CLI::App* cmd, DesignArguments& args) {
 
 namespace {
 
-nlohmann::json point_mm(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
-
 /// The state a later design of the same scan may reuse: the diagnosis, the landmarks and the
 /// registered template in mm (JSON numbers round-trip doubles exactly), and the report's record of
 /// the network's verdict.
 nlohmann::json design_state(const DesignResult& r, const nlohmann::json& report) {
   nlohmann::json landmarks = nlohmann::json::object();
-  for (const auto& [name, p] : r.landmarks) landmarks[name] = point_mm(p);
+  for (const auto& [name, p] : r.landmarks) landmarks[name] = point_json(p);
   nlohmann::json registered = nlohmann::json::array();
-  for (int v = 0; v < r.registered.num_vertices(); ++v) registered.push_back(point_mm(r.registered.vertex(v)));
+  for (int v = 0; v < r.registered.num_vertices(); ++v) registered.push_back(point_json(r.registered.vertex(v)));
   return {{"type", type_name(r.diagnosis.type)},
           {"side", side_name(r.diagnosis.side)},
           {"diagnosis_source", r.diagnosis_source},
@@ -141,10 +139,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   options.progress = progress;
   nlohmann::json earlier = nullptr;
   if (!earlier_state.empty()) {
-    std::ifstream in(earlier_state);
-    std::stringstream text;
-    text << in.rdbuf();
-    earlier = nlohmann::json::parse(text.str());  // written by an earlier design_one: a failure here is internal
+    earlier = nlohmann::json::parse(read_file(earlier_state));  // written by an earlier design_one: a failure here is internal
     options.earlier = earlier_design(earlier);
   }
   const DesignResult result = design_plate(scan, options);

@@ -10,15 +10,11 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <memory>
 #include <regex>
 
 namespace cleftplate::app {
 namespace {
-
-nlohmann::json point_json(const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); }
 
 /// JSON indented for a person to edit: every point [x, y, z] on one line.
 std::string editable_json(const nlohmann::json& j) {
@@ -27,6 +23,8 @@ std::string editable_json(const nlohmann::json& j) {
 }
 
 }  // namespace
+
+nlohmann::json point_json(const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); }
 
 nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_per_unit) {
   nlohmann::json j;
@@ -88,10 +86,9 @@ Command add_convert_network_command(CLI::App& app) {
     std::filesystem::path from_sidecar(args->input), to_sidecar(args->output);
     from_sidecar.replace_extension(".json");
     to_sidecar.replace_extension(".json");
-    std::ifstream in(from_sidecar);
-    std::stringstream text;
-    text << in.rdbuf();
-    nlohmann::json sidecar = nlohmann::json::parse(text.str(), nullptr, false);
+    nlohmann::json sidecar = std::filesystem::is_regular_file(from_sidecar)
+                                 ? nlohmann::json::parse(read_file(from_sidecar.string()), nullptr, false)
+                                 : nlohmann::json::object();
     if (!sidecar.is_object()) sidecar = nlohmann::json::object();  // none, or not JSON: only the conversion is recorded
     sidecar["converted"] = {{"command", "cleftplate convert-network " + args->input + " -o " + args->output},
                             {"frame", "canonical (DESIGN.md §2: +x the patient's right); trained in its mirror image"}};

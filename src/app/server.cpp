@@ -54,13 +54,6 @@ nlohmann::json json_body(const httplib::Request& req) {
   return body;
 }
 
-std::string read_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read " + path.string());
-  std::stringstream bytes;
-  bytes << in.rdbuf();
-  return bytes.str();
-}
 
 
 /// The design parameters the GUI may set, checked, with every default filled in.

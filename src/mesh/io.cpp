@@ -844,6 +844,14 @@ std::string serialize_mesh(const Mesh& mesh, MeshFormat format, const WriteOptio
   return {};
 }
 
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot be read");
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
 void write_file_atomically(const std::string& path, std::string_view contents) {
   const std::string partial = path + ".partial";
   {

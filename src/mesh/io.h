@@ -43,4 +43,7 @@ std::string serialize_mesh(const Mesh& mesh, MeshFormat format, const WriteOptio
 /// Writes text to a file atomically (temporary file, then rename). Throws InputError on failure.
 void write_file_atomically(const std::string& path, std::string_view contents);
 
+/// The whole content of a file. Throws InputError when it cannot be read.
+std::string read_file(const std::string& path);
+
 }  // namespace cleftplate
