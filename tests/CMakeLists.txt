@@ -11,6 +11,7 @@ add_executable(cleftplate_tests
   mesh/topology_test.cpp
   mesh/geometry_test.cpp
   mesh/laplacian_test.cpp
+  mesh/sparse_cholesky_test.cpp
   mesh/spatial_test.cpp
   mesh/intersections_test.cpp
   mesh/units_test.cpp

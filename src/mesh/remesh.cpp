@@ -7,7 +7,10 @@
 #include <CGAL/Surface_mesh.h>
 
 #include <cmath>
-#include <set>
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <unordered_set>
 
 namespace cleftplate {
 
@@ -65,8 +68,13 @@ int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
   int total = 0;
   for (int pass = 0; pass < options.max_passes; ++pass) {
     const EdgeTopology topology = edge_topology(mesh);
-    std::set<std::pair<int, int>> edges;
-    for (const auto& e : topology.edges) edges.insert({e[0], e[1]});
+    // An edge exists if the pass started with it or made it (one flipped away still counts).
+    std::unordered_set<std::uint64_t> made;
+    auto exists = [&](int u, int v) {
+      const std::array<int, 2> key{std::min(u, v), std::max(u, v)};
+      return std::binary_search(topology.edges.begin(), topology.edges.end(), key) ||
+             made.count((std::uint64_t(key[0]) << 32) | std::uint32_t(key[1]));
+    };
     std::vector<char> touched(mesh.num_triangles(), 0);
     int flips = 0;
     for (int e = 0; e < topology.num_edges(); ++e) {
@@ -81,7 +89,7 @@ int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
       while (topology.triangle_edges[t2][k2] != e) ++k2;
       const int d = mesh.triangles(t2, k2);
       if (mesh.triangles(t2, (k2 + 1) % 3) != b) continue;  // inconsistent orientation: leave it
-      if (c == d || edges.count({std::min(c, d), std::max(c, d)})) continue;
+      if (c == d || exists(c, d)) continue;
       const Eigen::Vector3d pa = mesh.vertex(a), pb = mesh.vertex(b), pc = mesh.vertex(c), pd = mesh.vertex(d);
       if (angle_at(pc, pa, pb) + angle_at(pd, pb, pa) <= M_PI + 1e-9) continue;
       // New triangles (a, d, c) and (b, c, d) must keep the surface's orientation.
@@ -93,7 +101,7 @@ int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
       mesh.triangles.row(t1) << a, d, c;
       mesh.triangles.row(t2) << b, c, d;
       touched[t1] = touched[t2] = 1;
-      edges.insert({std::min(c, d), std::max(c, d)});
+      made.insert((std::uint64_t(std::min(c, d)) << 32) | std::uint32_t(std::max(c, d)));
       ++flips;
     }
     total += flips;

@@ -66,14 +66,27 @@ SurfaceLocator::~SurfaceLocator() = default;
 SurfaceLocator::SurfaceLocator(SurfaceLocator&&) noexcept = default;
 SurfaceLocator& SurfaceLocator::operator=(SurfaceLocator&&) noexcept = default;
 
-SurfacePoint SurfaceLocator::closest(const Eigen::Vector3d& query) const {
-  const auto [point, primitive] = impl_->tree.closest_point_and_primitive(to_point(query));
+namespace {
+template <class Answer>
+SurfacePoint surface_point(const Answer& answer, const std::vector<Triangle>& triangles, const Eigen::Vector3d& query) {
+  const auto& [point, primitive] = answer;
   SurfacePoint result;
   result.point = to_eigen(point);
-  result.triangle = static_cast<int>(primitive - impl_->triangles.cbegin());
+  result.triangle = static_cast<int>(primitive - triangles.cbegin());
   result.barycentric = barycentric(*primitive, result.point);
   result.distance = (result.point - query).norm();
   return result;
+}
+}  // namespace
+
+SurfacePoint SurfaceLocator::closest(const Eigen::Vector3d& query) const {
+  return surface_point(impl_->tree.closest_point_and_primitive(to_point(query)), impl_->triangles, query);
+}
+
+SurfacePoint SurfaceLocator::closest(const Eigen::Vector3d& query, const SurfacePoint& hint) const {
+  if (hint.triangle < 0 || hint.triangle >= static_cast<int>(impl_->triangles.size())) return closest(query);
+  const Tree::Point_and_primitive_id start(to_point(hint.point), impl_->triangles.cbegin() + hint.triangle);
+  return surface_point(impl_->tree.closest_point_and_primitive(to_point(query), start), impl_->triangles, query);
 }
 
 std::optional<SurfacePoint> SurfaceLocator::first_hit(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,

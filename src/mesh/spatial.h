@@ -33,6 +33,9 @@ public:
 
   /// The closest surface point to `query`.
   SurfacePoint closest(const Eigen::Vector3d& query) const;
+  /// The same, searched from `hint` (a surface point of this locator near the answer, the answer
+  /// to a nearby query, say): the search then prunes from the start, which makes it faster.
+  SurfacePoint closest(const Eigen::Vector3d& query, const SurfacePoint& hint) const;
 
   /// The first surface point hit by the ray origin + t·direction, t > min_t, ignoring the
   /// triangle `skip` (the one the ray starts on), or nullopt.

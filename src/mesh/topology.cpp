@@ -26,15 +26,18 @@ EdgeTopology edge_topology(const Mesh& mesh) {
   });
   EdgeTopology topology;
   topology.triangle_edges.resize(m);
+  topology.edges.reserve(half.size() / 2 + 1);
+  topology.edge_triangles.start.reserve(half.size() / 2 + 2);
+  topology.edge_triangles.items.reserve(half.size());
   for (size_t i = 0; i < half.size();) {
     size_t j = i;
     const int e = topology.num_edges();
     topology.edges.push_back({int(half[i].key >> 32), int(half[i].key & 0xffffffffu)});
-    topology.edge_triangles.emplace_back();
     for (; j < half.size() && half[j].key == half[i].key; ++j) {
-      topology.edge_triangles[e].push_back(half[j].triangle);
+      topology.edge_triangles.items.push_back(half[j].triangle);
       topology.triangle_edges[half[j].triangle][half[j].corner] = e;
     }
+    topology.edge_triangles.start.push_back(static_cast<int>(topology.edge_triangles.items.size()));
     i = j;
   }
   return topology;

@@ -8,9 +8,28 @@
 namespace cleftplate {
 
 /// Undirected edges with the triangles on each. Built once, queried many times.
+/// Lists of ints, one per index, stored back to back (compressed rows).
+class IntLists {
+public:
+  struct List {
+    const int* first;
+    const int* last;
+    size_t size() const { return static_cast<size_t>(last - first); }
+    bool empty() const { return first == last; }
+    int operator[](size_t i) const { return first[i]; }
+    const int* begin() const { return first; }
+    const int* end() const { return last; }
+  };
+  List operator[](size_t i) const { return {items.data() + start[i], items.data() + start[i + 1]}; }
+  size_t size() const { return start.size() - 1; }
+
+  std::vector<int> start{0};  // list i is items[start[i], start[i + 1])
+  std::vector<int> items;
+};
+
 struct EdgeTopology {
-  std::vector<std::array<int, 2>> edges;        // vertex pairs, first < second
-  std::vector<std::vector<int>> edge_triangles;  // triangles containing each edge
+  std::vector<std::array<int, 2>> edges;  // vertex pairs, first < second, in increasing order
+  IntLists edge_triangles;                // triangles containing each edge, increasing
   std::vector<std::array<int, 3>> triangle_edges;  // edge ids of triangle t, opposite corner k
 
   int num_edges() const { return static_cast<int>(edges.size()); }

@@ -89,7 +89,10 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   NicpResult result;
   SparseCholesky cholesky;
   std::vector<Match> matches(n);
+  std::vector<SurfacePoint> hits(n);
   bool orientation_decided = false;
+  int factored_step = -1;                       // the step whose α the factorization holds
+  std::vector<double> factored_weight(n, 0.0);  // the match weights it holds
   // A small pull towards the identity keeps the system definite where nothing constrains it.
   constexpr double kTikhonov = 1e-6;
 
@@ -103,7 +106,9 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
       tbb::parallel_for(0, n, [&](int i) {
         Match m;
         const Eigen::Vector3d v = current.row(i).transpose();
-        const SurfacePoint hit = locator.closest(v);
+        // The last iteration's match is near: the search starts from it.
+        const SurfacePoint hit = hits[i].triangle < 0 ? locator.closest(v) : locator.closest(v, hits[i]);
+        hits[i] = hit;
         m.point = hit.point;
         if (no_data[i] || hit.distance > options.max_distance ||
             (options.exclude_boundary && on_target_boundary(boundary, target, hit))) {
@@ -142,47 +147,84 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
       }
       result.timings.correspondences += seconds_since(start);
 
-      // Normal equations AᵀA X = AᵀB of E = E_d + α² E_s + β² E_l, assembled directly.
+      // Normal equations AᵀA X = AᵀB of E = E_d + α² E_s + β² E_l, assembled directly. The matrix
+      // depends on the matches only through their weights (E_d's rows hold the template's own
+      // vertices): within a stiffness step it changes only where a weight changed.
       start = Clock::now();
-      std::vector<Eigen::Triplet<double>> entries;
-      entries.reserve(16 * static_cast<size_t>(n) + 8 * static_cast<size_t>(source_edges.num_edges()));
       Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(size, 3);
-      std::vector<Eigen::Matrix4d> diagonal(n, kTikhonov * Eigen::Matrix4d::Identity());
-      for (int i = 0; i < n; ++i) rhs.block<4, 3>(4 * i, 0) += kTikhonov * Eigen::Matrix<double, 4, 3>::Identity();
       for (int i = 0; i < n; ++i) {
         const Eigen::Vector4d v = homogeneous(i);
-        const double w2 = matches[i].weight * matches[i].weight;
-        diagonal[i] += w2 * v * v.transpose();
-        rhs.block<4, 3>(4 * i, 0) += w2 * v * matches[i].point.transpose();
+        rhs.block<4, 3>(4 * i, 0) += kTikhonov * Eigen::Matrix<double, 4, 3>::Identity() +
+                                     matches[i].weight * matches[i].weight * v * matches[i].point.transpose();
       }
-      for (const auto& [vertex, point] : problem.landmarks) {
-        const Eigen::Vector4d v = homogeneous(vertex);
-        diagonal[vertex] += beta * beta * v * v.transpose();
-        rhs.block<4, 3>(4 * vertex, 0) += beta * beta * v * point.transpose();
-      }
-      for (int e = 0; e < source_edges.num_edges(); ++e) {
-        const auto [i, j] = source_edges.edges[e];
-        const double k = alpha * 0.5 * (multiplier[i] + multiplier[j]);
-        for (int r = 0; r < 4; ++r) {
-          const double value = k * k * g[r] * g[r];
-          diagonal[i](r, r) += value;
-          diagonal[j](r, r) += value;
-          entries.emplace_back(4 * std::max(i, j) + r, 4 * std::min(i, j) + r, -value);
+      for (const auto& [vertex, point] : problem.landmarks)
+        rhs.block<4, 3>(4 * vertex, 0) += beta * beta * homogeneous(vertex) * point.transpose();
+      std::vector<int> changed;
+      if (factored_step == static_cast<int>(step))
+        for (int i = 0; i < n; ++i)
+          if (matches[i].weight != factored_weight[i]) changed.push_back(i);
+      const bool refactor = factored_step != static_cast<int>(step) || static_cast<int>(changed.size()) > options.max_rank_update;
+      if (refactor) {
+        std::vector<Eigen::Triplet<double>> entries;
+        entries.reserve(10 * static_cast<size_t>(n) + 4 * static_cast<size_t>(source_edges.num_edges()));
+        std::vector<Eigen::Matrix4d> diagonal(n, kTikhonov * Eigen::Matrix4d::Identity());
+        for (int i = 0; i < n; ++i) {
+          const Eigen::Vector4d v = homogeneous(i);
+          diagonal[i] += matches[i].weight * matches[i].weight * v * v.transpose();
         }
-      }
-      for (int i = 0; i < n; ++i)
-        for (int r = 0; r < 4; ++r)
-          for (int c = 0; c <= r; ++c) entries.emplace_back(4 * i + r, 4 * i + c, diagonal[i](r, c));
-      Eigen::SparseMatrix<double> lower(size, size);
-      lower.setFromTriplets(entries.begin(), entries.end());
-      result.timings.assembly += seconds_since(start);
+        for (const auto& [vertex, point] : problem.landmarks) {
+          const Eigen::Vector4d v = homogeneous(vertex);
+          diagonal[vertex] += beta * beta * v * v.transpose();
+        }
+        for (int e = 0; e < source_edges.num_edges(); ++e) {
+          const auto [i, j] = source_edges.edges[e];
+          const double k = alpha * 0.5 * (multiplier[i] + multiplier[j]);
+          for (int r = 0; r < 4; ++r) {
+            const double value = k * k * g[r] * g[r];
+            diagonal[i](r, r) += value;
+            diagonal[j](r, r) += value;
+            entries.emplace_back(4 * std::max(i, j) + r, 4 * std::min(i, j) + r, -value);
+          }
+        }
+        for (int i = 0; i < n; ++i)
+          for (int r = 0; r < 4; ++r)
+            for (int c = 0; c <= r; ++c) entries.emplace_back(4 * i + r, 4 * i + c, diagonal[i](r, c));
+        Eigen::SparseMatrix<double> lower(size, size);
+        lower.setFromTriplets(entries.begin(), entries.end());
+        result.timings.assembly += seconds_since(start);
 
-      // The pattern never changes: CHOLMOD keeps its ordering and symbolic analysis; only the
-      // numeric factorization is redone.
-      start = Clock::now();
-      if (!cholesky.factorize(lower)) throw std::runtime_error("NICP system is not positive definite");
-      ++result.factorizations;
-      result.timings.factorization += seconds_since(start);
+        // The pattern never changes: CHOLMOD keeps its ordering and symbolic analysis; only the
+        // numeric factorization is redone.
+        start = Clock::now();
+        if (!cholesky.factorize(lower, 4)) throw std::runtime_error("NICP system is not positive definite");
+        ++result.factorizations;
+        result.timings.factorization += seconds_since(start);
+      } else if (!changed.empty()) {
+        // w_i² v_i v_iᵀ gained or lost at vertex i: one rank-one term each.
+        std::vector<Eigen::Triplet<double>> gained, lost;
+        for (int i : changed) {
+          const double delta = matches[i].weight * matches[i].weight - factored_weight[i] * factored_weight[i];
+          auto& terms = delta > 0 ? gained : lost;
+          const Eigen::Vector4d v = std::sqrt(std::abs(delta)) * homogeneous(i);
+          const int column = static_cast<int>(terms.size() / 4);
+          for (int r = 0; r < 4; ++r) terms.emplace_back(4 * i + r, column, v[r]);
+        }
+        result.timings.assembly += seconds_since(start);
+        start = Clock::now();
+        for (const bool add : {true, false}) {
+          const auto& terms = add ? gained : lost;
+          if (terms.empty()) continue;
+          Eigen::SparseMatrix<double> c(size, static_cast<Eigen::Index>(terms.size() / 4));
+          c.setFromTriplets(terms.begin(), terms.end());
+          if (!cholesky.modify(c, add)) throw std::runtime_error("NICP system is not positive definite");
+        }
+        ++result.rank_updates;
+        result.timings.factorization += seconds_since(start);
+      } else {
+        result.timings.assembly += seconds_since(start);
+      }
+      if (refactor) factored_step = static_cast<int>(step);
+      for (int i = 0; i < n; ++i) factored_weight[i] = matches[i].weight;
       start = Clock::now();
       x = cholesky.solve(rhs);
       Vertices next(n, 3);

@@ -22,6 +22,9 @@ struct NicpOptions {
   double on_surface = 0.02;       // mm: a vertex this close to its match (scan noise level) is on the surface: kept
   int max_iterations_per_step = 3;
   double convergence = 2e-3;      // mm: a step ends when no vertex moves more than this
+  // Within a step, a factorization is modified by one rank-one term per changed match weight
+  // rather than computed again, up to this many changes.
+  int max_rank_update = 500;
 };
 
 struct NicpProblem {
@@ -40,7 +43,8 @@ struct NicpTimings {
 struct NicpResult {
   Vertices vertices;         // the deformed source
   int iterations = 0;        // linear solves
-  int factorizations = 0;     // numeric CHOLMOD factorizations (one per stiffness step)
+  int factorizations = 0;     // numeric CHOLMOD factorizations (one per stiffness step at least)
+  int rank_updates = 0;       // solves whose factorization was the previous one modified by low-rank terms
   int symbolic_analyses = 0;  // CHOLMOD symbolic factorizations (1: reused throughout)
   int valid_matches = 0;     // correspondences with weight 1 in the last iteration
   int angle_rejected = 0;    // rejected by the angular constraint alone, last iteration

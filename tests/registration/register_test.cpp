@@ -58,7 +58,10 @@ TEST_P(Registration, CastInRandomPoseWithNoise) {
   EXPECT_LE(fit.p95, 0.2);
   EXPECT_LE(fit.landmark_worst, 0.5);
   EXPECT_EQ(r.nicp.symbolic_analyses, 1);  // the ordering and symbolic analysis are reused
-  EXPECT_EQ(r.nicp.factorizations, r.nicp.iterations);
+  // One factorization per stiffness step at least; within a step, mostly rank updates.
+  EXPECT_GE(r.nicp.factorizations, static_cast<int>(NicpOptions{}.stiffness.size()));
+  EXPECT_LT(r.nicp.factorizations, r.nicp.iterations);
+  EXPECT_LE(r.nicp.factorizations + r.nicp.rank_updates, r.nicp.iterations);
   std::printf("[ fit ] %s: median %.3f p95 %.3f mm, landmarks within %.3f mm, %d solves\n", type_name(options.diagnosis.type),
               fit.median, fit.p95, fit.landmark_worst, r.nicp.iterations);
 }
@@ -109,6 +112,21 @@ TEST(Registration, AngularConstraintReducesBuccalShrinkage) {
             testing::buccal_reach(phantom, t, register_template(t, phantom.scan, phantom.landmarks, without).registered);
   }
   EXPECT_GT(gain / seeds, 0.1);
+}
+
+TEST(Registration, RankUpdatesGiveWhatFactorizingEveryStepGives) {
+  const PhantomOptions options = testing::noisy_cast({CleftType::Bclp, Side::None}, 32);
+  const testing::RegisteredPhantom updated = testing::register_phantom(options);
+  RegistrationOptions every_time;
+  every_time.nicp.max_rank_update = -1;
+  const testing::RegisteredPhantom factorized = testing::register_phantom(options, every_time);
+  EXPECT_EQ(factorized.registration.nicp.factorizations, factorized.registration.nicp.iterations);
+  EXPECT_EQ(factorized.registration.nicp.rank_updates, 0);
+  EXPECT_GT(updated.registration.nicp.rank_updates, 0);
+  EXPECT_EQ(updated.registration.nicp.iterations, factorized.registration.nicp.iterations);
+  const double moved =
+      (updated.registration.registered.vertices - factorized.registration.registered.vertices).rowwise().norm().maxCoeff();
+  EXPECT_LT(moved, 1e-6);  // mm: round-off apart
 }
 
 TEST(Registration, RefusesTooFewLandmarks) {

@@ -1,0 +1,114 @@
+#include "mesh/sparse_cholesky.h"
+
+#include "mesh/laplacian.h"
+#include "support/shapes.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace cleftplate {
+namespace {
+
+/// K = L ⊗ I₄ + blockdiag(D_i), D_i = I + v_i v_iᵀ: the structure of the NICP system (a 4×4 block
+/// per vertex of a sphere), as its lower triangle.
+Eigen::SparseMatrix<double> block_system(const Mesh& mesh, std::vector<Eigen::Vector4d>& v) {
+  const Eigen::SparseMatrix<double> laplacian = cotangent_laplacian(mesh);
+  const int n = mesh.num_vertices();
+  std::mt19937 random(5);
+  std::normal_distribution<double> normal;
+  v.resize(n);
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int i = 0; i < n; ++i) {
+    v[i] = Eigen::Vector4d(normal(random), normal(random), normal(random), 1);
+    const Eigen::Matrix4d d = Eigen::Matrix4d::Identity() + v[i] * v[i].transpose();
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c <= r; ++c) entries.emplace_back(4 * i + r, 4 * i + c, d(r, c));
+  }
+  for (int j = 0; j < laplacian.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(laplacian, j); it; ++it)
+      if (it.row() >= j)
+        for (int r = 0; r < 4; ++r) entries.emplace_back(4 * static_cast<int>(it.row()) + r, 4 * j + r, it.value());
+  Eigen::SparseMatrix<double> lower(4 * n, 4 * n);
+  lower.setFromTriplets(entries.begin(), entries.end());
+  return lower;
+}
+
+Eigen::SparseMatrix<double> full(const Eigen::SparseMatrix<double>& lower) {
+  Eigen::SparseMatrix<double> upper = lower.transpose();
+  Eigen::SparseMatrix<double> diagonal = lower.triangularView<Eigen::Lower>();
+  diagonal = Eigen::SparseMatrix<double>(diagonal.diagonal().asDiagonal());
+  return lower + upper - diagonal;
+}
+
+double relative_residual(const Eigen::SparseMatrix<double>& lower, const Eigen::MatrixXd& x, const Eigen::MatrixXd& b) {
+  return (full(lower) * x - b).norm() / b.norm();
+}
+
+TEST(SparseCholesky, SolvesAndKeepsItsAnalysisInBothOrderings) {
+  const Mesh sphere = testing::icosphere(5.0, 3);
+  std::vector<Eigen::Vector4d> v;
+  const Eigen::SparseMatrix<double> k = block_system(sphere, v);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(k.rows(), 3);
+  for (int block : {1, 4}) {
+    SparseCholesky cholesky;
+    ASSERT_TRUE(cholesky.factorize(k, block));
+    EXPECT_LT(relative_residual(k, cholesky.solve(b), b), 1e-12) << "block " << block;
+    // The same pattern with other values: no new analysis.
+    const Eigen::SparseMatrix<double> k2 = 2.0 * k;
+    ASSERT_TRUE(cholesky.factorize(k2, block));
+    EXPECT_LT(relative_residual(k2, cholesky.solve(b), b), 1e-12);
+    EXPECT_EQ(cholesky.analyses(), 1);
+  }
+}
+
+TEST(SparseCholesky, RankUpdatesGiveTheFactorizationOfTheModifiedMatrix) {
+  const Mesh sphere = testing::icosphere(5.0, 3);
+  std::vector<Eigen::Vector4d> v;
+  const Eigen::SparseMatrix<double> k = block_system(sphere, v);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(k.rows(), 3);
+  SparseCholesky cholesky;
+  ASSERT_TRUE(cholesky.factorize(k, 4));
+  // Remove v_i v_iᵀ at some vertices, add 3 v_j v_jᵀ at others.
+  const std::vector<int> removed = {0, 7, 40, 41, 100}, added = {3, 50, 51, 160};
+  std::vector<Eigen::Triplet<double>> lost, gained, change;
+  for (size_t c = 0; c < removed.size(); ++c)
+    for (int r = 0; r < 4; ++r) lost.emplace_back(4 * removed[c] + r, static_cast<int>(c), v[removed[c]][r]);
+  for (size_t c = 0; c < added.size(); ++c)
+    for (int r = 0; r < 4; ++r) gained.emplace_back(4 * added[c] + r, static_cast<int>(c), std::sqrt(3.0) * v[added[c]][r]);
+  Eigen::SparseMatrix<double> lose(k.rows(), static_cast<Eigen::Index>(removed.size()));
+  lose.setFromTriplets(lost.begin(), lost.end());
+  Eigen::SparseMatrix<double> gain(k.rows(), static_cast<Eigen::Index>(added.size()));
+  gain.setFromTriplets(gained.begin(), gained.end());
+  ASSERT_TRUE(cholesky.modify(lose, false));
+  ASSERT_TRUE(cholesky.modify(gain, true));
+  const Eigen::SparseMatrix<double> modified_full = full(k) - lose * Eigen::SparseMatrix<double>(lose.transpose()) +
+                                                    gain * Eigen::SparseMatrix<double>(gain.transpose());
+  const Eigen::SparseMatrix<double> modified = modified_full.triangularView<Eigen::Lower>();
+  const Eigen::MatrixXd x = cholesky.solve(b);
+  EXPECT_LT(relative_residual(modified, x, b), 1e-11);
+  SparseCholesky fresh;
+  ASSERT_TRUE(fresh.factorize(modified, 4));
+  EXPECT_LT((fresh.solve(b) - x).cwiseAbs().maxCoeff(), 1e-9 * x.cwiseAbs().maxCoeff());
+  // The unmodified matrix is still there to be factorized again.
+  ASSERT_TRUE(cholesky.factorize(k, 4));
+  EXPECT_LT(relative_residual(k, cholesky.solve(b), b), 1e-12);
+}
+
+TEST(SparseCholesky, ReportsAMatrixThatIsNotPositiveDefinite) {
+  const Mesh sphere = testing::icosphere(5.0, 2);
+  std::vector<Eigen::Vector4d> v;
+  const Eigen::SparseMatrix<double> k = block_system(sphere, v);
+  Eigen::SparseMatrix<double> indefinite = k;
+  indefinite.coeffRef(8, 8) = -50;
+  SparseCholesky cholesky;
+  EXPECT_FALSE(cholesky.factorize(indefinite, 4));
+  ASSERT_TRUE(cholesky.factorize(k, 4));
+  // Taking away far more than the matrix holds at one unknown.
+  Eigen::SparseMatrix<double> c(k.rows(), 1);
+  c.insert(12, 0) = 100;
+  EXPECT_FALSE(cholesky.modify(c, false));
+}
+
+}  // namespace
+}  // namespace cleftplate
