@@ -61,31 +61,48 @@ add_library(cleftplate_core STATIC
   src/registration/buccal_extension.cpp
   src/registration/register.cpp
   src/landmarks/operators.cpp
+  src/landmarks/landmarker.cpp
+  src/landmarks/network_module.cpp
+  src/landmarks/cleftmeter.cpp
 )
 target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json
                       ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 target_compile_definitions(cleftplate_core PUBLIC CGAL_LINKED_WITH_TBB
-                           CLEFTPLATE_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
+                           CLEFTPLATE_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets"
+                           PRIVATE CLEFTPLATE_MODULE_DIR="${CMAKE_BINARY_DIR}")
 target_compile_options(cleftplate_core PRIVATE -Wall -Wextra)
 
-# The landmark network: the only code that sees libtorch, kept to few translation units because its
-# headers compile slowly.
+# The landmark network's libtorch side (landmarks/engine.h): the only code that sees libtorch, kept
+# to few translation units because its headers compile slowly. Compiled once, into the module that
+# the command line loads when it needs the network (libtorch's start-up then overlaps other work),
+# and into a static library that the tests and benchmarks link directly.
 find_package(Torch REQUIRED)
-add_library(cleftplate_landmarks STATIC
+add_library(cleftplate_network_objects OBJECT
   src/landmarks/network.cpp
-  src/landmarks/landmarker.cpp
+  src/landmarks/engine.cpp
   src/landmarks/training.cpp
-  src/landmarks/cleftmeter.cpp
 )
+set_target_properties(cleftplate_network_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(cleftplate_network_objects PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json
+                      ${TORCH_LIBRARIES})
+target_include_directories(cleftplate_network_objects PUBLIC src ${NANOFLANN_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
+target_compile_definitions(cleftplate_network_objects PUBLIC CGAL_LINKED_WITH_TBB
+                           CLEFTPLATE_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
+target_compile_options(cleftplate_network_objects PRIVATE -Wall -Wextra)
+target_precompile_headers(cleftplate_network_objects PRIVATE <torch/torch.h>)
+# The module takes the project's own code from the executable that loads it (ENABLE_EXPORTS below).
+add_library(cleftplate_network MODULE $<TARGET_OBJECTS:cleftplate_network_objects>)
+target_link_libraries(cleftplate_network PRIVATE ${TORCH_LIBRARIES})
+set_target_properties(cleftplate_network PROPERTIES PREFIX "lib" LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}")
+add_library(cleftplate_landmarks STATIC $<TARGET_OBJECTS:cleftplate_network_objects>)
 target_link_libraries(cleftplate_landmarks PUBLIC cleftplate_core ${TORCH_LIBRARIES})
-target_compile_options(cleftplate_landmarks PRIVATE -Wall -Wextra)
-target_precompile_headers(cleftplate_landmarks PRIVATE <torch/torch.h>)
-set_source_files_properties(src/landmarks/cleftmeter.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+# Linked in, the module's entry point must be there for the loader's weak reference to find it.
+target_link_options(cleftplate_landmarks INTERFACE "LINKER:--undefined=cleftplate_network_module")
 
 # The stages joined: one plate from one scan, for the command line, the batch mode and the server.
 add_library(cleftplate_pipeline STATIC src/pipeline/design.cpp)
-target_link_libraries(cleftplate_pipeline PUBLIC cleftplate_landmarks)
+target_link_libraries(cleftplate_pipeline PUBLIC cleftplate_core)
 target_compile_options(cleftplate_pipeline PRIVATE -Wall -Wextra)
 
 # The commands, the report and the web GUI's server, as a library the tests link too.
@@ -130,7 +147,11 @@ else()
 endif()
 
 add_executable(cleftplate src/app/main.cpp)
+# All of the project's code, exported: the network module links against it when it is loaded.
 target_link_libraries(cleftplate PRIVATE cleftplate_app)
+target_link_options(cleftplate PRIVATE "LINKER:--whole-archive" "$<TARGET_FILE:cleftplate_core>" "LINKER:--no-whole-archive")
+set_target_properties(cleftplate PROPERTIES ENABLE_EXPORTS ON)
+add_dependencies(cleftplate cleftplate_network)
 target_compile_options(cleftplate PRIVATE -Wall -Wextra)
 
 if(CLEFTPLATE_TESTS)

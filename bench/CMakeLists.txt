@@ -12,7 +12,7 @@ target_link_libraries(bench_landmarks PRIVATE cleftplate_landmarks benchmark::be
 add_executable(landmark_accuracy landmark_accuracy.cpp)
 target_link_libraries(landmark_accuracy PRIVATE cleftplate_landmarks)
 add_executable(bench_design bench_design.cpp)
-target_link_libraries(bench_design PRIVATE cleftplate_pipeline)
+target_link_libraries(bench_design PRIVATE cleftplate_pipeline cleftplate_landmarks)
 add_executable(bench_plate bench_plate.cpp)
 target_link_libraries(bench_plate PRIVATE cleftplate_core)
 add_executable(buccal_extension buccal_extension.cpp)

@@ -32,7 +32,7 @@ gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)
 # The network's own tests link libtorch; kept apart so that the rest builds and links fast.
 add_executable(cleftplate_network_tests landmarks/network_test.cpp landmarks/cleftmeter_test.cpp pipeline/design_test.cpp
                                         pipeline/handedness_test.cpp)
-target_link_libraries(cleftplate_network_tests PRIVATE cleftplate_pipeline cleftplate_testing GTest::gtest_main)
+target_link_libraries(cleftplate_network_tests PRIVATE cleftplate_pipeline cleftplate_landmarks cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_network_tests DISCOVERY_TIMEOUT 60)
 
 # The command line as a user meets it: exit codes and error lines.
@@ -53,7 +53,7 @@ add_test(NAME cli.design COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/design.sh 
 
 # The web GUI's REST API against a server in the test's process.
 add_executable(cleftplate_server_tests app/server_test.cpp)
-target_link_libraries(cleftplate_server_tests PRIVATE cleftplate_app cleftplate_testing PkgConfig::HTTPLIB GTest::gtest_main)
+target_link_libraries(cleftplate_server_tests PRIVATE cleftplate_app cleftplate_landmarks cleftplate_testing PkgConfig::HTTPLIB GTest::gtest_main)
 gtest_discover_tests(cleftplate_server_tests DISCOVERY_TIMEOUT 60)
 
 # The web GUI's server as a process, and the GUI itself in Debian's chromium.

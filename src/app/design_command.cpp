@@ -3,6 +3,7 @@
 #include "anatomy/template.h"
 #include "app/commands.h"
 #include "app/report.h"
+#include "landmarks/engine.h"
 #include "mesh/clean.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
@@ -113,6 +114,8 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
     check_nasal_stent_options(stent->shape);  // before the scan is read
   }
 
+  // Without landmarks the network will be needed: its module loads while the scan is read.
+  if (landmark_path.empty() && earlier_state.empty()) preload_network_module();
   auto stage = Clock::now();
   const ScanInput input = load_scan(scan_path, args.units, landmark_path);
   const Mesh& scan = input.scan;

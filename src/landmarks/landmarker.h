@@ -57,13 +57,17 @@ struct LandmarkPrediction {
   StageTimings timings;
 };
 
-/// The trained network. Loading checks the file; prediction is deterministic and const
+/// The trained network (its libtorch side: landmarks/engine.h). Loading checks the file;
+/// prediction is deterministic and const
 /// (safe to run from several threads only with separate instances).
 class LandmarkNetwork {
 public:
   /// Reads weights written by `cleftplate train`. Throws InputError when the file is missing or
   /// is not a landmark network.
   static LandmarkNetwork load(const std::string& path);
+  /// The same, in the background: returns at once, and the first use waits for the weights (and
+  /// throws what load would have thrown). For a caller with other work to do meanwhile.
+  static LandmarkNetwork open(const std::string& path);
   LandmarkNetwork(LandmarkNetwork&&) noexcept;
   LandmarkNetwork& operator=(LandmarkNetwork&&) noexcept;
   ~LandmarkNetwork();
@@ -93,7 +97,6 @@ public:
 private:
   explicit LandmarkNetwork(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
-  friend struct LandmarkTrainerAccess;
 };
 
 /// The patient's left (unit) from three crest landmarks in any pose: the surface lies mostly

@@ -4,8 +4,6 @@
 
 #include "anatomy/random.h"
 
-#include <dlfcn.h>
-#include <malloc.h>
 
 namespace cleftplate {
 namespace {
@@ -27,21 +25,6 @@ torch::Tensor sparse_tensor(const Eigen::SparseMatrix<double>& matrix, double sc
 }
 
 }  // namespace
-
-void set_single_threaded_kernels() {
-  torch::set_num_threads(1);
-  // The BLAS under libtorch may be OpenBLAS with its own threads; the reference BLAS has none.
-  using SetThreads = void (*)(int);
-  if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(1);
-}
-
-void keep_freed_memory() {
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // blocks below 32 MB come from the heap, not from mmap
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);   // the heap's top is trimmed only beyond 1 GB
-  // A thread's arena grows in 64 MB heaps, and glibc unmaps a heap as soon as it is empty,
-  // whatever the trim threshold; a top pad of a whole heap keeps them mapped.
-  mallopt(M_TOP_PAD, 64 << 20);
-}
 
 torch::Tensor to_tensor(const Eigen::MatrixXd& matrix) {
   const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = matrix.cast<float>();

@@ -361,7 +361,7 @@ PhantomOptions training_phantom_options(std::uint64_t seed, int index, int min_t
   return o;
 }
 
-TrainingSummary train_landmark_network(const TrainingOptions& options) {
+TrainingSummary run_training(const TrainingOptions& options) {
   if (options.output.empty()) throw InputError("training needs an output path for the weights (-o)");
   if (options.epochs < 1 || options.train_scans < 2 || options.validation_scans < 1)
     throw InputError("training needs at least one epoch, two training scans and one validation scan");

@@ -106,7 +106,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   // Landmarks and diagnosis.
   auto stage = Clock::now();
   const auto load_network = [&] {
-    return LandmarkNetwork::load(options.network_path.empty() ? default_network_path() : options.network_path);
+    // Opened in the background: the scan's operators are computed meanwhile.
+    return LandmarkNetwork::open(options.network_path.empty() ? default_network_path() : options.network_path);
   };
   if (options.earlier) {
     r.diagnosis = options.earlier->diagnosis;
