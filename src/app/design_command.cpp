@@ -7,6 +7,7 @@
 #include "mesh/clean.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
+#include "mesh/spatial.h"
 #include "mesh/units.h"
 #include "plate/plate.h"
 #include "pipeline/design.h"
@@ -18,6 +19,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -120,6 +122,12 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   const ScanInput input = load_scan(scan_path, args.units, landmark_path);
   const Mesh& scan = input.scan;
   const double to_mm = input.millimetres_per_unit;
+  // The views' copy of the scan needs nothing else: made on the side while the design runs.
+  std::future<Mesh> display = std::async(std::launch::async, [&scan, to_mm] {
+    Mesh copy = display_copy(scan);
+    copy.vertices /= to_mm;
+    return copy;
+  });
   const double load_s = seconds_since(stage);
   char line[512];
   std::snprintf(line, sizeof line, "[0/4] loaded %s: %d triangles in %.2f s", scan_path.c_str(), input.triangles, load_s);
@@ -215,6 +223,10 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   ReportMeshes meshes{&scan_out, &solid, &intaglio, {}};
   for (const auto& [name, p] : result.landmarks) meshes.landmarks[name] = p / to_mm;
   meshes.scan_to_canonical = result.scan_to_canonical.rotation;
+  const Mesh scan_display = display.get();
+  meshes.scan_display = &scan_display;
+  const SurfaceLocator& locator = result.scan_index->locator();
+  meshes.distance_to_scan = [&](const Eigen::Vector3d& p) { return locator.closest(p * to_mm).distance / to_mm; };
   const std::string view = view_json(report, meshes);
   if (with_view) write_file_atomically(output + "/view.json", view);
   write_file_atomically(output + "/report.html", report_html(report, meshes, view));

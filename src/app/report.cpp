@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #ifndef CLEFTPLATE_WEB_DIR
@@ -16,6 +17,15 @@
 #endif
 
 namespace cleftplate::app {
+namespace {
+
+}  // namespace
+
+Mesh display_copy(const Mesh& scan) {
+  if (scan.num_triangles() <= 80000) return scan;
+  return resample_for_network(scan, ResampleOptions{40000, 60});
+}
+
 namespace {
 
 std::string base64(const std::string& bytes) {
@@ -77,10 +87,7 @@ void append_mesh(std::string& out, const Mesh& mesh, const std::vector<double>* 
 
 /// The scan as the 3D views draw it. Large scans are shown as an evenly resampled copy: pages stay
 /// a few MB, the view the same.
-void append_scan(std::string& out, const Mesh& scan) {
-  if (scan.num_triangles() <= 80000) return append_mesh(out, scan);
-  append_mesh(out, resample_for_network(scan, ResampleOptions{40000, 60}));
-}
+void append_scan(std::string& out, const Mesh& scan) { append_mesh(out, display_copy(scan)); }
 
 std::string three_js() {
   const char* dir = std::getenv("CLEFTPLATE_WEB");
@@ -221,10 +228,12 @@ std::vector<double> vertex_thickness(const Mesh& solid) {
   return thickness;
 }
 
-std::vector<double> distance_to(const Mesh& mesh, const Mesh& surface) {
-  const SurfaceLocator locator(surface);
+std::vector<double> distance_to(const Mesh& mesh, const ReportMeshes& meshes) {
+  std::optional<SurfaceLocator> locator;
+  if (!meshes.distance_to_scan) locator.emplace(*meshes.scan);
   std::vector<double> distance(mesh.num_vertices());
-  for (int v = 0; v < mesh.num_vertices(); ++v) distance[v] = locator.closest(mesh.vertex(v)).distance;
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    distance[v] = locator ? locator->closest(mesh.vertex(v)).distance : meshes.distance_to_scan(mesh.vertex(v));
   return distance;
 }
 
@@ -247,9 +256,9 @@ std::string scan_view_json(const Mesh& scan) {
 std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) {
   const double thickness_wanted = report["parameters"]["thickness_mm"].get<double>();
   const std::vector<double> thickness = vertex_thickness(*meshes.plate);
-  const std::vector<double> distance = distance_to(*meshes.intaglio, *meshes.scan);
+  const std::vector<double> distance = distance_to(*meshes.intaglio, meshes);
   std::string data = "{\"scan\":";
-  append_scan(data, *meshes.scan);
+  append_mesh(data, meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan));
   data += ",\"plate\":";
   append_mesh(data, *meshes.plate, &thickness);
   data += ",\"intaglio\":";
@@ -324,7 +333,7 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
   // Still pictures for print.
   html += "<h2>The plate on the scan</h2><div class=\"pictures\">";
   // The pictures assume the canonical frame: the meshes are turned into it first.
-  Mesh scan_view = *meshes.scan, plate_view = *meshes.plate;
+  Mesh scan_view = meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), plate_view = *meshes.plate;
   Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
   turn.topLeftCorner<3, 3>() = meshes.scan_to_canonical;
   transform(scan_view, turn);

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <string>
 
 namespace cleftplate::app {
@@ -17,7 +18,13 @@ struct ReportMeshes {
   const Mesh* intaglio = nullptr;  // the tissue side, output units
   Landmarks landmarks;             // output units
   Eigen::Matrix3d scan_to_canonical = Eigen::Matrix3d::Identity();  // orients the views (DESIGN §2 frame)
+  const Mesh* scan_display = nullptr;  // display_copy(*scan), when made already
+  std::function<double(const Eigen::Vector3d&)> distance_to_scan;  // output units; empty: searched here
 };
+
+/// The scan as the views draw it: itself up to 80k triangles, else an evenly resampled copy of
+/// about 40k vertices (pages stay a few MB, the view the same).
+Mesh display_copy(const Mesh& scan);
 
 /// What the 3D views draw, as JSON: {scan, plate (with per-vertex thickness), intaglio (with
 /// per-vertex distance to the scan), landmarks, view (the rotation that shows the palate from

@@ -245,7 +245,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   stage = Clock::now();
   r.templ = load_template(default_template_directory(), r.diagnosis);
   // The scan's search structures, for the registration, the plate stage and the fit measure.
-  const ScanIndex scan_index(scan);
+  r.scan_index = std::make_shared<const ScanIndex>(scan);
+  const ScanIndex& scan_index = *r.scan_index;
   if (options.earlier) {
     if (options.earlier->registered.rows() != r.templ.mesh.num_vertices())
       throw std::runtime_error("the earlier design's registered template does not match the template");

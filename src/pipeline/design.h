@@ -10,6 +10,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -64,6 +65,7 @@ struct DesignResult {
   std::vector<Side> nasal_stents;    // the sides that got a stent
   double stent_volume_mm3 = 0;       // volume the stents added to the plate
   SimilarityTransform scan_to_canonical;  // rigid, from the landmarks: orients views and pictures
+  std::shared_ptr<const ScanIndex> scan_index;  // the scan's search structures, for the outputs' measures
   DesignTimings timings;
   std::vector<std::string> warnings;
 };

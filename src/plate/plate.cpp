@@ -9,6 +9,7 @@
 #include "mesh/topology.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <atomic>
@@ -24,10 +25,26 @@ struct ScanIndex::Parts {
   SurfaceLocator locator;
   Vertices normals;
   PointIndex points;
-  explicit Parts(const Mesh& s) : scan(s), locator(s), normals(vertex_normals(s, NormalWeighting::Area)), points(s.vertices) {}
+  Parts(const Mesh& s, SurfaceLocator l, Vertices n, PointIndex p)
+      : scan(s), locator(std::move(l)), normals(std::move(n)), points(std::move(p)) {}
 };
 
-ScanIndex::ScanIndex(const Mesh& scan) : parts_(std::make_unique<Parts>(scan)) {}
+namespace {
+/// The three structures are independent: built side by side.
+std::unique_ptr<ScanIndex::Parts> build_parts(const Mesh& scan) {
+  std::optional<SurfaceLocator> locator;
+  std::optional<PointIndex> points;
+  Vertices normals;
+  tbb::parallel_invoke([&] { locator.emplace(scan); },
+                       [&] {
+                         normals = vertex_normals(scan, NormalWeighting::Area);
+                         points.emplace(scan.vertices);
+                       });
+  return std::make_unique<ScanIndex::Parts>(scan, std::move(*locator), std::move(normals), std::move(*points));
+}
+}  // namespace
+
+ScanIndex::ScanIndex(const Mesh& scan) : parts_(build_parts(scan)) {}
 ScanIndex::~ScanIndex() = default;
 const SurfaceLocator& ScanIndex::locator() const { return parts_->locator; }
 
