@@ -9,6 +9,11 @@
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <memory>
+
+namespace cleftplate {
+class ScanIndex;
+}
 
 namespace cleftplate::app {
 
@@ -23,6 +28,15 @@ struct ScanInput {
   int vertices = 0, triangles = 0;  // as read
 };
 ScanInput load_scan(const std::string& scan_path, const std::string& units, const std::string& landmark_path);
+
+/// A scan read, cleaned and indexed once, for several designs of it (the server's): what a design
+/// needs of the scan alone.
+struct PreparedScan {
+  ScanInput input;                         // without landmarks
+  std::shared_ptr<const ScanIndex> index;  // of input.scan
+  Mesh display;                            // display_copy of the scan, in the scan's units
+};
+std::shared_ptr<const PreparedScan> prepare_scan(const std::string& scan_path, const std::string& units);
 
 /// [x, y, z] as JSON.
 nlohmann::json point_json(const Eigen::Vector3d& p);
@@ -48,7 +62,8 @@ void add_design_options(CLI::App* cmd, DesignArguments& args);
 /// the plate's parameters reuses (`earlier_state`: the path of such a file; "" = none).
 nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
                           const std::string& output, const std::function<void(const std::string&)>& progress,
-                          bool with_view = false, const std::string& earlier_state = "");
+                          bool with_view = false, const std::string& earlier_state = "",
+                          const PreparedScan* prepared = nullptr);
 
 /// A pseudonym made safe for a file name: letters, digits, '-' and '_', at most 60 characters.
 std::string safe_file_stem(const std::string& text);

@@ -103,7 +103,7 @@ EarlierDesign earlier_design(const nlohmann::json& state) {
 
 nlohmann::json design_one(const DesignArguments& args, const std::string& scan_path, const std::string& landmark_path,
                           const std::string& output, const std::function<void(const std::string&)>& progress,
-                          bool with_view, const std::string& earlier_state) {
+                          bool with_view, const std::string& earlier_state, const PreparedScan* prepared) {
   const auto start = Clock::now();
   std::optional<NasalStentRequest> stent;
   if (args.nasal_stent) {
@@ -119,11 +119,23 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   // Without landmarks the network will be needed: its module loads while the scan is read.
   if (landmark_path.empty() && earlier_state.empty()) preload_network_module();
   auto stage = Clock::now();
-  const ScanInput input = load_scan(scan_path, args.units, landmark_path);
+  // A prepared scan serves every landmark file but CleftMeter's, which is read against the raw scan.
+  const bool cleftmeter = std::filesystem::path(landmark_path).extension() == ".txt" ||
+                          std::filesystem::path(landmark_path).extension() == ".TXT";
+  if (cleftmeter) prepared = nullptr;
+  std::optional<ScanInput> own_input;
+  if (!prepared) own_input = load_scan(scan_path, args.units, landmark_path);
+  const ScanInput& input = prepared ? prepared->input : *own_input;
   const Mesh& scan = input.scan;
   const double to_mm = input.millimetres_per_unit;
+  Landmarks given_landmarks = input.landmarks;
+  if (prepared && !landmark_path.empty()) {
+    given_landmarks = read_landmarks(landmark_path);
+    for (auto& [name, p] : given_landmarks) p *= to_mm;
+  }
   // The views' copy of the scan needs nothing else: made on the side while the design runs.
-  std::future<Mesh> display = std::async(std::launch::async, [&scan, to_mm] {
+  std::future<Mesh> display = std::async(prepared ? std::launch::deferred : std::launch::async, [&scan, to_mm, prepared] {
+    if (prepared) return prepared->display;
     Mesh copy = display_copy(scan);
     copy.vertices /= to_mm;
     return copy;
@@ -137,10 +149,11 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   if (args.type != "auto") options.type = parse_type(args.type);
   if (args.side != "auto") options.side = parse_side(args.side);
   if (!landmark_path.empty()) {
-    options.landmarks = input.landmarks;
+    options.landmarks = given_landmarks;
     options.landmark_diagnosis = stated_diagnosis_of(landmark_path);
   }
   options.network_path = args.network;
+  if (prepared) options.scan_index = prepared->index;
   options.registration.buccal_extension = args.buccal_extension;
   options.registration.nicp.angle_filter = !args.no_angle_filter;
   options.registration.nicp.angle_threshold = args.angle_threshold;
@@ -220,7 +233,10 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   write_file_atomically(output + "/design-state.json", design_state(result, report).dump() + "\n");
   Mesh intaglio = plate.intaglio;
   intaglio.vertices /= to_mm;
-  ReportMeshes meshes{&scan_out, &solid, &intaglio, {}};
+  ReportMeshes meshes;
+  meshes.scan = &scan_out;
+  meshes.plate = &solid;
+  meshes.intaglio = &intaglio;
   for (const auto& [name, p] : result.landmarks) meshes.landmarks[name] = p / to_mm;
   meshes.scan_to_canonical = result.scan_to_canonical.rotation;
   const Mesh scan_display = display.get();

@@ -1,13 +1,17 @@
 #include "anatomy/phantom.h"
 #include "app/commands.h"
+#include "app/report.h"
 #include "landmarks/cleftmeter.h"
 #include "mesh/clean.h"
 #include "mesh/io.h"
 #include "mesh/units.h"
+#include "plate/plate.h"
 
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+
+#include <tbb/parallel_invoke.h>
 
 namespace cleftplate::app {
 
@@ -29,6 +33,18 @@ ScanInput load_scan(const std::string& scan_path, const std::string& units_name,
     for (auto& [name, p] : input.landmarks) p *= input.millimetres_per_unit;
   }
   return input;
+}
+
+std::shared_ptr<const PreparedScan> prepare_scan(const std::string& scan_path, const std::string& units) {
+  auto prepared = std::make_shared<PreparedScan>();
+  prepared->input = load_scan(scan_path, units, "");
+  const Mesh& scan = prepared->input.scan;
+  tbb::parallel_invoke([&] { prepared->index = std::make_shared<const ScanIndex>(scan); },
+                       [&] {
+                         prepared->display = display_copy(scan);
+                         prepared->display.vertices /= prepared->input.millimetres_per_unit;
+                       });
+  return prepared;
 }
 
 }  // namespace cleftplate::app

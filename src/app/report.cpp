@@ -23,7 +23,7 @@ namespace {
 
 Mesh display_copy(const Mesh& scan) {
   if (scan.num_triangles() <= 80000) return scan;
-  return resample_for_network(scan, ResampleOptions{40000, 60});
+  return resample_for_network(scan, ResampleOptions{40000, 60, false});
 }
 
 namespace {

@@ -181,6 +181,13 @@ struct DesignServer::Impl {
     return id;
   }
 
+  // The scans designed last, read and indexed (a change of the plate's parameters, the GUI's
+  // commonest request, then reads nothing again). Scan files never change once stored.
+  std::mutex scans_mutex;
+  std::deque<std::pair<std::string, std::shared_ptr<const PreparedScan>>> prepared_scans;
+  static constexpr size_t kPreparedScans = 2;
+  std::shared_ptr<const PreparedScan> prepared_scan(const std::string& path, const std::string& units);
+
   void routes();
   void work();
   void run_design(int64_t id);
@@ -189,6 +196,20 @@ struct DesignServer::Impl {
   std::string earlier_state(const DesignRecord& design) const;
   nlohmann::json case_json(const CaseRecord& record) const;
 };
+
+std::shared_ptr<const PreparedScan> DesignServer::Impl::prepared_scan(const std::string& path, const std::string& units) {
+  const std::string key = units + "|" + path;
+  {
+    std::lock_guard lock(scans_mutex);
+    for (const auto& [k, scan] : prepared_scans)
+      if (k == key) return scan;
+  }
+  std::shared_ptr<const PreparedScan> scan = prepare_scan(path, units);  // two workers may both read one: harmless
+  std::lock_guard lock(scans_mutex);
+  prepared_scans.emplace_front(key, scan);
+  if (prepared_scans.size() > kPreparedScans) prepared_scans.pop_back();
+  return scan;
+}
 
 void DesignServer::Impl::work() {
   if (options.workers > 1) set_single_threaded_kernels();  // the parallelism is across designs
@@ -228,10 +249,11 @@ void DesignServer::Impl::run_design(int64_t id) {
       write_file_atomically(landmark_file, nlohmann::json{{"landmarks", design.parameters["landmarks"]}}.dump(1) + "\n");
     }
     const std::string earlier = earlier_state(design);
+    const std::shared_ptr<const PreparedScan> prepared = prepared_scan(scan.path.string(), args.units);
     const nlohmann::json report = design_one(args, scan.path.string(), landmark_file, partial.string(), [&](const std::string& line) {
       const double progress = progress_of(line);
       if (progress >= 0) store.set_progress(id, progress, line);
-    }, /*with_view=*/true, earlier);
+    }, /*with_view=*/true, earlier, prepared.get());
     write_file_atomically((partial / "network-id.txt").string(), network_id + "\n");
     std::filesystem::rename(partial, dir);
     store.set_done(id, report);

@@ -323,13 +323,15 @@ void refine_landmarks(const LandmarkModel& model, const Mesh& surface, const Sur
 }  // namespace
 
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
-                                      const OperatorTensors& tensors, const Mesh* scan, const Landmarks* known) {
+                                      const OperatorTensors& tensors, const Mesh* scan, const Landmarks* known,
+                                      const SurfaceLocator* scan_locator) {
   torch::NoGradGuard no_grad;
   const auto start = Clock::now();
   LandmarkPrediction prediction;
   const PeakFinder peaks(operators.mesh);
-  std::unique_ptr<SurfaceLocator> locator;
-  if (scan) locator = std::make_unique<SurfaceLocator>(*scan);
+  std::unique_ptr<SurfaceLocator> own_locator;
+  if (scan && !scan_locator) own_locator = std::make_unique<SurfaceLocator>(*scan);
+  const SurfaceLocator* locator = scan ? (scan_locator ? scan_locator : own_locator.get()) : nullptr;
 
   // Stage 1: pose-invariant.
   DiffusionNet stage1 = model.stage1, stage2 = model.stage2;  // holders share the modules
@@ -401,7 +403,7 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
               }
             }
   }
-  for (const auto& [name, p] : coarse) prediction.coarse_landmarks[name] = on_scan(locator.get(), p);
+  for (const auto& [name, p] : coarse) prediction.coarse_landmarks[name] = on_scan(locator, p);
   if (known) {
     // The user's crest landmarks, where there are enough of them, fix the frame.
     const Landmarks& reference = reference_landmarks(coarse_diagnosis_of(prediction.coarse_type, coarse));
@@ -431,7 +433,7 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   const auto& names = all_landmark_names();
   for (int c = 0; c < kLandmarkCount; ++c) prediction.presence[names[c]] = presence[c].item<double>();
   for (int c = 0; c < kLandmarkCount; ++c)
-    prediction.all_landmarks[names[c]] = on_scan(locator.get(), peaks.find(column(maps2, c), {}, 0));
+    prediction.all_landmarks[names[c]] = on_scan(locator, peaks.find(column(maps2, c), {}, 0));
   for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);
   prediction.stage2_landmarks = prediction.landmarks;
   prediction.timings.stage2 = seconds_since(start2);
@@ -445,7 +447,7 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   const auto start3 = Clock::now();
   std::vector<std::string> refined;
   for (const auto& [name, point] : prediction.landmarks) refined.push_back(name);
-  refine_landmarks(model, scan ? *scan : operators.mesh, locator.get(), refined, prediction);
+  refine_landmarks(model, scan ? *scan : operators.mesh, locator, refined, prediction);
   prediction.timings.local = seconds_since(start3);
   return finish();
 }
@@ -459,18 +461,21 @@ public:
 
   bool has_local_stage() const override { return !model_.local.is_empty(); }
 
-  LandmarkPrediction run(const NetworkOperators& operators, const Mesh* scan, const Landmarks* known) const override {
-    return run_landmark_model(model_, operators, to_tensors(operators), scan, known);
+  LandmarkPrediction run(const NetworkOperators& operators, const Mesh* scan, const Landmarks* known,
+                         const SurfaceLocator* scan_locator) const override {
+    return run_landmark_model(model_, operators, to_tensors(operators), scan, known, scan_locator);
   }
 
-  void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction) const override {
+  void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
+              const SurfaceLocator* scan_locator) const override {
     if (!has_local_stage()) return;
     std::vector<std::string> stage2_only;
     for (const auto& name : landmark_names(diagnosis))
       if (!prediction.landmarks.count(name) && prediction.all_landmarks.count(name)) stage2_only.push_back(name);
     if (stage2_only.empty()) return;
     torch::NoGradGuard no_grad;
-    const SurfaceLocator locator(scan);
+    std::optional<SurfaceLocator> own_locator;
+    const SurfaceLocator& locator = scan_locator ? *scan_locator : own_locator.emplace(scan);
     refine_landmarks(model_, scan, &locator, stage2_only, prediction);
   }
 

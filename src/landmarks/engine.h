@@ -19,12 +19,15 @@ public:
   virtual ~NetworkEngine() = default;
   virtual bool has_local_stage() const = 0;
   /// The full prediction on computed operators (LandmarkNetwork::predict and ::complete).
-  virtual LandmarkPrediction run(const NetworkOperators& operators, const Mesh* scan, const Landmarks* known) const = 0;
-  virtual void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction) const = 0;
+  /// `scan_locator`: the scan's, when built already (else built inside).
+  virtual LandmarkPrediction run(const NetworkOperators& operators, const Mesh* scan, const Landmarks* known,
+                                 const SurfaceLocator* scan_locator) const = 0;
+  virtual void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
+                      const SurfaceLocator* scan_locator) const = 0;
 };
 
 /// Raised with every change to this table or to the types it passes.
-inline constexpr int kNetworkModuleVersion = 1;
+inline constexpr int kNetworkModuleVersion = 2;
 
 /// What the module offers.
 struct NetworkModule {

@@ -117,25 +117,29 @@ LandmarkNetwork LandmarkNetwork::load(const std::string& path) {
 
 bool LandmarkNetwork::has_local_stage() const { return impl_->get().has_local_stage(); }
 
-void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction) const {
-  impl_->get().refine(scan, diagnosis, prediction);
+void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
+                             const SurfaceLocator* scan_locator) const {
+  impl_->get().refine(scan, diagnosis, prediction, scan_locator);
 }
 
 LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, const Mesh* scan) const {
-  return impl_->get().run(operators, scan, nullptr);
+  return impl_->get().run(operators, scan, nullptr, nullptr);
 }
 
-LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& known) const {
+LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& known,
+                                             const SurfaceLocator* scan_locator) const {
   const auto start = Clock::now();
   const NetworkOperators operators = compute_network_operators(scan);
   const double operator_seconds = seconds_since(start);
-  LandmarkPrediction prediction = impl_->get().run(operators, &scan, &known);
+  LandmarkPrediction prediction = impl_->get().run(operators, &scan, &known, scan_locator);
   prediction.timings.operators = operator_seconds;
   prediction.timings.total = seconds_since(start);
   return prediction;
 }
 
-LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan) const { return complete(scan, Landmarks{}); }
+LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan, const SurfaceLocator* scan_locator) const {
+  return complete(scan, Landmarks{}, scan_locator);
+}
 
 void convert_mirrored_network(const std::string& from, const std::string& to) {
   network_module().convert_mirrored(from, to);

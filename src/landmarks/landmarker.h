@@ -17,6 +17,8 @@
 
 namespace cleftplate {
 
+class SurfaceLocator;
+
 /// The five diagnoses the network tells apart, in the order of its type output.
 inline constexpr int kDiagnosisClasses = 5;
 CleftDiagnosis diagnosis_of_class(int index);  // 0 uclp-left, 1 uclp-right, 2 bclp, 3 cp, 4 prs
@@ -74,7 +76,8 @@ public:
 
   /// Landmarks of a full-resolution scan (mm, any pose). Throws InputError when the scan cannot
   /// carry a jaw (too small, fragmented, landmarks not found).
-  LandmarkPrediction predict(const Mesh& scan) const;
+  /// `scan_locator`, here and below: the scan's, when built already (else built inside).
+  LandmarkPrediction predict(const Mesh& scan, const SurfaceLocator* scan_locator = nullptr) const;
   /// The same from operators already computed; landmarks are projected onto `scan` when given,
   /// otherwise onto the resampled copy.
   LandmarkPrediction predict(const NetworkOperators& operators, const Mesh* scan) const;
@@ -84,13 +87,14 @@ public:
   /// rather than found by stage 1, so that the rest follow the user's placement where stage 1 is
   /// lost (a scan unlike the training data). The known landmarks themselves are not in the answer's
   /// stead: the caller keeps them.
-  LandmarkPrediction complete(const Mesh& scan, const Landmarks& known) const;
+  LandmarkPrediction complete(const Mesh& scan, const Landmarks& known, const SurfaceLocator* scan_locator = nullptr) const;
   /// Whether the weights hold the local stage (files of the first format do not).
   bool has_local_stage() const;
   /// The local stage on the landmarks of `diagnosis` that `prediction` (of `scan`) has from
   /// stage 2 only: those its own diagnosis lacks, for a diagnosis the user gives. They move in
   /// `prediction.all_landmarks`. Once per prediction; nothing happens without a local stage.
-  void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction) const;
+  void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
+              const SurfaceLocator* scan_locator = nullptr) const;
 
   struct Impl;
 

@@ -65,7 +65,7 @@ torch::Tensor local_input(const NetworkOperators& patch, const Eigen::Vector3d& 
 /// work in the template frame fitted to those instead of stage 1's.
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
                                       const OperatorTensors& tensors, const Mesh* scan,
-                                      const Landmarks* known = nullptr);
+                                      const Landmarks* known = nullptr, const SurfaceLocator* scan_locator = nullptr);
 
 /// The rigid fit of crest landmarks (scan coordinates: stage 1's between the stages, the final ones
 /// for the jaw check) onto the reference landmarks of `diagnosis` (tuberosities, canines,

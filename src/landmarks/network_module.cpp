@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <future>
 #include <mutex>
@@ -25,10 +26,12 @@ constexpr const char* kModuleName = "libcleftplate_network.so";
 
 std::atomic<bool> single_threaded{false};
 
-/// Beside the executable first (a build tree, an installed copy), then in the build tree that
-/// made this executable.
+/// CLEFTPLATE_NETWORK_MODULE when set; else beside the executable (a build tree, an installed
+/// copy), then in the build tree that made this executable.
 std::vector<std::filesystem::path> module_candidates() {
   std::vector<std::filesystem::path> candidates;
+  // An installation that keeps the module elsewhere says where.
+  if (const char* path = std::getenv("CLEFTPLATE_NETWORK_MODULE"); path && *path) return {path};
   std::error_code error;
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
   if (!error) candidates.push_back(self.parent_path() / kModuleName);
@@ -63,7 +66,7 @@ const NetworkModule* load_module() {
     return module;  // never unloaded: torch's threads and allocations live as long as the process
   }
   throw InputError(std::string("the landmark network's module (") + kModuleName + ") could not be loaded:" +
-                   (errors.empty() ? std::string(" it is not beside the executable;") : errors) +
+                   (errors.empty() ? std::string(" it was not found;") : errors) +
                    " give the landmarks (--landmarks FILE) and the type (--type) to design without the network");
 }
 

@@ -167,9 +167,11 @@ Mesh resample_for_network(const Mesh& scan, const ResampleOptions& options) {
   tidy(coarse, options.min_component_vertices);
   if (coarse.num_vertices() < 100)
     throw InputError("the scan is too small or too fragmented to find landmarks on (fewer than 100 vertices remain)");
-  FlipOptions flips;
-  flips.max_normal_change_degrees = 30;
-  delaunay_flips(coarse, flips);
+  if (options.delaunay_flips) {
+    FlipOptions flips;
+    flips.max_normal_change_degrees = 30;
+    delaunay_flips(coarse, flips);
+  }
   return coarse;
 }
 

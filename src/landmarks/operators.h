@@ -16,6 +16,7 @@ namespace cleftplate {
 struct ResampleOptions {
   int target_vertices = 4500;  // vertices of the network's copy of the scan
   int min_component_vertices = 60;  // smaller pieces (scan debris) are dropped
+  bool delaunay_flips = true;  // better-shaped triangles (the network's operators need them; a view does not)
 };
 
 /// A copy of `scan` with about `target_vertices` evenly spread vertices: vertex clustering on a

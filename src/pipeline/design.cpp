@@ -105,6 +105,11 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
 
   // Landmarks and diagnosis.
   auto stage = Clock::now();
+  // The scan's search structures, for the network, the registration, the plate stage and the fit
+  // measure: built while the network's module may still be loading.
+  r.scan_index = options.scan_index ? options.scan_index : std::make_shared<const ScanIndex>(scan);
+  if (&r.scan_index->scan() != &scan) throw std::logic_error("design_plate: the scan index is of another scan");
+  const ScanIndex& scan_index = *r.scan_index;
   const auto load_network = [&] {
     // Opened in the background: the scan's operators are computed meanwhile.
     return LandmarkNetwork::open(options.network_path.empty() ? default_network_path() : options.network_path);
@@ -149,7 +154,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     };
     if (diagnosis_open || side_open || !missing_landmarks().empty()) {
       const LandmarkNetwork network = load_network();
-      r.prediction = network.complete(scan, r.landmarks);
+      r.prediction = network.complete(scan, r.landmarks, &scan_index.locator());
       LandmarkPrediction& p = *r.prediction;
       if (side_open) {
         const double left = p.class_probabilities[class_of_diagnosis({CleftType::Uclp, Side::Left})];
@@ -165,7 +170,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
                       diagnosis_text(r.diagnosis).c_str(), p.confidence);
         r.warnings.push_back(line);
       }
-      network.refine(scan, r.diagnosis, p);
+      network.refine(scan, r.diagnosis, p, &scan_index.locator());
       std::string why;
       if (!looks_like_a_jaw(p, &why, !diagnosis_open))
         r.warnings.push_back("the network does not recognise the scan as a jaw (" + why + "): check the landmarks it placed");
@@ -180,7 +185,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     }
   } else {
     const LandmarkNetwork network = load_network();
-    r.prediction = network.predict(scan);
+    r.prediction = network.predict(scan, &scan_index.locator());
     const LandmarkPrediction& p = *r.prediction;
     std::string why;
     if (!looks_like_a_jaw(p, &why, options.type.has_value()))
@@ -209,7 +214,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       r.diagnosis.side = *options.side;
       r.diagnosis_source = "given";
     }
-    network.refine(scan, r.diagnosis, *r.prediction);  // a given diagnosis's own landmarks
+    network.refine(scan, r.diagnosis, *r.prediction, &scan_index.locator());  // a given diagnosis's own landmarks
     for (const auto& name : landmark_names(r.diagnosis)) {
       r.landmarks[name] = p.all_landmarks.at(name);
       r.landmark_sources[name] = "network";
@@ -244,9 +249,6 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   // Registration.
   stage = Clock::now();
   r.templ = load_template(default_template_directory(), r.diagnosis);
-  // The scan's search structures, for the registration, the plate stage and the fit measure.
-  r.scan_index = std::make_shared<const ScanIndex>(scan);
-  const ScanIndex& scan_index = *r.scan_index;
   if (options.earlier) {
     if (options.earlier->registered.rows() != r.templ.mesh.num_vertices())
       throw std::runtime_error("the earlier design's registered template does not match the template");

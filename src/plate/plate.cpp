@@ -47,6 +47,7 @@ std::unique_ptr<ScanIndex::Parts> build_parts(const Mesh& scan) {
 ScanIndex::ScanIndex(const Mesh& scan) : parts_(build_parts(scan)) {}
 ScanIndex::~ScanIndex() = default;
 const SurfaceLocator& ScanIndex::locator() const { return parts_->locator; }
+const Mesh& ScanIndex::scan() const { return parts_->scan; }
 
 namespace {
 

@@ -28,6 +28,7 @@ public:
   struct Parts;
   const Parts& parts() const { return *parts_; }
   const SurfaceLocator& locator() const;  // for the registration, too
+  const Mesh& scan() const;               // the scan it indexes
 
 private:
   std::unique_ptr<Parts> parts_;

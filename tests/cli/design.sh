@@ -88,4 +88,15 @@ s=r[\"landmark_sources\"]
 ok=r[\"cleft\"][\"side\"]==\"right\" and sorted(k for k in s if s[k]==\"given\")==[\"canine_left\",\"incisal\",\"tuberosity_left\",\"tuberosity_right\"]
 ok=ok and set(s)==set(t) and all(math.dist(r[\"landmarks\"][k],t[k])<2.0 for k in t)
 sys.exit(0 if ok else 1)"'
+# Without the network's module (an installation that lost it), the network's path says why and
+# what to do instead, and a design from given landmarks and type needs no network at all.
+CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" design "$work/scan.stl" -o "$work/nomodule" 2>"$work/err"; status=$?
+expect "without the module, a design that needs the network exits 1 with one error line naming the way through" \
+  '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && grep -q "could not be loaded" "$work/err" && grep -q -- "--landmarks" "$work/err" && [ ! -e "$work/nomodule" ]'
+printf 'not a shared object' >"$work/broken.so"
+CLEFTPLATE_NETWORK_MODULE="$work/broken.so" "$cleftplate" landmarks "$work/scan.stl" -o "$work/lm.json" 2>"$work/err"; status=$?
+expect "a broken module is refused with the loader's reason, not a crash" '[ $status -eq 1 ] && grep -q "could not be loaded" "$work/err"'
+CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --type cp \
+  -o "$work/given" >/dev/null 2>&1; status=$?
+expect "given landmarks and type design without the module" '[ $status -eq 0 ] && [ -s "$work/given/plate.stl" ]'
 finish

@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""The GUI's case (not run by CI): one scan designed once, then again with only the plate's
+thickness changed, which reuses the landmarks and the registration of the design before.
+
+    python3 bench/thickness_change.py [build/release] [--triangles 158000] [--changes 6]
+
+Prints the first design's time and each change's, both as the client sees them (request to
+plate ready, polled every 10 ms) and as the server measured them (report timings, total).
+"""
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from serve_load import post_json, request, upload  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("build", nargs="?", default="build/release")
+    ap.add_argument("--triangles", type=int, default=158000)
+    ap.add_argument("--changes", type=int, default=6)
+    args = ap.parse_args()
+    exe = os.path.join(args.build, "cleftplate")
+    work = tempfile.mkdtemp(prefix="cleftplate-thickness-")
+    scan = os.path.join(work, "scan.stl")
+    subprocess.run([exe, "phantom", "--type", "uclp", "--side", "left", "--cast-base", "--seed", "7", "--noise", "0.03",
+                    "--triangles", str(args.triangles), "-o", scan], check=True, stdout=subprocess.DEVNULL)
+    server = subprocess.Popen([exe, "serve", "--port", "0", "--workers", "1", "--data-dir", os.path.join(work, "data")],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    base = re.search(r"http://[0-9.]+:[0-9]+/", server.stdout.readline()).group(0) + "api/"
+    try:
+        _, body = post_json(base + "cases", {"pseudonym": "BENCH-1"})
+        case_id = json.loads(body)["id"]
+        _, body = upload(base + f"cases/{case_id}/scans", scan)
+        scan_id = json.loads(body)["id"]
+
+        def design(thickness):
+            start = time.monotonic()
+            status, body = post_json(base + f"cases/{case_id}/designs",
+                                     {"scan_id": scan_id, "parameters": {"thickness": thickness}})
+            if status != 202:
+                raise RuntimeError(f"POST design: {status}")
+            design_id = json.loads(body)["id"]
+            while True:
+                d = json.loads(request(base + f"designs/{design_id}")[1])
+                if d["status"] in ("done", "failed"):
+                    break
+                time.sleep(0.01)
+            seconds = time.monotonic() - start
+            if d["status"] != "done":
+                raise RuntimeError(f"design {design_id} failed: {d.get('error')}")
+            report = json.loads(request(base + f"designs/{design_id}/report.json")[1])
+            return seconds, report["timings_s"]["total"], "reused" in report
+
+        seconds, server_s, reused = design(2.0)
+        print(f"first design: {seconds:.2f} s (server {server_s:.2f} s), reused {reused}")
+        changes = []
+        for i in range(args.changes):
+            thickness = [2.5, 2.0, 1.8, 2.2][i % 4]
+            seconds, server_s, reused = design(thickness)
+            changes.append(seconds)
+            print(f"thickness {thickness}: {seconds:.2f} s (server {server_s:.2f} s), reused {reused}")
+        print(f"thickness changes: median {statistics.median(changes):.2f} s, min {min(changes):.2f}, max {max(changes):.2f}")
+    finally:
+        server.terminate()
+        server.wait()
+
+
+if __name__ == "__main__":
+    main()
