@@ -38,56 +38,19 @@ def upload(url, path):
     return request(url, "POST", body, {"Content-Type": f"multipart/form-data; boundary={boundary}"})
 
 
-def rss_mib(pid):
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    return float("nan")
-
-
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("build", nargs="?", default="build/release")
-    ap.add_argument("--sequential", type=int, default=50)
-    ap.add_argument("--concurrent", type=int, default=4)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--triangles", type=int, default=50000)
-    args = ap.parse_args()
-    exe = os.path.join(args.build, "cleftplate")
-    work = tempfile.mkdtemp(prefix="cleftplate-load-")
-    scan = os.path.join(work, "scan.stl")
-    subprocess.run([exe, "phantom", "--type", "uclp", "--side", "left", "--seed", "91", "--noise", "0.05", "--pose", "random",
-                    "--triangles", str(args.triangles), "-o", scan], check=True, stdout=subprocess.DEVNULL)
-    server = subprocess.Popen([exe, "serve", "--port", "0", "--workers", str(args.workers), "--data-dir", os.path.join(work, "data")],
-                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    base = re.search(r"http://[0-9.]+:[0-9]+/", server.stdout.readline()).group(0) + "api/"
+def start_server(exe, work, workers):
+    """`cleftplate serve` on a free port with its data in `work`: (process, API base URL)."""
+    server, base = start_server(exe, work, args.workers)
     failures = []
     try:
-        _, body = post_json(base + "cases", {"pseudonym": "LOAD-1"})
-        case_id = json.loads(body)["id"]
-        _, body = upload(base + f"cases/{case_id}/scans", scan)
-        scan_id = json.loads(body)["id"]
+        case_id, scan_id = new_case_with_scan(base, "LOAD-1", scan)
 
         def design(extension):
-            start = time.monotonic()
-            status, body = post_json(base + f"cases/{case_id}/designs",
-                                     {"scan_id": scan_id, "parameters": {"buccal_extension": extension}})
-            if status != 202:
-                raise RuntimeError(f"POST design: {status}")
-            design_id = json.loads(body)["id"]
-            while True:
-                status, body = request(base + f"designs/{design_id}")
-                d = json.loads(body)
-                if d["status"] in ("done", "failed"):
-                    break
-                time.sleep(0.1)
-            if d["status"] != "done":
-                raise RuntimeError(f"design {design_id} failed: {d.get('error')}")
-            status, stl = request(base + f"designs/{design_id}/plate.stl")
+            seconds, d = design_and_wait(base, case_id, scan_id, {"buccal_extension": extension})
+            status, stl = request(base + f"designs/{d['id']}/plate.stl")
             if status != 200 or len(stl) < 84:
-                raise RuntimeError(f"design {design_id}: plate.stl {status}")
-            return time.monotonic() - start, d["result"]["printable"]
+                raise RuntimeError(f"design {d['id']}: plate.stl {status}")
+            return seconds, d["result"]["printable"]
 
         memory = []
         times = []

@@ -10,15 +10,13 @@ plate ready, polled every 10 ms) and as the server measured them (report timings
 import argparse
 import json
 import os
-import re
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from serve_load import post_json, request, upload  # noqa: E402
+from serve_load import design_and_wait, new_case_with_scan, request, start_server  # noqa: E402
 
 
 def main():
@@ -32,31 +30,13 @@ def main():
     scan = os.path.join(work, "scan.stl")
     subprocess.run([exe, "phantom", "--type", "uclp", "--side", "left", "--cast-base", "--seed", "7", "--noise", "0.03",
                     "--triangles", str(args.triangles), "-o", scan], check=True, stdout=subprocess.DEVNULL)
-    server = subprocess.Popen([exe, "serve", "--port", "0", "--workers", "1", "--data-dir", os.path.join(work, "data")],
-                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    base = re.search(r"http://[0-9.]+:[0-9]+/", server.stdout.readline()).group(0) + "api/"
+    server, base = start_server(exe, work, 1)
     try:
-        _, body = post_json(base + "cases", {"pseudonym": "BENCH-1"})
-        case_id = json.loads(body)["id"]
-        _, body = upload(base + f"cases/{case_id}/scans", scan)
-        scan_id = json.loads(body)["id"]
+        case_id, scan_id = new_case_with_scan(base, "BENCH-1", scan)
 
         def design(thickness):
-            start = time.monotonic()
-            status, body = post_json(base + f"cases/{case_id}/designs",
-                                     {"scan_id": scan_id, "parameters": {"thickness": thickness}})
-            if status != 202:
-                raise RuntimeError(f"POST design: {status}")
-            design_id = json.loads(body)["id"]
-            while True:
-                d = json.loads(request(base + f"designs/{design_id}")[1])
-                if d["status"] in ("done", "failed"):
-                    break
-                time.sleep(0.01)
-            seconds = time.monotonic() - start
-            if d["status"] != "done":
-                raise RuntimeError(f"design {design_id} failed: {d.get('error')}")
-            report = json.loads(request(base + f"designs/{design_id}/report.json")[1])
+            seconds, d = design_and_wait(base, case_id, scan_id, {"thickness": thickness}, poll=0.01)
+            report = json.loads(request(base + f"designs/{d['id']}/report.json")[1])
             return seconds, report["timings_s"]["total"], "reused" in report
 
         seconds, server_s, reused = design(2.0)
