@@ -4,22 +4,12 @@
 #include "landmarks/engine.h"
 #include "landmarks/training.h"
 #include "mesh/error.h"
-#include "mesh/spatial.h"
-#include "mesh/topology.h"
-#include "registration/procrustes.h"
 
-#include <array>
 #include <chrono>
-#include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <future>
+#include <map>
 #include <mutex>
-#include <numeric>
-#include <optional>
-#include <tuple>
-
-#include <tbb/parallel_for.h>
 
 namespace cleftplate {
 namespace {
@@ -88,7 +78,7 @@ std::string default_network_path() {
 }
 
 // The network itself lives in the module (landmarks/engine.h): the operators are computed on this
-// side, while the module may still be loading.
+// side, while the module may still be loading. The torch-free rest of the landmarker is above.
 
 struct LandmarkNetwork::Impl {
   std::shared_future<std::shared_ptr<const NetworkEngine>> engine;

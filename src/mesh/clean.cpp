@@ -7,27 +7,59 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <cstring>
 #include <numeric>
 #include <queue>
-#include <unordered_map>
 
 namespace cleftplate {
 
 namespace {
 
-struct PositionHash {
-  size_t operator()(const std::array<double, 3>& p) const {
-    size_t h = 0;
-    for (double c : p) {
-      if (c == 0) c = 0;  // +0 and -0 are the same position
-      std::uint64_t bits;
-      std::memcpy(&bits, &c, sizeof bits);
-      h ^= std::hash<std::uint64_t>{}(bits) + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+std::uint64_t mix(std::uint64_t x) {  // splitmix64's finaliser
+  x ^= x >> 30;
+  x *= 0xbf58476d1ce4e5b9ull;
+  x ^= x >> 27;
+  x *= 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+/// For items 0..n−1 (those `eligible`), the first item equal to each, in index order, found by open
+/// addressing in one flat table: no allocation per item, which a million-vertex STL needs.
+/// first[i] == i for the first of its kind; −1 for items not eligible.
+template <class Hash, class Equal, class Eligible>
+std::vector<int> first_of_kind(int n, Hash hash, Equal equal, Eligible eligible) {
+  size_t capacity = 16;
+  while (capacity < 2 * static_cast<size_t>(n)) capacity <<= 1;
+  std::vector<int> table(capacity, -1), first(static_cast<size_t>(n), -1);
+  for (int i = 0; i < n; ++i) {
+    if (!eligible(i)) continue;
+    for (size_t h = hash(i) & (capacity - 1);; h = (h + 1) & (capacity - 1)) {
+      if (table[h] < 0) {
+        table[h] = first[i] = i;
+        break;
+      }
+      if (equal(table[h], i)) {
+        first[i] = table[h];
+        break;
+      }
     }
-    return h;
   }
-};
+  return first;
+}
+
+std::uint64_t position_hash(const Mesh& mesh, int v) {
+  std::uint64_t h = 0;
+  for (int k = 0; k < 3; ++k) {
+    double c = mesh.vertices(v, k);
+    if (c == 0) c = 0;  // +0 and −0 are the same position
+    std::uint64_t bits;
+    std::memcpy(&bits, &c, sizeof bits);
+    h = mix(h ^ bits);
+  }
+  return h;
+}
+
 
 void apply_vertex_map(Mesh& mesh, const std::vector<int>& new_of_old, const std::vector<int>& old_of_new) {
   Vertices vertices(static_cast<Eigen::Index>(old_of_new.size()), 3);
@@ -53,17 +85,19 @@ void keep_triangles(Mesh& mesh, const std::vector<char>& keep) {
 
 int merge_duplicate_vertices(Mesh& mesh) {
   const int n = mesh.num_vertices();
-  std::unordered_map<std::array<double, 3>, int, PositionHash> first;
-  first.reserve(static_cast<size_t>(n));
+  // Equal positions compare equal with == (so +0 and −0 too; a NaN is never merged).
+  const std::vector<int> first = first_of_kind(
+      n, [&](int v) { return position_hash(mesh, v); },
+      [&](int a, int b) { return mesh.vertices.row(a) == mesh.vertices.row(b); }, [](int) { return true; });
   std::vector<int> new_of_old(n), old_of_new;
   old_of_new.reserve(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
-    std::array<double, 3> key{mesh.vertices(i, 0), mesh.vertices(i, 1), mesh.vertices(i, 2)};
-    for (double& c : key)
-      if (c == 0) c = 0;
-    auto [it, inserted] = first.emplace(key, static_cast<int>(old_of_new.size()));
-    if (inserted) old_of_new.push_back(i);
-    new_of_old[i] = it->second;
+    if (first[i] == i) {
+      new_of_old[i] = static_cast<int>(old_of_new.size());
+      old_of_new.push_back(i);
+    } else {
+      new_of_old[i] = new_of_old[first[i]];
+    }
   }
   const int merged = n - static_cast<int>(old_of_new.size());
   if (merged > 0) apply_vertex_map(mesh, new_of_old, old_of_new);
@@ -72,23 +106,26 @@ int merge_duplicate_vertices(Mesh& mesh) {
 
 int remove_degenerate_triangles(Mesh& mesh, double min_area) {
   const Eigen::VectorXd areas = triangle_areas(mesh);
-  std::vector<char> keep(mesh.num_triangles(), 1);
-  struct KeyHash {
-    size_t operator()(const std::array<int, 3>& k) const {
-      return (size_t(k[0]) * 73856093u) ^ (size_t(k[1]) * 19349663u) ^ (size_t(k[2]) * 83492791u);
-    }
-  };
-  std::unordered_map<std::array<int, 3>, int, KeyHash> seen;
-  seen.reserve(static_cast<size_t>(mesh.num_triangles()));
+  const int m = mesh.num_triangles();
+  std::vector<std::array<int, 3>> keys(static_cast<size_t>(m));
+  for (int t = 0; t < m; ++t) {
+    keys[t] = {mesh.triangles(t, 0), mesh.triangles(t, 1), mesh.triangles(t, 2)};
+    std::sort(keys[t].begin(), keys[t].end());
+  }
+  // A triangle is kept unless a corner repeats, its area is too small, or an earlier triangle has
+  // the same corners.
+  const std::vector<int> first = first_of_kind(
+      m,
+      [&](int t) {
+        return mix((std::uint64_t(std::uint32_t(keys[t][0])) << 32 | std::uint32_t(keys[t][1])) ^ mix(std::uint32_t(keys[t][2])));
+      },
+      [&](int a, int b) { return keys[a] == keys[b]; },
+      [&](int t) { return keys[t][0] != keys[t][1] && keys[t][1] != keys[t][2] && areas[t] > min_area; });
+  std::vector<char> keep(static_cast<size_t>(m), 0);
   int removed = 0;
-  for (int t = 0; t < mesh.num_triangles(); ++t) {
-    std::array<int, 3> key{mesh.triangles(t, 0), mesh.triangles(t, 1), mesh.triangles(t, 2)};
-    std::sort(key.begin(), key.end());
-    const bool repeated_corner = key[0] == key[1] || key[1] == key[2];
-    if (repeated_corner || !(areas[t] > min_area) || !seen.emplace(key, t).second) {
-      keep[t] = 0;
-      ++removed;
-    }
+  for (int t = 0; t < m; ++t) {
+    keep[t] = first[t] == t;
+    removed += !keep[t];
   }
   if (removed) keep_triangles(mesh, keep);
   return removed;
