@@ -40,6 +40,58 @@ def upload(url, path):
 
 def start_server(exe, work, workers):
     """`cleftplate serve` on a free port with its data in `work`: (process, API base URL)."""
+    server = subprocess.Popen([exe, "serve", "--port", "0", "--workers", str(workers), "--data-dir", os.path.join(work, "data")],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    return server, re.search(r"http://[0-9.]+:[0-9]+/", server.stdout.readline()).group(0) + "api/"
+
+
+def new_case_with_scan(base, pseudonym, scan):
+    """A case with one uploaded scan: (case id, scan id)."""
+    _, body = post_json(base + "cases", {"pseudonym": pseudonym})
+    case_id = json.loads(body)["id"]
+    _, body = upload(base + f"cases/{case_id}/scans", scan)
+    return case_id, json.loads(body)["id"]
+
+
+def design_and_wait(base, case_id, scan_id, parameters, poll=0.1):
+    """Posts a design and polls until it ends: (seconds from request to end, the design's record)."""
+    start = time.monotonic()
+    status, body = post_json(base + f"cases/{case_id}/designs", {"scan_id": scan_id, "parameters": parameters})
+    if status != 202:
+        raise RuntimeError(f"POST design: {status}")
+    design_id = json.loads(body)["id"]
+    while True:
+        d = json.loads(request(base + f"designs/{design_id}")[1])
+        if d["status"] in ("done", "failed"):
+            break
+        time.sleep(poll)
+    seconds = time.monotonic() - start
+    if d["status"] != "done":
+        raise RuntimeError(f"design {design_id} failed: {d.get('error')}")
+    return seconds, d
+
+
+def rss_mib(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("build", nargs="?", default="build/release")
+    ap.add_argument("--sequential", type=int, default=50)
+    ap.add_argument("--concurrent", type=int, default=4)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--triangles", type=int, default=50000)
+    args = ap.parse_args()
+    exe = os.path.join(args.build, "cleftplate")
+    work = tempfile.mkdtemp(prefix="cleftplate-load-")
+    scan = os.path.join(work, "scan.stl")
+    subprocess.run([exe, "phantom", "--type", "uclp", "--side", "left", "--seed", "91", "--noise", "0.05", "--pose", "random",
+                    "--triangles", str(args.triangles), "-o", scan], check=True, stdout=subprocess.DEVNULL)
     server, base = start_server(exe, work, args.workers)
     failures = []
     try:
