@@ -4,6 +4,7 @@
 #include "app/server.h"
 
 #include "app/case_store.h"
+#include "app/commands.h"
 
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
@@ -147,6 +148,19 @@ TEST(Server, UploadDesignPollDownloadRestartAndListAgain) {
     ASSERT_EQ(r->status, 200);
     EXPECT_NE(r->get_header_value("Content-Disposition").find("T-001-v1-plate.stl"), std::string::npos);
     first_plate = r->body;
+    // The server designs from the scan it keeps read and indexed; the command line reads it
+    // afresh. The plate is the same, byte for byte.
+    {
+      const auto cli = dir / "cli";
+      std::filesystem::create_directories(cli);
+      write_file_atomically((cli / "jaw.stl").string(), scan);
+      app::DesignArguments args;
+      args.type = queued["parameters"]["type"].get<std::string>();
+      args.side = queued["parameters"]["side"].get<std::string>();
+      args.buccal_extension = 1.0;
+      app::design_one(args, (cli / "jaw.stl").string(), "", (cli / "out").string(), nullptr);
+      EXPECT_EQ(read_file((cli / "out" / "plate.stl").string()), first_plate);
+    }
     const Mesh plate = parse_indexed_mesh(first_plate, MeshFormat::Stl);
     EXPECT_GT(plate.num_triangles(), 1000);
     const json report = body_of(c.Get(("/api/designs/" + std::to_string(first) + "/report.json").c_str()));
