@@ -16,6 +16,10 @@
 int main(int argc, char** argv) {
   using namespace cleftplate;
   const int triangles = argc > 1 ? std::atoi(argv[1]) : 150000;
+  if (argc > 2 || triangles < 2000 || triangles > 2000000) {
+    std::fprintf(stderr, "usage: bench_plate [TRIANGLES]   (2000 to 2000000; default 150000)\n");
+    return 2;
+  }
   std::printf("| scan | template vertices | plate stage (median of 3) | printable | self-intersections |\n");
   std::printf("|------|-------------------|---------------------------|-----------|--------------------|\n");
   for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}}) {
