@@ -28,6 +28,11 @@ struct ScanInput {
   int vertices = 0, triangles = 0;  // as read
 };
 ScanInput load_scan(const std::string& scan_path, const std::string& units, const std::string& landmark_path);
+/// Whether a landmark file is CleftMeter's point list (.txt, any case), which is read against the
+/// raw scan, rather than JSON.
+bool is_cleftmeter_file(const std::string& landmark_path);
+/// A JSON landmark file's points, in mm (`millimetres_per_unit`: the scan's units).
+Landmarks read_landmarks_in_mm(const std::string& landmark_path, double millimetres_per_unit);
 
 /// A scan read, cleaned and indexed once, for several designs of it (the server's): what a design
 /// needs of the scan alone.

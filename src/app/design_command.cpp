@@ -120,19 +120,14 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   if (landmark_path.empty() && earlier_state.empty()) preload_network_module();
   auto stage = Clock::now();
   // A prepared scan serves every landmark file but CleftMeter's, which is read against the raw scan.
-  const bool cleftmeter = std::filesystem::path(landmark_path).extension() == ".txt" ||
-                          std::filesystem::path(landmark_path).extension() == ".TXT";
-  if (cleftmeter) prepared = nullptr;
+  if (is_cleftmeter_file(landmark_path)) prepared = nullptr;
   std::optional<ScanInput> own_input;
   if (!prepared) own_input = load_scan(scan_path, args.units, landmark_path);
   const ScanInput& input = prepared ? prepared->input : *own_input;
   const Mesh& scan = input.scan;
   const double to_mm = input.millimetres_per_unit;
-  Landmarks given_landmarks = input.landmarks;
-  if (prepared && !landmark_path.empty()) {
-    given_landmarks = read_landmarks(landmark_path);
-    for (auto& [name, p] : given_landmarks) p *= to_mm;
-  }
+  const Landmarks given_landmarks =
+      prepared && !landmark_path.empty() ? read_landmarks_in_mm(landmark_path, to_mm) : input.landmarks;
   // The views' copy of the scan needs nothing else: made on the side while the design runs.
   std::future<Mesh> display = std::async(prepared ? std::launch::deferred : std::launch::async, [&scan, to_mm, prepared] {
     if (prepared) return prepared->display;

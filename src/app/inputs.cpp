@@ -15,6 +15,18 @@
 
 namespace cleftplate::app {
 
+bool is_cleftmeter_file(const std::string& landmark_path) {
+  std::string extension = std::filesystem::path(landmark_path).extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
+  return extension == ".txt";
+}
+
+Landmarks read_landmarks_in_mm(const std::string& landmark_path, double millimetres_per_unit) {
+  Landmarks landmarks = read_landmarks(landmark_path);
+  for (auto& [name, p] : landmarks) p *= millimetres_per_unit;
+  return landmarks;
+}
+
 ScanInput load_scan(const std::string& scan_path, const std::string& units_name, const std::string& landmark_path) {
   ScanInput input;
   input.scan = read_mesh(scan_path);
@@ -22,16 +34,15 @@ ScanInput load_scan(const std::string& scan_path, const std::string& units_name,
   input.triangles = input.scan.num_triangles();
   const Units units = parse_units(units_name);
   // A CleftMeter point file's sides come from the scan, both in the file's own units.
-  std::string extension = std::filesystem::path(landmark_path).extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (!landmark_path.empty() && extension == ".txt") input.landmarks = read_cleftmeter(landmark_path, input.scan).landmarks;
+  const bool cleftmeter = is_cleftmeter_file(landmark_path);
+  if (!landmark_path.empty() && cleftmeter) input.landmarks = read_cleftmeter(landmark_path, input.scan).landmarks;
   to_millimetres(input.scan, units, scan_path);
   clean(input.scan);
   input.millimetres_per_unit = millimetres_per_unit(units);
-  if (!landmark_path.empty()) {
-    if (extension != ".txt") input.landmarks = read_landmarks(landmark_path);
+  if (!landmark_path.empty() && cleftmeter)
     for (auto& [name, p] : input.landmarks) p *= input.millimetres_per_unit;
-  }
+  else if (!landmark_path.empty())
+    input.landmarks = read_landmarks_in_mm(landmark_path, input.millimetres_per_unit);
   return input;
 }
 

@@ -17,9 +17,6 @@
 #endif
 
 namespace cleftplate::app {
-namespace {
-
-}  // namespace
 
 Mesh display_copy(const Mesh& scan) {
   if (scan.num_triangles() <= 80000) return scan;
