@@ -53,6 +53,7 @@ add_library(cleftplate_core STATIC
   src/anatomy/cleft.cpp
   src/anatomy/jaw_model.cpp
   src/anatomy/phantom.cpp
+  src/anatomy/sculpted.cpp
   src/anatomy/template.cpp
   src/app/render.cpp
   src/registration/procrustes.cpp

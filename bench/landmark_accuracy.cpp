@@ -4,7 +4,12 @@
 // (the network's answer), and the type accuracy.
 //
 //   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation] [--worst MM]
+//                     [--family heightfield|sculpted] [--warp STRENGTH] [--calibration FILE.csv]
 //
+// --family: the jaw family of the phantoms (a network trained on one family, measured on the
+// other, shows what it learnt beyond one generator's look). --warp: every scan moved by a random
+// smooth warp of that strength (random_warp). --calibration: one line per scan (confidence,
+// whether type and side were right), for a reliability diagram.
 // --worst MM lists every scan with a stage-2 landmark error above MM.
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
@@ -53,13 +58,25 @@ int main(int argc, char** argv) {
   int scans = 100, triangles = 150000;
   bool validation = false;  // the training's validation seeds (seed 1) instead of held-out ones
   double worst = 0;         // list the scans with a landmark error above this (0: none)
+  PhantomFamily family = PhantomFamily::Heightfield;
+  double warp = 0;
+  std::string calibration;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
     else if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--triangles")) triangles = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--seeds")) validation = !std::strcmp(argv[i + 1], "validation");
     else if (!std::strcmp(argv[i], "--worst")) worst = std::atof(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--family")) family = parse_family(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--warp")) warp = std::atof(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--calibration")) calibration = argv[i + 1];
+    else {
+      std::fprintf(stderr, "unknown option %s\n", argv[i]);
+      return 2;
+    }
   }
+  std::FILE* calibration_file = calibration.empty() ? nullptr : std::fopen(calibration.c_str(), "w");
+  if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,right\n");
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
   Errors all1, all2, all3, seconds, local_seconds, stage1_fits, landmark_fits;
@@ -68,8 +85,9 @@ int main(int argc, char** argv) {
   for (int i = 0; i < scans; ++i) {
     // The training mix, at the full size of a clinical scan, on seeds of their own.
     const PhantomOptions options =
-        training_phantom_options(validation ? validation_seed(1, i) : held_out_seed(i), i, triangles, triangles);
-    const Phantom phantom = make_phantom(options);
+        training_phantom_options(validation ? validation_seed(1, i) : held_out_seed(i), i, triangles, triangles, family);
+    Phantom phantom = make_phantom(options);
+    if (warp > 0) random_warp(phantom, options.seed, warp);
     const std::string cls = class_name(class_of_diagnosis(phantom.diagnosis));
     LandmarkPrediction p;
     try {
@@ -84,6 +102,9 @@ int main(int argc, char** argv) {
     stage1_fits.add(p.fit_residual);
     landmark_fits.add(p.landmark_fit_residual);
     const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
+    if (calibration_file)
+      std::fprintf(calibration_file, "%d,%s,%s,%.4f,%d\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
+                   p.confidence, ok ? 1 : 0);
     right += ok;
     coarse_right += p.coarse_type == phantom.diagnosis.type;
     accuracy[cls].first += ok;
@@ -105,7 +126,9 @@ int main(int argc, char** argv) {
       all1.add(e1), all2.add(e2), all3.add(e3);
     }
   }
-  std::printf("\n%d held-out phantoms of %d triangles; network %s\n", scans, triangles, network_path.c_str());
+  if (calibration_file) std::fclose(calibration_file);
+  std::printf("\n%d held-out phantoms of the %s family, %d triangles%s; network %s\n", scans, family_name(family), triangles,
+              warp > 0 ? ", warped" : "", network_path.c_str());
   std::printf("type+side accuracy (stage 2): %.1f%% (%d/%d); type accuracy (stage 1): %.1f%%; landmarks missing "
               "because of a wrong type: %d\n",
               100.0 * right / scans, right, scans, 100.0 * coarse_right / scans, missing);

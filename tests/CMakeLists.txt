@@ -17,6 +17,7 @@ add_executable(cleftplate_tests
   mesh/units_test.cpp
   plate/printability_test.cpp
   anatomy/phantom_test.cpp
+  anatomy/sculpted_test.cpp
   anatomy/template_test.cpp
   anatomy/handedness_test.cpp
   registration/procrustes_test.cpp

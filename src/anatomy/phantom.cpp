@@ -1,6 +1,7 @@
 #include "anatomy/phantom.h"
 
 #include "anatomy/random.h"
+#include "anatomy/sculpted.h"
 #include "mesh/clean.h"
 #include "mesh/error.h"
 #include "mesh/geometry.h"
@@ -365,11 +366,21 @@ void mirror_x(Mesh& mesh) {
   mesh.triangles.col(1).swap(mesh.triangles.col(2));
 }
 
-Phantom make_phantom(const PhantomOptions& options) {
-  if (options.triangles < 2000 || options.triangles > 2000000)
-    throw InputError("--triangles must lie between 2000 and 2000000 (asked for " + std::to_string(options.triangles) + ")");
-  if (!(options.noise >= 0 && options.noise <= 1.0))
-    throw InputError("--noise must lie between 0 and 1 mm");
+const char* family_name(PhantomFamily family) {
+  return family == PhantomFamily::Sculpted ? "sculpted" : "heightfield";
+}
+
+PhantomFamily parse_family(const std::string& text) {
+  if (text == "heightfield") return PhantomFamily::Heightfield;
+  if (text == "sculpted") return PhantomFamily::Sculpted;
+  throw InputError("unknown jaw family '" + text + "' (heightfield or sculpted)");
+}
+
+namespace {
+
+/// The family's phantom in the canonical frame.
+Phantom make_canonical_phantom(const PhantomOptions& options) {
+  if (options.family == PhantomFamily::Sculpted) return make_sculpted_phantom(options);
   // Drawn in the jaw model's mirrored frame (JawFrame::Mirrored), then mirrored into the canonical
   // one. uclp right is the mirror image of uclp left: drawn as uclp left, its mirror image is the
   // drawing itself, with the sides' names swapped.
@@ -387,6 +398,17 @@ Phantom make_phantom(const PhantomOptions& options) {
   phantom.landmarks = canonical;
   phantom.diagnosis = options.diagnosis;
   phantom.jaw.diagnosis = options.diagnosis;
+  return phantom;
+}
+
+}  // namespace
+
+Phantom make_phantom(const PhantomOptions& options) {
+  if (options.triangles < 2000 || options.triangles > 2000000)
+    throw InputError("--triangles must lie between 2000 and 2000000 (asked for " + std::to_string(options.triangles) + ")");
+  if (!(options.noise >= 0 && options.noise <= 1.0))
+    throw InputError("--noise must lie between 0 and 1 mm");
+  Phantom phantom = make_canonical_phantom(options);
   if (options.random_pose) {
     Random r(options.seed * 0xA24BAED4963EE407ULL + 99);
     phantom.pose = random_pose(r);
@@ -395,6 +417,37 @@ Phantom make_phantom(const PhantomOptions& options) {
       l = phantom.pose.topLeftCorner<3, 3>() * l + phantom.pose.topRightCorner<3, 1>();
   }
   return phantom;
+}
+
+void random_warp(Phantom& phantom, std::uint64_t seed, double strength) {
+  Random r(seed * 0xE7037ED1A0B428DBULL + 3);
+  const Eigen::Vector3d centre = phantom.scan.vertices.colwise().mean().transpose();
+  Eigen::Quaterniond q(r.normal(), r.normal(), r.normal(), r.normal());
+  q.normalize();
+  const Eigen::Matrix3d axes = q.toRotationMatrix();
+  const Eigen::Vector3d scale(1 + strength * r.uniform(-0.12, 0.12), 1 + strength * r.uniform(-0.12, 0.12),
+                              1 + strength * r.uniform(-0.12, 0.12));
+  const Eigen::Matrix3d linear = axes * scale.asDiagonal() * axes.transpose();
+  struct Wave {
+    Eigen::Vector3d direction, wave;  // displacement direction; wave vector (rad/mm)
+    double amplitude, phase;
+  };
+  std::vector<Wave> waves;
+  for (int k = 0; k < 3; ++k) {
+    Eigen::Vector3d direction(r.normal(), r.normal(), r.normal()), wave(r.normal(), r.normal(), r.normal());
+    const double length = r.uniform(25, 60);
+    // Each wave's gradient stays below 0.15, the three with the scale below 0.6: no fold.
+    const double amplitude = strength * std::min(2.0, 0.15 * length / (2 * M_PI)) * r.uniform(0.3, 1.0);
+    waves.push_back({direction.normalized(), wave.normalized() * (2 * M_PI / length), amplitude, r.uniform(0, 2 * M_PI)});
+  }
+  const auto map = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d x = p - centre;
+    Eigen::Vector3d out = centre + linear * x;
+    for (const Wave& w : waves) out += w.amplitude * std::sin(w.wave.dot(x) + w.phase) * w.direction;
+    return out;
+  };
+  for (int v = 0; v < phantom.scan.num_vertices(); ++v) phantom.scan.vertices.row(v) = map(phantom.scan.vertex(v)).transpose();
+  for (auto& [name, l] : phantom.landmarks) l = map(l);
 }
 
 nlohmann::json landmarks_json(const Landmarks& landmarks) {
@@ -411,7 +464,7 @@ nlohmann::json truth_json(const Phantom& phantom, const PhantomOptions& options)
   nlohmann::json pose = nlohmann::json::array();
   for (int r = 0; r < 4; ++r) pose.push_back({phantom.pose(r, 0), phantom.pose(r, 1), phantom.pose(r, 2), phantom.pose(r, 3)});
   j["pose"] = pose;
-  j["generator"] = {{"seed", options.seed},           {"cast_base", options.cast_base},
+  j["generator"] = {{"family", family_name(phantom.family)}, {"seed", options.seed},           {"cast_base", options.cast_base},
                     {"sparse_buccal", options.sparse_buccal}, {"noise_mm", options.noise},
                     {"holes", options.holes},         {"random_pose", options.random_pose},
                     {"triangles", phantom.scan.num_triangles()}, {"vertices", phantom.scan.num_vertices()}};

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
 
 namespace cleftplate {
 
@@ -16,7 +17,15 @@ namespace cleftplate {
 /// 3: the phantoms of version 2 in the right-handed frame (DESIGN.md §2 of 2026-12-15).
 inline constexpr int kPhantomGeneratorVersion = 3;
 
+/// The jaw families: the height-field model of jaw_model.h, and the implicit solid of sculpted.h
+/// (built on another principle, to measure generalisation from one to the other).
+enum class PhantomFamily { Heightfield, Sculpted };
+const char* family_name(PhantomFamily family);
+/// Parses "heightfield" or "sculpted"; throws InputError otherwise.
+PhantomFamily parse_family(const std::string& text);
+
 struct PhantomOptions {
+  PhantomFamily family = PhantomFamily::Heightfield;
   CleftDiagnosis diagnosis;
   std::uint64_t seed = 1;
   bool cast_base = false;      // closed cast on a trimmed base block, instead of an open intraoral scan
@@ -32,13 +41,20 @@ struct Phantom {
   Landmarks landmarks;       // scan coordinates, on the scan surface
   CleftDiagnosis diagnosis;
   Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  // canonical → scan
-  JawParameters jaw;
+  PhantomFamily family = PhantomFamily::Heightfield;
+  JawParameters jaw;         // heightfield family only (the sculpted family has its own)
 };
 
 /// Makes a phantom; deterministic for its options. uclp right is the mirror of uclp left with
 /// the same seed. Each is exactly the mirror image x → −x (before its pose) of what generator
 /// version 2 made with the same options. Throws InputError for a triangle count outside 2,000–2,000,000.
 Phantom make_phantom(const PhantomOptions& options);
+
+/// Domain randomisation: moves the scan and its landmarks by one smooth random map (deterministic
+/// for a seed): an anisotropic scale of up to ±`strength`·12% along random axes about the scan's
+/// centre, and three smooth waves of displacement, 25–60 mm long, up to `strength`·2 mm, never
+/// steep enough to fold the surface. The truth moves with the scan, so it stays on it.
+void random_warp(Phantom& phantom, std::uint64_t seed, double strength = 1.0);
 
 /// The signed distance (mm, positive buccally) from the crest, in the jaw's healthy frame, of a
 /// point given in the phantom's scan coordinates: how far along the arch's cross-section it lies.

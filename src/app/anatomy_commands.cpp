@@ -16,7 +16,7 @@ namespace cleftplate::app {
 
 Command add_phantom_command(CLI::App& app) {
   struct Arguments {
-    std::string type, side = "none", pose = "canonical", output, truth;
+    std::string type, side = "none", pose = "canonical", output, truth, family = "heightfield";
     std::uint64_t seed = 1;
     bool cast_base = false, sparse_buccal = false, holes = false;
     double noise = 0;
@@ -27,6 +27,10 @@ Command add_phantom_command(CLI::App& app) {
   cmd->add_option("--type", args->type, "cleft type: uclp, bclp, cp, prs")->required()->check(CLI::IsMember({"uclp", "bclp", "cp", "prs"}));
   cmd->add_option("--side", args->side, "uclp: left or right")->check(CLI::IsMember({"left", "right", "none"}));
   cmd->add_option("--seed", args->seed, "random seed (same seed, same phantom)");
+  cmd->add_option("--family", args->family,
+                  "jaw family: heightfield (the anatomy model's height field) or sculpted (an implicit solid: undercuts, "
+                  "lobed segments, shallow to deep clefts, low bases, isotropic meshes)")
+      ->check(CLI::IsMember({"heightfield", "sculpted"}));
   cmd->add_flag("--cast-base", args->cast_base, "a closed laboratory cast on a trimmed base instead of an intraoral scan");
   cmd->add_flag("--sparse-buccal", args->sparse_buccal, "intraoral: buccal slope cut short over parts of the arch");
   cmd->add_option("--noise", args->noise, "surface noise σ along the normal, mm")->check(CLI::Range(0.0, 1.0));
@@ -37,6 +41,7 @@ Command add_phantom_command(CLI::App& app) {
   cmd->add_option("--truth", args->truth, "truth file: landmarks, cleft, pose, per-vertex regions (JSON)");
   return [args]() {
     PhantomOptions options;
+    options.family = parse_family(args->family);
     options.diagnosis = make_diagnosis(parse_type(args->type), parse_side(args->side));
     options.seed = args->seed;
     options.cast_base = args->cast_base;
@@ -49,7 +54,7 @@ Command add_phantom_command(CLI::App& app) {
     const Phantom phantom = make_phantom(options);
     write_mesh(phantom.scan, args->output);
     if (!args->truth.empty()) write_file_atomically(args->truth, truth_json(phantom, options).dump(1) + "\n");
-    std::printf("%s: %s%s%s phantom, %d triangles, %d vertices\n", args->output.c_str(), type_name(options.diagnosis.type),
+    std::printf("%s: %s%s%s%s phantom, %d triangles, %d vertices\n", args->output.c_str(), options.family == PhantomFamily::Sculpted ? "sculpted " : "", type_name(options.diagnosis.type),
                 options.diagnosis.side == Side::None ? "" : "-", options.diagnosis.side == Side::None ? "" : side_name(options.diagnosis.side),
                 phantom.scan.num_triangles(), phantom.scan.num_vertices());
     return kSuccess;

@@ -115,6 +115,12 @@ Command add_train_command(CLI::App& app) {
   cmd->add_option("--min-triangles", options->min_triangles, "smallest phantom scan")->check(CLI::Range(2000, 2000000));
   cmd->add_option("--max-triangles", options->max_triangles, "largest phantom scan")->check(CLI::Range(2000, 2000000));
   cmd->add_option("--threads", options->threads, "CPU threads")->check(CLI::Range(1, 256));
+  auto families = std::make_shared<std::vector<std::string>>(std::vector<std::string>{"heightfield"});
+  cmd->add_option("--families", *families, "phantom families, taken in turn: heightfield, sculpted")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"heightfield", "sculpted"}));
+  cmd->add_option("--warp", options->warp_fraction, "fraction of phantoms moved by a random smooth warp and anisotropic scale")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--data", options->data_folder, "folder of scans with NAME.json landmark files, instead of phantoms")
       ->check(CLI::ExistingDirectory);
   cmd->add_flag("--resume", options->resume, "continue from the checkpoint beside the output");
@@ -124,7 +130,13 @@ Command add_train_command(CLI::App& app) {
                   "with --data: annotated scans to validate on (default: every fifth of --data)");
   cmd->add_option("--mix-phantoms", options->mixed_phantoms, "with --data: phantoms trained on beside it")
       ->check(CLI::Range(0, 100000));
-  return [options]() {
+  return [options, families]() {
+    options->families.clear();
+    std::string family_list;
+    for (const std::string& name : *families) {
+      options->families.push_back(parse_family(name));
+      family_list += (family_list.empty() ? "" : ",") + name;
+    }
     options->progress = [](const std::string& line) {
       std::printf("%s\n", line.c_str());
       std::fflush(stdout);
@@ -135,13 +147,17 @@ Command add_train_command(CLI::App& app) {
     if (options->data_folder.empty())
       command += " --scans " + std::to_string(options->train_scans) + " --validation " + std::to_string(options->validation_scans) +
                  " --min-triangles " + std::to_string(options->min_triangles) + " --max-triangles " +
-                 std::to_string(options->max_triangles);
+                 std::to_string(options->max_triangles) + " --families " + family_list;
     else
       command += " --data " + options->data_folder +
                  (options->validation_folder.empty() ? "" : " --validation-data " + options->validation_folder) +
                  (options->mixed_phantoms > 0 ? " --mix-phantoms " + std::to_string(options->mixed_phantoms) : "");
     if (!options->fine_tune_from.empty()) command += " --fine-tune " + options->fine_tune_from;
     char rate[32];
+    if (options->warp_fraction > 0) {
+      std::snprintf(rate, sizeof rate, "%g", options->warp_fraction);
+      command += std::string(" --warp ") + rate;
+    }
     std::snprintf(rate, sizeof rate, "%g", options->learning_rate);
     command += " --epochs " + std::to_string(options->epochs) + " --learning-rate " + rate + " --halving " +
                std::to_string(options->halving_epochs) + " --width " + std::to_string(options->width) + " --blocks " +
@@ -152,6 +168,8 @@ Command add_train_command(CLI::App& app) {
         {"seed", options->seed},
         {"phantom_generator_version", kPhantomGeneratorVersion},
         {"data", options->data_folder.empty() ? "phantoms" : options->data_folder},
+        {"families", *families},
+        {"warp_fraction", options->warp_fraction},
         {"epochs", summary.epochs},
         {"validation", {{"stage1_mean_error_mm", summary.stage1_error},
                         {"stage2_mean_error_mm", summary.stage2_error},

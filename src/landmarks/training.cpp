@@ -345,9 +345,21 @@ std::uint64_t training_seed(std::uint64_t seed, int index) { return seed * 10000
 std::uint64_t validation_seed(std::uint64_t seed, int index) { return 700000000ull + seed * 1009ull + index; }
 std::uint64_t held_out_seed(int index) { return 900000000ull + static_cast<std::uint64_t>(index); }
 
-PhantomOptions training_phantom_options(std::uint64_t seed, int index, int min_triangles, int max_triangles) {
+PhantomFamily training_family(const std::vector<PhantomFamily>& families, int index) {
+  if (families.empty()) return PhantomFamily::Heightfield;
+  return families[static_cast<size_t>(index / kDiagnosisClasses) % families.size()];
+}
+
+bool training_warp(std::uint64_t seed, double fraction) {
+  Random random(seed ^ 0x3c6ef372fe94f82bull);
+  return random.uniform() < fraction;
+}
+
+PhantomOptions training_phantom_options(std::uint64_t seed, int index, int min_triangles, int max_triangles,
+                                        PhantomFamily family) {
   Random random(seed ^ 0x9e3779b97f4a7c15ull);
   PhantomOptions o;
+  o.family = family;
   o.seed = seed;
   o.diagnosis = diagnosis_of_class(index % kDiagnosisClasses);
   o.cast_base = random.chance(0.4);
@@ -380,8 +392,9 @@ TrainingSummary run_training(const TrainingOptions& options) {
   // Data.
   std::vector<Sample> train, validation;
   const auto make = [&](std::uint64_t seed, int index, bool keep) {
-    const Phantom phantom =
-        make_phantom(training_phantom_options(seed, index, options.min_triangles, options.max_triangles));
+    Phantom phantom = make_phantom(training_phantom_options(seed, index, options.min_triangles, options.max_triangles,
+                                                            training_family(options.families, index)));
+    if (training_warp(seed, options.warp_fraction)) random_warp(phantom, seed);
     return make_sample(phantom.scan, phantom.landmarks, phantom.diagnosis, options.target_sigma, keep, seed);
   };
   if (!options.data_folder.empty()) {

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace cleftplate {
 
@@ -22,6 +23,10 @@ struct TrainingOptions {
   int local_blocks = 4;
   double dropout = 0.1;
   double target_sigma = 2.0;     // mm: width of the probability maps around each landmark
+  // Phantom families, taken in turn (each diagnosis gets every family), and the fraction of
+  // phantoms moved by a random smooth warp with anisotropic scale (random_warp).
+  std::vector<PhantomFamily> families = {PhantomFamily::Heightfield};
+  double warp_fraction = 0;
   int min_triangles = 40000;     // phantom scan sizes, drawn uniformly
   int max_triangles = 120000;
   int threads = 2;               // data generation and torch
@@ -53,7 +58,13 @@ TrainingSummary train_landmark_network(const TrainingOptions& options);
 
 /// The phantom options of training scan `index`: a uniform mix of the five diagnoses, casts and
 /// intraoral scans (holes, sparse buccal), noise, random pose and size.
-PhantomOptions training_phantom_options(std::uint64_t seed, int index, int min_triangles, int max_triangles);
+PhantomOptions training_phantom_options(std::uint64_t seed, int index, int min_triangles, int max_triangles,
+                                        PhantomFamily family = PhantomFamily::Heightfield);
+/// The family of phantom `index` when `families` are taken in turn: in blocks of one of each
+/// diagnosis, so that every diagnosis gets every family.
+PhantomFamily training_family(const std::vector<PhantomFamily>& families, int index);
+/// Whether phantom `index` of seed `seed` is warped, for a warp fraction.
+bool training_warp(std::uint64_t seed, double fraction);
 
 /// Seeds of phantoms: training scans use training_seed(seed, i); validation scans a disjoint
 /// range; held-out evaluation another.

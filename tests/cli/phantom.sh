@@ -22,6 +22,16 @@ expect "an intraoral phantom is open: not printable (exit 3)" '[ $status -eq 3 ]
 expect "a cast phantom is a closed, printable solid (exit 0)" '[ $status -eq 0 ]'
 "$cleftplate" picture "$work/cast.ply" -o "$work/cast.png" --landmarks "$work/a.json" --size 200; status=$?
 expect "picture writes a PNG" '[ $status -eq 0 ] && head -c 8 "$work/cast.png" | grep -q PNG'
+"$cleftplate" phantom --family sculpted --type uclp --side left --cast-base --seed 3 --triangles 20000 \
+  -o "$work/s.stl" --truth "$work/s.json" >/dev/null; status=$?
+expect "a sculpted-family cast exits 0" '[ $status -eq 0 ]'
+expect "its truth names its family and the left cleft's landmarks" \
+  'grep -q "\"family\": \"sculpted\"" "$work/s.json" && grep -q cleft_left_lateral "$work/s.json"'
+expect "it is another scan than the first family's of the same options" '! cmp -s "$work/s.stl" "$work/cast.stl"'
+"$cleftplate" check "$work/s.stl" >/dev/null; status=$?
+expect "a sculpted cast is a closed, printable solid (exit 0)" '[ $status -eq 0 ]'
+"$cleftplate" phantom --family clay --type cp -o "$work/x.stl" 2>/dev/null; status=$?
+expect "an unknown family is a usage error (exit 2)" '[ $status -eq 2 ] && [ ! -e "$work/x.stl" ]'
 "$cleftplate" phantom --type uclp -o "$work/x.stl" 2>"$work/err"; status=$?
 expect "uclp without a side is refused with one error line" '[ $status -eq 1 ] && grep -q "^error: .*--side" "$work/err"'
 expect "and leaves no file behind" '[ ! -e "$work/x.stl" ]'
