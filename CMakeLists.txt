@@ -54,6 +54,7 @@ add_library(cleftplate_core STATIC
   src/anatomy/jaw_model.cpp
   src/anatomy/phantom.cpp
   src/anatomy/sculpted.cpp
+  src/pipeline/jaw_shape.cpp
   src/anatomy/template.cpp
   src/app/render.cpp
   src/registration/procrustes.cpp
@@ -65,6 +66,7 @@ add_library(cleftplate_core STATIC
   src/landmarks/landmarker.cpp
   src/landmarks/network_module.cpp
   src/landmarks/cleftmeter.cpp
+  src/landmarks/cross_check.cpp
 )
 target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json

@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
     }
   }
   std::FILE* calibration_file = calibration.empty() ? nullptr : std::fopen(calibration.c_str(), "w");
-  if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,right\n");
+  if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,network_confidence,right,crest_contradicts,landmark_fit_mm\n");
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
   Errors all1, all2, all3, seconds, local_seconds, stage1_fits, landmark_fits;
@@ -103,8 +103,8 @@ int main(int argc, char** argv) {
     landmark_fits.add(p.landmark_fit_residual);
     const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
     if (calibration_file)
-      std::fprintf(calibration_file, "%d,%s,%s,%.4f,%d\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
-                   p.confidence, ok ? 1 : 0);
+      std::fprintf(calibration_file, "%d,%s,%s,%.4f,%.4f,%d,%d,%.3f\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
+                   p.confidence, p.network_confidence, ok ? 1 : 0, p.ridge.contradicts ? 1 : 0, p.landmark_fit_residual);
     right += ok;
     coarse_right += p.coarse_type == phantom.diagnosis.type;
     accuracy[cls].first += ok;

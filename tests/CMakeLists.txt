@@ -18,6 +18,7 @@ add_executable(cleftplate_tests
   plate/printability_test.cpp
   anatomy/phantom_test.cpp
   anatomy/sculpted_test.cpp
+  pipeline/jaw_shape_test.cpp
   anatomy/template_test.cpp
   anatomy/handedness_test.cpp
   registration/procrustes_test.cpp
@@ -26,6 +27,7 @@ add_executable(cleftplate_tests
   plate/plate_test.cpp
   plate/nasal_stent_test.cpp
   landmarks/operators_test.cpp
+  landmarks/cross_check_test.cpp
 )
 target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)

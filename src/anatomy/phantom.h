@@ -16,6 +16,8 @@ namespace cleftplate {
 /// Changes whenever a phantom of given options changes shape: recorded with trained weights.
 /// 3: the phantoms of version 2 in the right-handed frame (DESIGN.md §2 of 2026-12-15).
 inline constexpr int kPhantomGeneratorVersion = 3;
+/// The same for the sculpted family (sculpted.h).
+inline constexpr int kSculptedGeneratorVersion = 1;
 
 /// The jaw families: the height-field model of jaw_model.h, and the implicit solid of sculpted.h
 /// (built on another principle, to measure generalisation from one to the other).

@@ -49,6 +49,8 @@ nlohmann::json point_json(const Eigen::Vector3d& p);
 /// The network's landmarks of a scan for a person to review (`cleftplate landmarks`, the GUI):
 /// in the scan's units (`millimetres_per_unit`).
 nlohmann::json prediction_json(const LandmarkPrediction& prediction, double millimetres_per_unit);
+/// The geometric cross-check of the crest (cross_check.h) as JSON, points in the scan's units.
+nlohmann::json ridge_json(const RidgeCheck& ridge, double millimetres_per_unit);
 
 /// The options `design` and `batch` share.
 struct DesignArguments {

@@ -26,12 +26,22 @@ std::string editable_json(const nlohmann::json& j) {
 
 nlohmann::json point_json(const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); }
 
+nlohmann::json ridge_json(const RidgeCheck& ridge, double millimetres_per_unit) {
+  nlohmann::json gaps = nlohmann::json::array();
+  for (const RidgeGap& g : ridge.gaps)
+    gaps.push_back({{"side", side_name(g.side)}, {"depth_mm", g.depth}, {"width_mm", g.width},
+                    {"centre", point_json(g.centre / millimetres_per_unit)}});
+  return {{"measured", ridge.measured}, {"contradicts_diagnosis", ridge.contradicts}, {"summary", ridge.summary}, {"gaps", gaps}};
+}
+
 nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_per_unit) {
   nlohmann::json j;
   j["landmarks"] = nlohmann::json::object();
   for (const auto& [name, point] : p.landmarks) j["landmarks"][name] = point_json(point / millimetres_per_unit);
   j["cleft"] = {{"type", type_name(p.diagnosis.type)}, {"side", side_name(p.diagnosis.side)}};
   j["confidence"] = p.confidence;
+  j["network_confidence"] = p.network_confidence;
+  j["cross_check"] = ridge_json(p.ridge, millimetres_per_unit);
   for (int c = 0; c < kDiagnosisClasses; ++c) j["class_probabilities"][class_name(c)] = p.class_probabilities[c];
   for (const auto& [name, presence] : p.presence) j["presence"][name] = presence;
   j["stage1"]["type"] = type_name(p.coarse_type);
@@ -167,6 +177,7 @@ Command add_train_command(CLI::App& app) {
         {"command", command},
         {"seed", options->seed},
         {"phantom_generator_version", kPhantomGeneratorVersion},
+        {"sculpted_generator_version", kSculptedGeneratorVersion},
         {"data", options->data_folder.empty() ? "phantoms" : options->data_folder},
         {"families", *families},
         {"warp_fraction", options->warp_fraction},

@@ -1,5 +1,7 @@
 #include "landmarks/landmarker.h"
 
+#include <algorithm>
+
 #include "anatomy/jaw_model.h"
 #include "landmarks/engine.h"
 #include "landmarks/training.h"
@@ -112,8 +114,28 @@ void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, 
   impl_->get().refine(scan, diagnosis, prediction, scan_locator);
 }
 
+namespace {
+
+/// The confidence of LandmarkPrediction: stage 2's, tempered by the shape of the landmarks and by
+/// the geometric cross-check of the crest.
+void temper_confidence(LandmarkPrediction& p, const Mesh* scan) {
+  p.network_confidence = p.confidence;
+  // On held-out phantoms of the family trained on, the crest landmarks fit the template within
+  // 3.4 mm; on scans unlike the training data they reach 12 mm and more.
+  const double residual = p.landmark_fit_residual;
+  if (residual > 3.5) p.confidence *= std::max(0.3, 1.0 - 0.7 * (residual - 3.5) / 4.5);
+  if (scan) {
+    p.ridge = check_ridge(*scan, p.scan_to_template, p.diagnosis, p.landmarks);
+    if (p.ridge.contradicts) p.confidence = std::min(p.confidence, 0.45);
+  }
+}
+
+}  // namespace
+
 LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, const Mesh* scan) const {
-  return impl_->get().run(operators, scan, nullptr, nullptr);
+  LandmarkPrediction prediction = impl_->get().run(operators, scan, nullptr, nullptr);
+  temper_confidence(prediction, scan);
+  return prediction;
 }
 
 LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& known,
@@ -122,6 +144,7 @@ LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& 
   const NetworkOperators operators = compute_network_operators(scan);
   const double operator_seconds = seconds_since(start);
   LandmarkPrediction prediction = impl_->get().run(operators, &scan, &known, scan_locator);
+  temper_confidence(prediction, &scan);
   prediction.timings.operators = operator_seconds;
   prediction.timings.total = seconds_since(start);
   return prediction;

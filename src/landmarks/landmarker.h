@@ -6,6 +6,7 @@
 // then looks again at the full-resolution scan around each of the diagnosis's landmarks, on a
 // copy about 4 times finer than the whole scan's, and moves the landmark to its own peak.
 #include "anatomy/cleft.h"
+#include "landmarks/cross_check.h"
 #include "landmarks/operators.h"
 #include "mesh/mesh.h"
 
@@ -43,7 +44,13 @@ struct LandmarkPrediction {
   Landmarks all_landmarks;                   // every output channel's peak, for a diagnosis given by the user
   std::map<std::string, double> presence;    // probability that each landmark exists, all names
   CleftDiagnosis diagnosis;                  // stage 2's most probable type and side
-  double confidence = 0;                     // its probability
+  // How sure the answer is: stage 2's probability of it (network_confidence), tempered where the
+  // scan is unlike the training data: scaled down when the crest landmarks are far from a jaw's
+  // shape (landmark_fit_residual over 3.5 mm, to 0.3 times at 8 mm), and at most 0.45 when the
+  // geometry's own reading of the crest (ridge) contradicts the diagnosis.
+  double confidence = 0;
+  double network_confidence = 0;
+  RidgeCheck ridge;                          // the geometric cross-check (cross_check.h)
   std::array<double, kDiagnosisClasses> class_probabilities{};
   // The earlier stages, for inspection and for the stage tables.
   Landmarks stage2_landmarks;                // `landmarks` before the local stage

@@ -1,0 +1,98 @@
+// The geometric jaw test: every upper jaw passes (either family, either style, any pose and size),
+// what is no upper jaw does not.
+#include "pipeline/jaw_shape.h"
+
+#include "anatomy/phantom.h"
+#include "mesh/io.h"
+#include "support/shapes.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+namespace cleftplate {
+namespace {
+
+std::string describe(const JawShape& s) {
+  char text[160];
+  std::snprintf(text, sizeof text, "concave %.3f, deepest %.2f mm, solidity %.3f", s.concave_fraction, s.deepest_concavity, s.solidity);
+  return text;
+}
+
+TEST(JawShape, EveryPhantomIsAnUpperJaw) {
+  const std::vector<CleftDiagnosis> diagnoses = {{CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right},
+                                                 {CleftType::Bclp, Side::None}, {CleftType::Cp, Side::None},
+                                                 {CleftType::Prs, Side::None}};
+  int seed = 1;
+  for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted})
+    for (bool cast : {false, true})
+      for (const CleftDiagnosis& diagnosis : diagnoses) {
+        PhantomOptions options;
+        options.family = family;
+        options.diagnosis = diagnosis;
+        options.seed = static_cast<std::uint64_t>(seed++);
+        options.cast_base = cast;
+        options.random_pose = true;
+        options.holes = !cast && seed % 2 == 0;
+        options.sparse_buccal = !cast && seed % 3 == 0;
+        options.triangles = 30000;
+        const Phantom phantom = make_phantom(options);
+        const JawShape shape = assess_jaw_shape(phantom.scan);
+        EXPECT_TRUE(shape.upper_jaw) << family_name(family) << " " << type_name(diagnosis.type) << (cast ? " cast" : " intraoral")
+                                     << " seed " << options.seed << ": " << describe(shape) << ": " << shape.why;
+        // The view that shows it is along the occlusal axis, one way or the other.
+        const Eigen::Vector3d occlusal = phantom.pose.topLeftCorner<3, 3>() * Eigen::Vector3d::UnitZ();
+        if (cast) EXPECT_GT(std::abs(shape.view.dot(occlusal)), 0.8) << family_name(family) << " seed " << options.seed;
+      }
+}
+
+TEST(JawShape, LargeAndWarpedScansAreUpperJaws) {
+  for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
+    PhantomOptions options;
+    options.family = family;
+    options.diagnosis = {CleftType::Bclp, Side::None};
+    options.seed = 40;
+    options.random_pose = true;
+    options.triangles = family == PhantomFamily::Heightfield ? 400000 : 150000;
+    Phantom phantom = make_phantom(options);
+    random_warp(phantom, 3);
+    const JawShape shape = assess_jaw_shape(phantom.scan);
+    EXPECT_TRUE(shape.upper_jaw) << family_name(family) << ": " << describe(shape);
+  }
+}
+
+TEST(JawShape, WhatIsNoUpperJawIsNot) {
+  const auto refused = [](const Mesh& mesh, const char* what) {
+    const JawShape shape = assess_jaw_shape(mesh);
+    EXPECT_FALSE(shape.upper_jaw) << what << ": " << describe(shape);
+    EXPECT_FALSE(shape.why.empty()) << what;
+  };
+  refused(testing::icosphere(20.0, 5), "a sphere");
+  refused(testing::hollow_sphere(20.0, 18.0, 4), "a hollow sphere");
+  refused(testing::box({0, 0, 0}, {30, 25, 20}), "a box");
+  refused(testing::box({0, 0, 0}, {45, 40, 2}), "a flat plate");
+  // A phantom's arch without its palate, cleft and premaxilla: a horseshoe, as a lower jaw's ridge.
+  for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
+    PhantomOptions options;
+    options.family = family;
+    options.diagnosis = {CleftType::Cp, Side::None};
+    options.seed = 9;
+    options.triangles = 30000;
+    options.random_pose = true;
+    const Phantom phantom = make_phantom(options);
+    const auto* region = phantom.scan.property("region");
+    std::vector<int> arch;
+    for (int t = 0; t < phantom.scan.num_triangles(); ++t) {
+      bool kept = true;
+      for (int k = 0; k < 3; ++k) {
+        const auto r = static_cast<Region>(static_cast<int>(region->values[phantom.scan.triangles(t, k)]));
+        kept &= r == Region::Ridge || r == Region::Buccal;
+      }
+      if (kept) arch.push_back(t);
+    }
+    refused(submesh_by_triangles(phantom.scan, arch), family == PhantomFamily::Heightfield ? "an arch (heightfield)" : "an arch (sculpted)");
+  }
+}
+
+}  // namespace
+}  // namespace cleftplate
