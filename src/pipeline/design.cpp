@@ -39,6 +39,34 @@ bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why, bool type_g
   return true;
 }
 
+NetworkVerdict judge_network_reading(const LandmarkPrediction& p, const JawShape& shape, bool type_given) {
+  NetworkVerdict verdict;
+  // Whether the scan is an upper jaw at all is the geometry's verdict, not the network's: a jaw
+  // unlike anything the network was trained on is still a jaw.
+  if (!shape.upper_jaw) {
+    verdict.refuse = true;
+    verdict.reason = "the scan does not look like an upper jaw: " + shape.why +
+                     " (with --landmarks FILE, even a partial one, the design goes on from the landmarks given)";
+    return verdict;
+  }
+  std::string why;
+  if (!looks_like_a_jaw(p, &why, type_given)) {
+    if (!type_given) {
+      verdict.refuse = true;
+      verdict.reason = "the landmark network cannot read this jaw: " + why +
+                       "; give the cleft type (--type, and --side for uclp) to design from its landmarks anyway, or place the "
+                       "landmarks yourself (--landmarks FILE, or on the scan in cleftplate serve)";
+      return verdict;
+    }
+    verdict.warnings.push_back("the network's landmarks do not have a jaw's shape (" + why +
+                               "): the plate follows them as they are; review them (cleftplate serve) or give --landmarks");
+  }
+  if (p.ridge.contradicts)
+    verdict.warnings.push_back("the crest's own geometry disagrees with the network's diagnosis " + diagnosis_text(p.diagnosis) +
+                               ": " + p.ridge.summary);
+  return verdict;
+}
+
 namespace {
 
 /// The sides that get a stent: a nasal stent needs a cleft of the lip and ridge.
@@ -188,24 +216,9 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     const LandmarkNetwork network = load_network();
     r.prediction = network.predict(scan, &scan_index.locator());
     const LandmarkPrediction& p = *r.prediction;
-    // Whether the scan is an upper jaw at all is the geometry's verdict, not the network's: a jaw
-    // unlike anything the network was trained on is still a jaw.
-    const JawShape shape = assess_jaw_shape(scan);
-    if (!shape.upper_jaw)
-      throw InputError("the scan does not look like an upper jaw: " + shape.why +
-                       " (with --landmarks FILE, even a partial one, the design goes on from the landmarks given)");
-    std::string why;
-    if (!looks_like_a_jaw(p, &why, options.type.has_value())) {
-      if (!options.type)
-        throw InputError("the landmark network cannot read this jaw: " + why +
-                         "; give the cleft type (--type, and --side for uclp) to design from its landmarks anyway, or place "
-                         "the landmarks yourself (--landmarks FILE, or on the scan in cleftplate serve)");
-      r.warnings.push_back("the network's landmarks do not have a jaw's shape (" + why +
-                           "): the plate follows them as they are; review them (cleftplate serve) or give --landmarks");
-    }
-    if (p.ridge.contradicts)
-      r.warnings.push_back("the crest's own geometry disagrees with the network's diagnosis " + diagnosis_text(p.diagnosis) + ": " +
-                           p.ridge.summary);
+    const NetworkVerdict verdict = judge_network_reading(p, assess_jaw_shape(scan), options.type.has_value());
+    if (verdict.refuse) throw InputError(verdict.reason);
+    r.warnings.insert(r.warnings.end(), verdict.warnings.begin(), verdict.warnings.end());
     if (p.confidence < kMinConfidence) {
       std::snprintf(line, sizeof line, "the network is unsure of the cleft type (confidence %.2f): the plate follows the given type",
                     p.confidence);

@@ -4,6 +4,7 @@
 #include "anatomy/cleft.h"
 #include "anatomy/template.h"
 #include "landmarks/landmarker.h"
+#include "pipeline/jaw_shape.h"
 #include "plate/nasal_stent.h"
 #include "plate/plate.h"
 #include "registration/register.h"
@@ -80,5 +81,16 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options);
 /// must be clear unless `type_given` (a type the user gives makes an unsure network no reason to
 /// refuse).
 bool looks_like_a_jaw(const LandmarkPrediction& prediction, std::string* why, bool type_given = false);
+
+/// What a design makes of the network's reading of a scan (no landmarks given): refused only when
+/// the geometry says it is no upper jaw (jaw_shape.h), or when the network cannot read it and no
+/// type is given (the reason says how to go on); otherwise designed, with warnings where the
+/// network's landmarks are far from a jaw's shape or the crest's geometry contradicts it.
+struct NetworkVerdict {
+  bool refuse = false;
+  std::string reason;
+  std::vector<std::string> warnings;
+};
+NetworkVerdict judge_network_reading(const LandmarkPrediction& prediction, const JawShape& shape, bool type_given);
 
 }  // namespace cleftplate

@@ -124,6 +124,41 @@ TEST(AutomaticDesignInput, AGivenTypeMakesAnUnsureNetworkNoReasonToRefuse) {
   EXPECT_FALSE(looks_like_a_jaw(shapeless, &why, true));
 }
 
+// A jaw the network cannot read is no dead end: with the type given it is designed (and the
+// report says to review the landmarks); without it, the reason says how to go on. What the
+// geometry says is no jaw is refused whatever the network says.
+TEST(AutomaticDesignInput, AJawTheNetworkCannotReadIsDesignedWithTheTypeGiven) {
+  LandmarkPrediction lost;
+  lost.fit_residual = 4.0;
+  lost.landmark_fit_residual = 14.6;  // mm: what the first family's weights gave on a sculpted cast
+  lost.confidence = 0.2;
+  JawShape jaw;
+  jaw.upper_jaw = true;
+  const NetworkVerdict given = judge_network_reading(lost, jaw, true);
+  EXPECT_FALSE(given.refuse);
+  ASSERT_EQ(given.warnings.size(), 1u);
+  EXPECT_NE(given.warnings[0].find("review them"), std::string::npos);
+  const NetworkVerdict open = judge_network_reading(lost, jaw, false);
+  EXPECT_TRUE(open.refuse);
+  EXPECT_NE(open.reason.find("--type"), std::string::npos);
+  EXPECT_EQ(open.reason.find("does not look like an upper jaw"), std::string::npos);
+  LandmarkPrediction confident;
+  confident.fit_residual = confident.landmark_fit_residual = 1.5;
+  confident.confidence = 0.99;
+  JawShape sphere;
+  sphere.why = "from no side does it hold a vault inside a ridge";
+  const NetworkVerdict no_jaw = judge_network_reading(confident, sphere, true);
+  EXPECT_TRUE(no_jaw.refuse);
+  EXPECT_NE(no_jaw.reason.find("does not look like an upper jaw"), std::string::npos);
+  // The crest's geometry against the network's diagnosis: a warning, not a refusal.
+  confident.ridge.contradicts = true;
+  confident.ridge.summary = "1 gap in the alveolar crest (right, 3.0 mm deep, 6.0 mm wide)";
+  const NetworkVerdict contradicted = judge_network_reading(confident, jaw, false);
+  EXPECT_FALSE(contradicted.refuse);
+  ASSERT_EQ(contradicted.warnings.size(), 1u);
+  EXPECT_NE(contradicted.warnings[0].find("gap in the alveolar crest"), std::string::npos);
+}
+
 TEST(AutomaticDesignInput, ASphereIsNotAJaw) {
   set_single_threaded_kernels();
   EXPECT_THROW(design_plate(testing::icosphere(20.0, 5), DesignOptions{}), InputError);
