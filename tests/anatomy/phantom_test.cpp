@@ -5,6 +5,8 @@
 #include "mesh/topology.h"
 #include "plate/printability.h"
 
+#include "support/cases.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
@@ -12,11 +14,8 @@
 namespace cleftplate {
 namespace {
 
-const std::vector<CleftDiagnosis> kDiagnoses = {{CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right},
-                                                {CleftType::Bclp, Side::None}, {CleftType::Cp, Side::None},
-                                                {CleftType::Prs, Side::None}};
-
-std::string label(const CleftDiagnosis& d) { return std::string(type_name(d.type)) + "-" + side_name(d.side); }
+const std::vector<CleftDiagnosis>& kDiagnoses = testing::kEveryDiagnosis;
+std::string label(const CleftDiagnosis& d) { return testing::diagnosis_label(d); }
 
 Eigen::Vector3d apply_pose(const Eigen::Matrix4d& pose, const Eigen::Vector3d& p) {
   return pose.topLeftCorner<3, 3>() * p + pose.topRightCorner<3, 1>();

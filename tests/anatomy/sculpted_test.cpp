@@ -6,6 +6,8 @@
 #include "mesh/topology.h"
 #include "plate/printability.h"
 
+#include "support/cases.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
@@ -13,11 +15,8 @@
 namespace cleftplate {
 namespace {
 
-const std::vector<CleftDiagnosis> kDiagnoses = {{CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right},
-                                                {CleftType::Bclp, Side::None}, {CleftType::Cp, Side::None},
-                                                {CleftType::Prs, Side::None}};
-
-std::string label(const CleftDiagnosis& d) { return std::string(type_name(d.type)) + "-" + side_name(d.side); }
+const std::vector<CleftDiagnosis>& kDiagnoses = testing::kEveryDiagnosis;
+std::string label(const CleftDiagnosis& d) { return testing::diagnosis_label(d); }
 
 PhantomOptions sculpted(const CleftDiagnosis& diagnosis, std::uint64_t seed, bool cast, int triangles = 30000) {
   PhantomOptions options;

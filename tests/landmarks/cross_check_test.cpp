@@ -4,15 +4,15 @@
 
 #include "anatomy/phantom.h"
 
+#include "support/cases.h"
+
 #include <gtest/gtest.h>
 
 namespace cleftplate {
 namespace {
 
 TEST(RidgeCheck, GapsAreTheAlveolarCleftsInBothFamilies) {
-  const std::vector<CleftDiagnosis> diagnoses = {{CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right},
-                                                 {CleftType::Bclp, Side::None}, {CleftType::Cp, Side::None},
-                                                 {CleftType::Prs, Side::None}};
+  const std::vector<CleftDiagnosis>& diagnoses = testing::kEveryDiagnosis;
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
     int contradictions = 0, ridge_clefts = 0, found = 0, total = 0;
     for (const CleftDiagnosis& diagnosis : diagnoses)

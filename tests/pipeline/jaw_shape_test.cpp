@@ -6,6 +6,8 @@
 #include "mesh/io.h"
 #include "support/shapes.h"
 
+#include "support/cases.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -20,9 +22,7 @@ std::string describe(const JawShape& s) {
 }
 
 TEST(JawShape, EveryPhantomIsAnUpperJaw) {
-  const std::vector<CleftDiagnosis> diagnoses = {{CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right},
-                                                 {CleftType::Bclp, Side::None}, {CleftType::Cp, Side::None},
-                                                 {CleftType::Prs, Side::None}};
+  const std::vector<CleftDiagnosis>& diagnoses = testing::kEveryDiagnosis;
   int seed = 1;
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted})
     for (bool cast : {false, true})

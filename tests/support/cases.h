@@ -4,7 +4,16 @@
 #include "anatomy/template.h"
 #include "registration/register.h"
 
+#include <string>
+#include <vector>
+
 namespace cleftplate::testing {
+
+/// The five diagnoses, in the network's class order, and a label for each ("uclp-left").
+inline const std::vector<CleftDiagnosis> kEveryDiagnosis = {{CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right},
+                                                            {CleftType::Bclp, Side::None}, {CleftType::Cp, Side::None},
+                                                            {CleftType::Prs, Side::None}};
+inline std::string diagnosis_label(const CleftDiagnosis& d) { return std::string(type_name(d.type)) + "-" + side_name(d.side); }
 
 struct RegisteredPhantom {
   Phantom phantom;
