@@ -11,21 +11,25 @@
 namespace cleftplate {
 namespace {
 
-// Measured on phantoms of both families, both styles, 30k–400k triangles, any pose, against a
-// sphere, a hollow sphere, a box, a flat plate and a phantom's arch without its palate (see
-// tests/pipeline/jaw_shape_test.cpp): jaws reach a concave fraction of 0.2 and more with a
-// solidity of 0.85 and more; the rest stay under 0.02 or under a solidity of 0.7.
+// Measured (tests/pipeline/jaw_shape_test.cpp prints them): on 20 phantoms of both families and
+// styles in random poses, a concave fraction of 0.45 and more, a solidity of 0.9 and more, no
+// hollow; a sphere, a hollow sphere, a box and a flat plate have no concave cell at all; the arches
+// of a phantom without its palate have a solidity of 0.42–0.43 and 295–472 mm² of hollow.
 constexpr double kMinConcaveFraction = 0.06;
 constexpr double kMinSolidity = 0.75;
 constexpr double kConcaveDepth = 2.0;  // mm behind the envelope for a cell to count as concave
+// An arch without a palate leaves a hollow inside its hull: cells farther than 5 mm from any
+// surface, over 150 mm² of them (a jaw's own holes and clefts are narrower than that).
+constexpr double kHollowDistance = 5.0;
+constexpr double kMaxHollow = 150.0;
 
 double cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
 }
 
-/// Area of the convex hull of points (Andrew's monotone chain).
-double hull_area(std::vector<Eigen::Vector2d> points) {
-  if (points.size() < 3) return 0;
+/// The convex hull of points, counter-clockwise (Andrew's monotone chain).
+std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> points) {
+  if (points.size() < 3) return points;
   std::sort(points.begin(), points.end(), [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
   std::vector<Eigen::Vector2d> hull(2 * points.size());
   size_t k = 0;
@@ -38,13 +42,23 @@ double hull_area(std::vector<Eigen::Vector2d> points) {
     hull[k++] = points[i];
   }
   hull.resize(k - 1);
+  return hull;
+}
+
+double polygon_area(const std::vector<Eigen::Vector2d>& polygon) {
   double area = 0;
-  for (size_t i = 0; i < hull.size(); ++i) {
-    const auto& a = hull[i];
-    const auto& b = hull[(i + 1) % hull.size()];
+  for (size_t i = 0; i < polygon.size(); ++i) {
+    const auto& a = polygon[i];
+    const auto& b = polygon[(i + 1) % polygon.size()];
     area += a.x() * b.y() - a.y() * b.x();
   }
   return 0.5 * std::abs(area);
+}
+
+bool inside_convex(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& p) {
+  for (size_t i = 0; i < hull.size(); ++i)
+    if (cross(hull[i], hull[(i + 1) % hull.size()], p) < 0) return false;
+  return hull.size() >= 3;
 }
 
 /// Along one line of cells (index, depth), each cell's depth behind the lower convex envelope.
@@ -76,7 +90,7 @@ void behind_envelope(const std::vector<std::pair<int, double>>& line, std::vecto
 }
 
 struct View {
-  double concave_fraction = 0, deepest = 0, solidity = 0;
+  double concave_fraction = 0, deepest = 0, solidity = 0, hollow = 0;
 };
 
 View look(const Mesh& scan, const Eigen::Vector3d& direction, const Eigen::Vector3d& u, const Eigen::Vector3d& w, double cell) {
@@ -121,7 +135,30 @@ View look(const Mesh& scan, const Eigen::Vector3d& direction, const Eigen::Vecto
       }
   View view;
   if (filled < 10) return view;
-  view.solidity = filled / std::max(1.0, hull_area(corners));
+  const std::vector<Eigen::Vector2d> hull = convex_hull(corners);
+  view.solidity = filled / std::max(1.0, polygon_area(hull));
+  // Hollow: empty cells inside the hull farther than kHollowDistance from any surface (chamfer
+  // distance from the filled cells, in cells).
+  {
+    std::vector<double> distance(depth.size(), 1e9);
+    for (size_t c = 0; c < depth.size(); ++c)
+      if (std::isfinite(depth[c])) distance[c] = 0;
+    const auto relax = [&](int i, int j, int di, int dj, double step) {
+      const int a = i + di, b = j + dj;
+      if (a < 0 || b < 0 || a >= nx || b >= ny) return;
+      double& d = distance[static_cast<size_t>(j) * nx + i];
+      d = std::min(d, distance[static_cast<size_t>(b) * nx + a] + step);
+    };
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) relax(i, j, -1, 0, 1), relax(i, j, 0, -1, 1), relax(i, j, -1, -1, M_SQRT2), relax(i, j, 1, -1, M_SQRT2);
+    for (int j = ny - 1; j >= 0; --j)
+      for (int i = nx - 1; i >= 0; --i) relax(i, j, 1, 0, 1), relax(i, j, 0, 1, 1), relax(i, j, 1, 1, M_SQRT2), relax(i, j, -1, 1, M_SQRT2);
+    int hollow = 0;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        if (distance[static_cast<size_t>(j) * nx + i] * cell > kHollowDistance && inside_convex(hull, Eigen::Vector2d(i, j))) ++hollow;
+    view.hollow = hollow * cell * cell;
+  }
   // Each cell's depth behind the envelope of its row and of its column.
   std::vector<double> behind(depth.size(), 0.0);
   std::vector<std::pair<int, double>> line;
@@ -182,11 +219,13 @@ JawShape assess_jaw_shape(const Mesh& scan) {
   const Eigen::Vector3d extent = scan.vertices.colwise().maxCoeff() - scan.vertices.colwise().minCoeff();
   const double cell = std::max(0.5, extent.maxCoeff() / 200);
   double best_score = -1;
-  for (int k = 0; k < 3; ++k)
+  // Along the axis of least spread only (the eigenvalues ascend): a jaw is flatter than it is wide
+  // or deep, and from the side or from behind an arch without a palate looks concave too.
+  for (int k = 0; k < 1; ++k)
     for (double sign : {1.0, -1.0}) {
       const Eigen::Vector3d direction = sign * axes.col(k), u = axes.col((k + 1) % 3), w = axes.col((k + 2) % 3);
       const View v = look(scan, direction, u, w, cell);
-      const bool pass = v.concave_fraction >= kMinConcaveFraction && v.solidity >= kMinSolidity;
+      const bool pass = v.concave_fraction >= kMinConcaveFraction && v.solidity >= kMinSolidity && v.hollow <= kMaxHollow;
       const double score = (pass ? 10 : 0) + v.concave_fraction * std::min(1.0, v.solidity / kMinSolidity);
       if (score > best_score) {
         best_score = score;
@@ -195,6 +234,7 @@ JawShape assess_jaw_shape(const Mesh& scan) {
         shape.concave_fraction = v.concave_fraction;
         shape.deepest_concavity = v.deepest;
         shape.solidity = v.solidity;
+        shape.hollow_area = v.hollow;
       }
     }
   if (!shape.upper_jaw) {
@@ -203,8 +243,10 @@ JawShape assess_jaw_shape(const Mesh& scan) {
       std::snprintf(text, sizeof text, "from no side does it hold a vault inside a ridge (%.0f%% of its footprint concave, a jaw has %.0f%% or more)",
                     100 * shape.concave_fraction, 100 * kMinConcaveFraction);
     else
-      std::snprintf(text, sizeof text, "its footprint is hollow, as an arch without a palate (solidity %.2f, a jaw has %.2f or more)",
-                    shape.solidity, kMinSolidity);
+      std::snprintf(text, sizeof text,
+                    "its footprint is hollow, as an arch without a palate (%.0f mm² farther than %.0f mm from any surface "
+                    "inside its outline, a jaw has under %.0f; solidity %.2f)",
+                    shape.hollow_area, kHollowDistance, kMaxHollow, shape.solidity);
     shape.why = text;
   }
   return shape;

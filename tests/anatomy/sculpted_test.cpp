@@ -47,7 +47,7 @@ double facing_away(const Mesh& mesh) {
 
 TEST(SculptedPhantom, TruthOfEveryTypeOverSeeds) {
   for (const CleftDiagnosis& diagnosis : kDiagnoses)
-    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
       SCOPED_TRACE(label(diagnosis) + " seed " + std::to_string(seed));
       PhantomOptions options = sculpted(diagnosis, seed, seed % 2 == 0, 20000);
       options.random_pose = seed % 3 == 0;

@@ -17,13 +17,15 @@ namespace {
 
 std::string describe(const JawShape& s) {
   char text[160];
-  std::snprintf(text, sizeof text, "concave %.3f, deepest %.2f mm, solidity %.3f", s.concave_fraction, s.deepest_concavity, s.solidity);
+  std::snprintf(text, sizeof text, "concave %.3f, deepest %.2f mm, solidity %.3f, hollow %.0f mm2", s.concave_fraction,
+                s.deepest_concavity, s.solidity, s.hollow_area);
   return text;
 }
 
 TEST(JawShape, EveryPhantomIsAnUpperJaw) {
   const std::vector<CleftDiagnosis>& diagnoses = testing::kEveryDiagnosis;
   int seed = 1;
+  double least_concave = 1, least_solid = 1, most_hollow = 0;
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted})
     for (bool cast : {false, true})
       for (const CleftDiagnosis& diagnosis : diagnoses) {
@@ -38,12 +40,17 @@ TEST(JawShape, EveryPhantomIsAnUpperJaw) {
         options.triangles = 30000;
         const Phantom phantom = make_phantom(options);
         const JawShape shape = assess_jaw_shape(phantom.scan);
+        least_concave = std::min(least_concave, shape.concave_fraction);
+        least_solid = std::min(least_solid, shape.solidity);
+        most_hollow = std::max(most_hollow, shape.hollow_area);
         EXPECT_TRUE(shape.upper_jaw) << family_name(family) << " " << type_name(diagnosis.type) << (cast ? " cast" : " intraoral")
                                      << " seed " << options.seed << ": " << describe(shape) << ": " << shape.why;
-        // The view that shows it is along the occlusal axis, one way or the other.
+        // It is seen along the occlusal axis, one way or the other.
         const Eigen::Vector3d occlusal = phantom.pose.topLeftCorner<3, 3>() * Eigen::Vector3d::UnitZ();
-        if (cast) EXPECT_GT(std::abs(shape.view.dot(occlusal)), 0.8) << family_name(family) << " seed " << options.seed;
+        EXPECT_GT(std::abs(shape.view.dot(occlusal)), 0.8) << family_name(family) << " seed " << options.seed;
       }
+  std::printf("20 phantoms: concave fraction at least %.3f, solidity at least %.3f, hollow at most %.0f mm2\n", least_concave,
+              least_solid, most_hollow);
 }
 
 TEST(JawShape, LargeAndWarpedScansAreUpperJaws) {
@@ -57,6 +64,7 @@ TEST(JawShape, LargeAndWarpedScansAreUpperJaws) {
     Phantom phantom = make_phantom(options);
     random_warp(phantom, 3);
     const JawShape shape = assess_jaw_shape(phantom.scan);
+    std::printf("%s, %d triangles, warped: %s\n", family_name(family), phantom.scan.num_triangles(), describe(shape).c_str());
     EXPECT_TRUE(shape.upper_jaw) << family_name(family) << ": " << describe(shape);
   }
 }
@@ -64,6 +72,7 @@ TEST(JawShape, LargeAndWarpedScansAreUpperJaws) {
 TEST(JawShape, WhatIsNoUpperJawIsNot) {
   const auto refused = [](const Mesh& mesh, const char* what) {
     const JawShape shape = assess_jaw_shape(mesh);
+    std::printf("%s: %s\n", what, describe(shape).c_str());
     EXPECT_FALSE(shape.upper_jaw) << what << ": " << describe(shape);
     EXPECT_FALSE(shape.why.empty()) << what;
   };
