@@ -1,5 +1,6 @@
 #include "anatomy/jaw_model.h"
 
+#include "anatomy/ramps.h"
 #include "anatomy/random.h"
 #include "mesh/error.h"
 #include "mesh/spatial.h"
@@ -19,11 +20,6 @@ constexpr double kCrestSpacing = 0.05;   // mm between samples of the crest curv
 constexpr double kPosteriorExtension = 10.0;  // crest continued behind each tuberosity, mm
 constexpr double kLandmarkCleftWeight = 0.01;  // a crest end is where the groove begins
 
-double clamp01(double t) { return std::clamp(t, 0.0, 1.0); }
-double smoothstep(double t) {
-  t = clamp01(t);
-  return t * t * (3 - 2 * t);
-}
 Eigen::Vector2d perp(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }
 double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 

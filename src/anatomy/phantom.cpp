@@ -1,5 +1,6 @@
 #include "anatomy/phantom.h"
 
+#include "anatomy/ramps.h"
 #include "anatomy/random.h"
 #include "anatomy/sculpted.h"
 #include "mesh/clean.h"
@@ -20,11 +21,6 @@ namespace cleftplate {
 namespace {
 
 constexpr int kOutlineSamples = 1440;
-
-double smoothstep(double t) {
-  t = std::clamp(t, 0.0, 1.0);
-  return t * t * (3 - 2 * t);
-}
 
 /// A smooth random function of the arch parameter, for borders that vary along the arch.
 struct ArchNoise {

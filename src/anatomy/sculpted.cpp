@@ -1,5 +1,6 @@
 #include "anatomy/sculpted.h"
 
+#include "anatomy/ramps.h"
 #include "anatomy/random.h"
 #include "mesh/clean.h"
 #include "mesh/error.h"
@@ -20,11 +21,6 @@ namespace {
 
 constexpr double kDegree = M_PI / 180;
 
-double clamp01(double t) { return std::clamp(t, 0.0, 1.0); }
-double smoothstep(double t) {
-  t = clamp01(t);
-  return t * t * (3 - 2 * t);
-}
 /// Polynomial smooth minimum and maximum (blend radius k, mm).
 double smin(double a, double b, double k) {
   if (k <= 0) return std::min(a, b);

@@ -1,12 +1,11 @@
 #include "landmarks/landmarker.h"
 
-#include <algorithm>
-
 #include "anatomy/jaw_model.h"
 #include "landmarks/engine.h"
 #include "landmarks/training.h"
 #include "mesh/error.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <future>
