@@ -725,6 +725,7 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
   std::vector<char> base(mesh.num_vertices(), 0);
   std::vector<double> above_crest(mesh.num_vertices());
   std::vector<double> crest_t(mesh.num_vertices());
+  std::vector<char> buccal_side(mesh.num_vertices(), 0);  // outside the crest line
   tbb::parallel_for(0, mesh.num_vertices(), [&](int v) {
     const Eigen::Vector3d p = mesh.vertex(v);
     const Column c = jaw.column(p.head<2>());
@@ -732,6 +733,7 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
     const double h = p.z() - c.lift - c.crest_z;
     above_crest[v] = h;
     crest_t[v] = c.t;
+    buccal_side[v] = c.d > 0;
     const bool on_top = p.z() > s.base_top - 0.4;
     const bool on_cut = s.posterior_cut + s.posterior_cut_slope * p.x() - p.y() > -0.4;
     const bool on_wall = f.base < f.tissue && c.d > c.wall - 0.6 && h > 0.5 * c.ridge_height;
@@ -783,7 +785,7 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
           if (std::abs(crest_t[v] - at) < half) limit *= 1 - cut * smoothstep(1.5 - 1.5 * std::abs(crest_t[v] - at) / half);
         const Region reg = static_cast<Region>(static_cast<int>(region[v]));
         if (base[v] || ((reg == Region::Buccal || reg == Region::Ridge || reg == Region::Premaxilla) &&
-                        above_crest[v] > limit && jaw.column(mesh.vertex(v).head<2>()).d > 0))
+                        above_crest[v] > limit && buccal_side[v]))
           keep = false;
       }
       for (const auto& [at, radius] : holes) keep &= (centre - at).norm() > radius;
