@@ -45,9 +45,11 @@ add_library(cleftplate_core STATIC
   src/mesh/intersections.cpp
   src/mesh/units.cpp
   src/mesh/remesh.cpp
+  src/mesh/march.cpp
   src/mesh/fairing.cpp
   src/mesh/sparse_cholesky.cpp
   src/plate/printability.cpp
+  src/plate/solidify.cpp
   src/plate/plate.cpp
   src/plate/nasal_stent.cpp
   src/anatomy/cleft.cpp

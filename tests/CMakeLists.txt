@@ -26,6 +26,7 @@ add_executable(cleftplate_tests
   registration/register_test.cpp
   plate/plate_test.cpp
   plate/nasal_stent_test.cpp
+  plate/solidify_test.cpp
   landmarks/operators_test.cpp
   landmarks/cross_check_test.cpp
 )

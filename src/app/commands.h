@@ -3,6 +3,7 @@
 // the CLI11 app and returns the exit code it wants when run.
 #include "anatomy/cleft.h"
 #include "landmarks/landmarker.h"
+#include "registration/register.h"
 #include "mesh/mesh.h"
 
 #include <CLI/CLI.hpp>
@@ -51,6 +52,8 @@ nlohmann::json point_json(const Eigen::Vector3d& p);
 nlohmann::json prediction_json(const LandmarkPrediction& prediction, double millimetres_per_unit);
 /// The geometric cross-check of the crest (cross_check.h) as JSON, points in the scan's units.
 nlohmann::json ridge_json(const RidgeCheck& ridge, double millimetres_per_unit);
+/// The registration's quality report (register.h) as JSON, in millimetres.
+nlohmann::json registration_json(const RegistrationQuality& quality);
 
 /// The options `design` and `batch` share.
 struct DesignArguments {

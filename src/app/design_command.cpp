@@ -215,6 +215,9 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
                      {"fit_mm", {{"median", fit.median}, {"p95", fit.p95}, {"max_penetration", fit.max_penetration},
                                  {"vertices_over_gaps", fit.over_gaps}}},
                      {"problems", plate.checks.problems}};
+  report["plate"]["construction"] = plate.from_volume ? "volume" : "shell";
+  if (plate.from_volume) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;
+  if (result.registration_quality) report["registration"] = registration_json(*result.registration_quality);
   const DesignTimings& tm = result.timings;
   report["timings_s"] = {{"load", load_s}, {"landmarks", tm.landmarks}, {"registration", tm.registration}, {"plate", tm.plate},
                          {"checks", tm.checks}, {"total", seconds_since(start)}};

@@ -8,10 +8,28 @@
 #include "mesh/units.h"
 #include "registration/register.h"
 
+#include <nlohmann/json.hpp>
+
 #include <cstdio>
 #include <memory>
 
 namespace cleftplate::app {
+
+nlohmann::json registration_json(const RegistrationQuality& q) {
+  nlohmann::json set_aside = nlohmann::json::array();
+  for (size_t k = 0; k < q.landmarks.set_aside.size(); ++k)
+    set_aside.push_back({{"landmark", q.landmarks.set_aside[k]}, {"reason", q.landmarks.reasons[k]}});
+  return {{"folds", q.deformation.folds},
+          {"flipped_triangles", q.deformation.flipped},
+          {"max_stretch", q.deformation.max_stretch},
+          {"overstretched_edges", q.deformation.overstretched},
+          {"backoffs", q.backoffs},
+          {"guarded_vertices", q.guarded_vertices},
+          {"region_coverage", q.region_coverage},
+          {"landmark_residuals_mm", q.landmarks.residual},
+          {"landmarks_set_aside", set_aside},
+          {"warnings", q.warnings}};
+}
 
 Command add_register_command(CLI::App& app) {
   struct Arguments {
@@ -50,6 +68,7 @@ Command add_register_command(CLI::App& app) {
                 "factorization %.2f s, solve %.2f s)\n",
                 args->output.c_str(), type_name(diagnosis.type), out.num_vertices(), result.nicp.iterations,
                 tm.correspondences, tm.assembly, tm.factorization, tm.solve);
+    for (const auto& warning : result.quality.warnings) std::fprintf(stderr, "warning: registration: %s\n", warning.c_str());
     return kSuccess;
   };
 }

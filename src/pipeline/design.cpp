@@ -288,6 +288,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     const RegistrationResult registered =
         register_template(r.templ, scan, r.landmarks, options.registration, &scan_index.locator());
     r.registered = registered.registered;
+    r.registration_quality = registered.quality;
+    for (const auto& warning : registered.quality.warnings) r.warnings.push_back("registration: " + warning);
     r.timings.registration = seconds_since(stage);
     std::snprintf(line, sizeof line, "[2/4] registered the %s template (%d solves) in %.2f s", type_name(r.diagnosis.type),
                   registered.nicp.iterations, r.timings.registration);
@@ -312,6 +314,9 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   std::snprintf(line, sizeof line, "[4/4] plate %s; ridge fit median %.2f mm, p95 %.2f mm", r.plate.checks.printable ? "printable" : "NOT printable",
                 r.fit.median, r.fit.p95);
   say(line);
+  if (r.plate.from_volume)
+    r.warnings.push_back("the plate's shell intersected itself in " + std::to_string(r.plate.direct_self_intersections) +
+                         " places; it was made as a volume about its mid-surface instead: review its rim and the cleft's bridge");
   if (!r.plate.checks.printable) r.warnings.push_back("the plate failed the printability checks: see plate.problems");
   r.timings.total = seconds_since(start);
   return r;

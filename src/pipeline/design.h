@@ -62,6 +62,7 @@ struct DesignResult {
   std::map<std::string, std::string> landmark_sources;  // each landmark's: "given" or "network"
   Template templ;                    // the template of the diagnosis
   Mesh registered;                   // the template registered to the scan
+  std::optional<RegistrationQuality> registration_quality;  // when registered here (not reused)
   Plate plate;
   PlateFit fit;                      // ridge intaglio to scan
   std::vector<Side> nasal_stents;    // the sides that got a stent

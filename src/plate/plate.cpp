@@ -1,5 +1,7 @@
 #include "plate/plate.h"
 
+#include "plate/solidify.h"
+
 #include "mesh/clean.h"
 #include "mesh/error.h"
 #include "mesh/fairing.h"
@@ -59,6 +61,9 @@ constexpr double kLeanLimit = 0.8;  // the offset is lengthened by at most 1/0.8
 constexpr double kPenetrationTolerance = 0.04;  // mm: scan points may stand this far through the intaglio
 constexpr double kBridgeSettled = 0.02;  // mm: the bridge is this close to its clearance, or farther
 constexpr double kInsideReach = 3.0;  // mm: a seated vertex this deep inside the tissue comes out onto it
+// mm: the lattice of a plate made as a volume. Its tissue side lies within about h²/(8r) of the
+// intaglio where that bends at radius r (0.01 mm at a 2 mm crest).
+constexpr double kVolumeSpacing = 0.4;
 
 /// Whether all three corners of triangle f are marked.
 bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
@@ -885,6 +890,28 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       solid = candidate;
       solid_intersections = std::move(found);
     }
+  }
+  if (!solid_intersections->pairs.empty() && options.volume_fallback) {
+    // The shell could not be freed of its self-intersections: the plate is made as a volume
+    // about the same mid-surface instead, which cannot intersect itself.
+    plate.direct_self_intersections = static_cast<int>(solid_intersections->pairs.size());
+    Mesh source = surface;
+    source.vertices = intaglio;
+    // Out of the tissue: behind the scan as its normals face, where its closest point is no
+    // point of its edge (beyond a ragged border or over a hole the side is not known).
+    const std::vector<char> scan_edge = boundary_vertices(scan);
+    auto inside_tissue = [&](const Eigen::Vector3d& p) {
+      const SurfacePoint hit = tissue.locator.closest(p);
+      for (int c = 0; c < 3; ++c)
+        if (scan_edge[scan.triangles(hit.triangle, c)] && hit.barycentric[c] > 0.5) return -1.0;
+      return -(p - hit.point).dot(tissue.facing * interpolated_normal(scan, tissue.normals, hit));
+    };
+    SolidShell shell = solidify(source, directions, options.thickness, kVolumeSpacing, inside_tissue);
+    plate.solid = std::move(shell.solid);
+    plate.intaglio = std::move(shell.intaglio);
+    plate.from_volume = true;
+    plate.checks = check_printability(plate.solid);
+    return plate;
   }
   plate.solid = solid;
   plate.intaglio = surface;

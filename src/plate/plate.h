@@ -46,6 +46,9 @@ struct PlateOptions {
   int normal_smoothing = 20;       // iterations smoothing the offset directions
   int polished_smoothing = 10;     // iterations of curvature-selective smoothing of the polished side
   double bridge_clearance = 0.1;   // mm: the cleft bridge keeps this far on the oral side of the tissue
+  // When the shell built from its two sides and the rim still intersects itself after the
+  // repairs, it is made as a volume about its mid-surface instead (solidify.h).
+  bool volume_fallback = true;
 };
 
 struct Plate {
@@ -53,6 +56,8 @@ struct Plate {
   Mesh intaglio;            // the tissue side (faces the tissue)
   PrintabilityReport checks;
   int repaired_vertices = 0;  // polished-side vertices smoothed to remove self-intersections
+  bool from_volume = false;   // made as a volume (solidify.h): the direct shell intersected itself
+  int direct_self_intersections = 0;  // then: its intersecting pairs
 };
 
 /// Makes the plate from a template registered onto the scan (its faces facing the oral side, as

@@ -8,6 +8,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -63,14 +64,53 @@ struct Match {
 
 }  // namespace
 
+DeformationQuality deformation_quality(const Mesh& start, const Vertices& deformed, double max_stretch,
+                                       std::vector<char>* folded_vertices) {
+  DeformationQuality q;
+  Mesh now = start;
+  now.vertices = deformed;
+  const Vertices before = triangle_normals(start), after = triangle_normals(now);
+  const EdgeTopology topology = edge_topology(start);
+  std::vector<char> folded(start.num_triangles(), 0);
+  if (folded_vertices) folded_vertices->assign(start.num_vertices(), 0);
+  // Neighbours that met at under 60° and now meet at over 100°: the surface folded back there.
+  constexpr double kWasSmooth = 0.5, kFolded = -0.17;
+  for (int e = 0; e < topology.num_edges(); ++e) {
+    const auto& faces = topology.edge_triangles[e];
+    if (faces.size() == 2 && before.row(faces[0]).dot(before.row(faces[1])) > kWasSmooth &&
+        after.row(faces[0]).dot(after.row(faces[1])) < kFolded)
+      folded[faces[0]] = folded[faces[1]] = 1;
+    const auto [a, b] = topology.edges[e];
+    const double length = (deformed.row(a) - deformed.row(b)).norm(), original = (start.vertex(a) - start.vertex(b)).norm();
+    const double ratio = std::max(length, 1e-12) / std::max(original, 1e-12);
+    const double stretch = std::max(ratio, 1 / ratio);
+    q.max_stretch = std::max(q.max_stretch, stretch);
+    if (stretch > max_stretch) {
+      ++q.overstretched;
+      if (folded_vertices) (*folded_vertices)[a] = (*folded_vertices)[b] = 1;
+    }
+  }
+  for (int f = 0; f < start.num_triangles(); ++f) {
+    q.flipped += before.row(f).dot(after.row(f)) < 0;
+    if (!folded[f]) continue;
+    ++q.folds;
+    if (folded_vertices)
+      for (int c = 0; c < 3; ++c) (*folded_vertices)[start.triangles(f, c)] = 1;
+  }
+  return q;
+}
+
 NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   const Mesh& source = *problem.source;
   const Mesh& target = *problem.target;
   const int n = source.num_vertices();
   if (options.stiffness.size() != options.landmark_weight.size() || options.stiffness.empty())
     throw InputError("NICP needs one landmark weight per stiffness step");
-  const std::vector<double> multiplier = problem.stiffness.empty() ? std::vector<double>(n, 1.0) : problem.stiffness;
+  // Raised where the guard stiffens the template.
+  std::vector<double> multiplier = problem.stiffness.empty() ? std::vector<double>(n, 1.0) : problem.stiffness;
   const std::vector<char> no_data = problem.no_data.empty() ? std::vector<char>(n, 0) : problem.no_data;
+  std::vector<char> guarded(n, 0);
+  const auto source_neighbours = options.guard ? vertex_neighbours(source) : std::vector<std::vector<int>>{};
 
   std::optional<SurfaceLocator> own_locator;
   const SurfaceLocator& locator = problem.target_locator ? *problem.target_locator : own_locator.emplace(target);
@@ -85,6 +125,7 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   Eigen::MatrixXd x = Eigen::MatrixXd::Zero(size, 3);  // identity transforms
   for (int i = 0; i < n; ++i) x.block<3, 3>(4 * i, 0).setIdentity();
   Vertices current = source.vertices;
+  auto landmark_weight = [&](size_t k) { return problem.landmark_weights.empty() ? 1.0 : problem.landmark_weights[k]; };
 
   NicpResult result;
   SparseCholesky cholesky;
@@ -98,6 +139,8 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
 
   for (size_t step = 0; step < options.stiffness.size(); ++step) {
     const double alpha = options.stiffness[step], beta = options.landmark_weight[step];
+    const Vertices step_start = current;
+    for (int attempt = 0;; ++attempt) {
     for (int iteration = 0; iteration < options.max_iterations_per_step; ++iteration) {
       auto start = Clock::now();
       Mesh deformed = source;
@@ -157,8 +200,10 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
         rhs.block<4, 3>(4 * i, 0) += kTikhonov * Eigen::Matrix<double, 4, 3>::Identity() +
                                      matches[i].weight * matches[i].weight * v * matches[i].point.transpose();
       }
-      for (const auto& [vertex, point] : problem.landmarks)
-        rhs.block<4, 3>(4 * vertex, 0) += beta * beta * homogeneous(vertex) * point.transpose();
+      for (size_t k = 0; k < problem.landmarks.size(); ++k) {
+        const auto& [vertex, point] = problem.landmarks[k];
+        rhs.block<4, 3>(4 * vertex, 0) += landmark_weight(k) * beta * beta * homogeneous(vertex) * point.transpose();
+      }
       std::vector<int> changed;
       if (factored_step == static_cast<int>(step))
         for (int i = 0; i < n; ++i)
@@ -172,9 +217,10 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
           const Eigen::Vector4d v = homogeneous(i);
           diagonal[i] += matches[i].weight * matches[i].weight * v * v.transpose();
         }
-        for (const auto& [vertex, point] : problem.landmarks) {
+        for (size_t k = 0; k < problem.landmarks.size(); ++k) {
+          const int vertex = problem.landmarks[k].first;
           const Eigen::Vector4d v = homogeneous(vertex);
-          diagonal[vertex] += beta * beta * v * v.transpose();
+          diagonal[vertex] += landmark_weight(k) * beta * beta * v * v.transpose();
         }
         for (int e = 0; e < source_edges.num_edges(); ++e) {
           const auto [i, j] = source_edges.edges[e];
@@ -235,8 +281,34 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
       ++result.iterations;
       if (moved < options.convergence) break;
     }
+    if (!options.guard) break;
+    std::vector<char> bad;
+    const DeformationQuality quality = deformation_quality(source, current, options.max_stretch, &bad);
+    if (quality.folds == 0 && quality.overstretched == 0) break;
+    if (attempt >= options.max_backoffs) break;
+    // Again from the step's start, stiffer around what folded or stretched.
+    for (int ring = 0; ring < 2; ++ring) {
+      std::vector<char> next = bad;
+      for (int v = 0; v < n; ++v)
+        if (bad[v])
+          for (int w : source_neighbours[v]) next[w] = 1;
+      bad.swap(next);
+    }
+    for (int v = 0; v < n; ++v) {
+      if (!bad[v]) continue;
+      multiplier[v] *= options.backoff_stiffening;
+      guarded[v] = 1;
+    }
+    current = step_start;
+    factored_step = -1;
+    ++result.backoffs;
+    }
   }
   result.vertices = current;
+  result.guarded_vertices = static_cast<int>(std::count(guarded.begin(), guarded.end(), 1));
+  result.quality = deformation_quality(source, current, options.max_stretch);
+  result.matched.resize(n);
+  for (int i = 0; i < n; ++i) result.matched[i] = matches[i].weight > 0;
   result.symbolic_analyses = cholesky.analyses();
   for (const Match& m : matches) {
     result.valid_matches += m.weight > 0;

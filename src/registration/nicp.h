@@ -25,6 +25,15 @@ struct NicpOptions {
   // Within a step, a factorization is modified by one rank-one term per changed match weight
   // rather than computed again, up to this many changes.
   int max_rank_update = 500;
+  // Guards against a registration that runs away. After each stiffness step the template is
+  // checked for folds (two neighbouring triangles that faced alike now face apart) and for edges
+  // stretched or shrunk beyond `max_stretch`. Where it finds them, the step is taken again from
+  // where it began, with the template stiffer there (×`backoff_stiffening`, two rings around),
+  // up to `max_backoffs` times per step.
+  bool guard = true;
+  double max_stretch = 3.0;
+  double backoff_stiffening = 4.0;
+  int max_backoffs = 2;
 };
 
 struct NicpProblem {
@@ -34,7 +43,21 @@ struct NicpProblem {
   std::vector<double> stiffness;  // per source vertex, multiplies α (empty: all 1)
   std::vector<char> no_data;      // per source vertex, 1: no data term (the template's cleft)
   std::vector<std::pair<int, Eigen::Vector3d>> landmarks;  // source vertex ↔ target point
+  std::vector<double> landmark_weights;  // per landmark pair, multiplies β² (empty: all 1)
 };
+
+/// How the deformed template looks against the template it started as.
+struct DeformationQuality {
+  int folds = 0;          // triangles beside an edge where the surface folded back (dihedral over ~100°, from under 60°)
+  int flipped = 0;        // triangles turned more than 90° from their start
+  double max_stretch = 1;  // largest edge length ratio, either way (≥ 1: 2 is twice or half as long)
+  int overstretched = 0;  // edges beyond the bound
+};
+
+/// The quality of `deformed` (same topology as `start`); `folded_vertices`, when given, marks
+/// the corners of folded triangles and the ends of edges beyond `max_stretch`.
+DeformationQuality deformation_quality(const Mesh& start, const Vertices& deformed, double max_stretch,
+                                       std::vector<char>* folded_vertices = nullptr);
 
 struct NicpTimings {
   double correspondences = 0, assembly = 0, factorization = 0, solve = 0;  // seconds, summed
@@ -49,6 +72,10 @@ struct NicpResult {
   int valid_matches = 0;     // correspondences with weight 1 in the last iteration
   int angle_rejected = 0;    // rejected by the angular constraint alone, last iteration
   bool target_flipped = false;  // the scan's triangles faced the other way; its normals were flipped
+  std::vector<char> matched;    // per source vertex: a valid match in the last iteration
+  int backoffs = 0;             // steps taken again by the guard
+  int guarded_vertices = 0;     // vertices the guard stiffened
+  DeformationQuality quality;   // of the result
   NicpTimings timings;
 };
 
@@ -57,7 +84,8 @@ struct NicpResult {
 /// max_distance, for no_data vertices and (angle_filter) when |ĉ·n| < angle_threshold, where
 /// c = u − v and n the target normal at u — unless ‖c‖ < on_surface, where the direction is
 /// undefined and the vertex already lies on the surface. Each α step is solved with CHOLMOD; the
-/// sparsity pattern never changes, so the symbolic analysis is made once.
+/// sparsity pattern never changes, so the symbolic analysis is made once. With `guard`, folds
+/// and overstretched edges make the step be taken again, stiffer there (NicpOptions).
 NicpResult nicp(const NicpProblem& problem, const NicpOptions& options = {});
 
 }  // namespace cleftplate

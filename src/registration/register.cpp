@@ -1,14 +1,118 @@
 #include "registration/register.h"
 
 #include "mesh/error.h"
+#include "mesh/topology.h"
+
+#include <algorithm>
+#include <cstdio>
 
 namespace cleftplate {
 
-RegistrationResult register_template(const Template& t, const Mesh& scan, const Landmarks& scan_landmarks,
+namespace {
+/// Which of two landmarks on one point gives way: the one of lower standing.
+int standing(const std::string& name) {
+  if (name == "incisal") return 0;
+  if (name.rfind("tuberosity", 0) == 0) return 1;
+  if (name.rfind("canine", 0) == 0) return 2;
+  return 3;  // the cleft's points: they place the bridge
+}
+
+std::string one_decimal(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f", value);
+  return text;
+}
+std::string mm(double value) { return one_decimal(value) + " mm"; }
+}  // namespace
+
+LandmarkAgreement landmark_agreement(const Template& t, const Landmarks& scan_landmarks, bool with_scale) {
+  LandmarkAgreement agreement;
+  std::vector<std::string> names;
+  for (const auto& [name, vertex] : t.landmark_vertices)
+    if (scan_landmarks.count(name)) names.push_back(name);
+  if (names.size() < 3) return agreement;
+  std::map<std::string, bool> kept;
+  for (const auto& name : names) kept[name] = true;
+  auto fit = [&] {
+    std::vector<Eigen::Vector3d> from, to;
+    for (const auto& name : names)
+      if (kept[name]) {
+        from.push_back(t.mesh.vertex(t.landmark_vertices.at(name)));
+        to.push_back(scan_landmarks.at(name));
+      }
+    return weighted_procrustes(from, to, std::vector<double>(from.size(), 1.0), with_scale);
+  };
+  auto set_aside = [&](const std::string& name, const std::string& reason) {
+    kept[name] = false;
+    agreement.set_aside.push_back(name);
+    agreement.reasons.push_back(reason);
+  };
+  // Two landmarks on one point where the template has them apart.
+  const double scale = fit().scale;
+  for (size_t a = 0; a < names.size(); ++a)
+    for (size_t b = a + 1; b < names.size(); ++b) {
+      if (!kept[names[a]] || !kept[names[b]]) continue;
+      const double apart = scale * (t.mesh.vertex(t.landmark_vertices.at(names[a])) - t.mesh.vertex(t.landmark_vertices.at(names[b]))).norm();
+      const double given = (scan_landmarks.at(names[a]) - scan_landmarks.at(names[b])).norm();
+      if (apart <= 1.0 || given >= 0.25 * apart) continue;
+      const bool first_goes = standing(names[a]) < standing(names[b]);
+      const std::string& goes = first_goes ? names[a] : names[b];
+      const std::string& stays = first_goes ? names[b] : names[a];
+      set_aside(goes, goes + " lies on " + stays + " (" + mm(given) + " apart, " + mm(apart) + " on the template)");
+    }
+  // Each landmark against where the template, aligned to the others alone, puts it; the one
+  // that stands out most is set aside, while four remain.
+  auto fit_without = [&](const std::string& left_out) {
+    std::vector<Eigen::Vector3d> from, to;
+    for (const auto& name : names)
+      if (kept[name] && name != left_out) {
+        from.push_back(t.mesh.vertex(t.landmark_vertices.at(name)));
+        to.push_back(scan_landmarks.at(name));
+      }
+    return weighted_procrustes(from, to, std::vector<double>(from.size(), 1.0), with_scale);
+  };
+  auto residual = [&](const SimilarityTransform& alignment, const std::string& name) {
+    return (alignment.apply(t.mesh.vertex(t.landmark_vertices.at(name))) - scan_landmarks.at(name)).norm();
+  };
+  for (;;) {
+    int count = 0;
+    for (const auto& name : names) count += kept[name];
+    if (count < 4) break;
+    std::string worst;
+    double worst_excess = 0, worst_limit = 0;
+    for (const auto& name : names) {
+      const SimilarityTransform alignment = fit_without(name);
+      agreement.residual[name] = residual(alignment, name);
+      if (!kept[name]) continue;
+      std::vector<double> others;
+      for (const auto& other : names)
+        if (kept[other] && other != name) others.push_back(residual(alignment, other));
+      std::sort(others.begin(), others.end());
+      const double median = others[others.size() / 2];
+      agreement.typical[name] = median;
+      const double limit = std::max(kOutlierFloor, kOutlierRatio * median);
+      if (agreement.residual[name] > limit && agreement.residual[name] / limit > worst_excess) {
+        worst = name;
+        worst_excess = agreement.residual[name] / limit;
+        worst_limit = limit;
+      }
+    }
+    if (worst.empty() || count < 5) break;
+    set_aside(worst, worst + " lies " + mm(agreement.residual[worst]) + " from where the other landmarks put it (limit " +
+                         mm(worst_limit) + ")");
+  }
+  return agreement;
+}
+
+RegistrationResult register_template(const Template& t, const Mesh& scan, const Landmarks& given_landmarks,
                                      const RegistrationOptions& options, const SurfaceLocator* scan_locator) {
   RegistrationResult result;
   Mesh source = t.mesh;
 
+  result.quality.landmarks = landmark_agreement(t, given_landmarks, options.with_scale);
+  Landmarks scan_landmarks = given_landmarks;
+  for (const auto& name : result.quality.landmarks.set_aside) scan_landmarks.erase(name);
+  for (const auto& reason : result.quality.landmarks.reasons) result.quality.warnings.push_back("landmark set aside: " + reason);
   std::vector<Eigen::Vector3d> from, to;
   std::vector<double> weights;
   std::vector<std::pair<int, Eigen::Vector3d>> pairs;
@@ -21,8 +125,9 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
     pairs.emplace_back(vertex, it->second);
   }
   if (pairs.size() < 3)
-    throw InputError("registration needs at least three of the template's landmarks; the landmark file has " +
-                     std::to_string(pairs.size()));
+    throw InputError("registration needs at least three of the template's landmarks that agree with each other; " +
+                     std::to_string(pairs.size()) + " do" +
+                     (result.quality.warnings.empty() ? std::string() : " (" + result.quality.warnings.front() + ")"));
   result.alignment = weighted_procrustes(from, to, weights, options.with_scale);
   // Δd is in the scan's millimetres: the template is extended by Δd / scale, then aligned. The
   // extension leaves the landmark vertices where they are, so the alignment found without it holds.
@@ -35,7 +140,29 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   problem.source = &source;
   problem.target = &scan;
   problem.target_locator = scan_locator;
-  problem.landmarks = pairs;
+  // A pull on one vertex raises a cone there, however stiff the template: each landmark moves
+  // the template around it as a patch, the landmark's own vertex fully and its neighbours within
+  // kPatch (template millimetres) less with distance, all by the landmark's displacement.
+  constexpr double kPatch = 2.0;
+  const auto neighbours = vertex_neighbours(source);
+  for (const auto& [vertex, point] : pairs) {
+    const Eigen::Vector3d centre = t.mesh.vertex(vertex);
+    const Eigen::Vector3d shift = point - source.vertex(vertex);
+    std::vector<int> patch = {vertex};
+    std::vector<char> seen(source.num_vertices(), 0);
+    seen[vertex] = 1;
+    for (size_t k = 0; k < patch.size(); ++k)
+      for (int w : neighbours[patch[k]])
+        if (!seen[w] && (t.mesh.vertex(w) - centre).norm() < kPatch) {
+          seen[w] = 1;
+          patch.push_back(w);
+        }
+    for (int w : patch) {
+      const double falloff = 1 - (t.mesh.vertex(w) - centre).norm() / kPatch;
+      problem.landmarks.emplace_back(w, source.vertex(w) + shift);
+      problem.landmark_weights.push_back(falloff * falloff);
+    }
+  }
   if (const auto* stiffness = source.property("stiffness")) problem.stiffness = stiffness->values;
   problem.no_data.assign(source.num_vertices(), 0);
   // With an extension, the template beyond the plate's buccal border has moved out with the
@@ -53,6 +180,30 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   result.nicp = nicp(problem, options.nicp);
   result.registered = source;
   result.registered.vertices = result.nicp.vertices;
+
+  RegistrationQuality& q = result.quality;
+  q.deformation = result.nicp.quality;
+  q.backoffs = result.nicp.backoffs;
+  q.guarded_vertices = result.nicp.guarded_vertices;
+  std::map<Region, std::pair<int, int>> matched;  // region → matched, counted (vertices with data)
+  for (int v = 0; v < source.num_vertices(); ++v) {
+    if (problem.no_data[v] && !result.nicp.matched[v] && t.region(v) == Region::Cleft) continue;
+    auto& [hit, all] = matched[t.region(v)];
+    hit += result.nicp.matched[v];
+    ++all;
+  }
+  for (const auto& [region, counts] : matched)
+    if (region != Region::Cleft && region != Region::Outside && counts.second > 0)
+      q.region_coverage[region_name(region)] = static_cast<double>(counts.first) / counts.second;
+  if (q.deformation.folds > 0)
+    q.warnings.push_back("the registered template folds over " + std::to_string(q.deformation.folds) + " triangles");
+  if (q.deformation.overstretched > 0)
+    q.warnings.push_back(std::to_string(q.deformation.overstretched) + " template edges stretched or shrunk beyond " +
+                         one_decimal(options.nicp.max_stretch) + " times their length");
+  for (const auto& [name, share] : q.region_coverage)
+    if ((name == std::string("ridge") || name == std::string("palate")) && share < 0.6)
+      q.warnings.push_back("only " + std::to_string(static_cast<int>(std::lround(100 * share))) + "% of the template's " + name +
+                           " found the scan");
   return result;
 }
 

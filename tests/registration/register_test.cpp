@@ -6,6 +6,7 @@
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
 #include "support/cases.h"
+#include "support/shapes.h"
 
 #include <gtest/gtest.h>
 
@@ -138,6 +139,100 @@ TEST(Registration, RefusesTooFewLandmarks) {
   Landmarks two = {{landmark::kIncisal, phantom.landmarks.at(landmark::kIncisal)},
                    {landmark::kCanineLeft, phantom.landmarks.at(landmark::kCanineLeft)}};
   EXPECT_THROW(register_template(t, phantom.scan, two), InputError);
+}
+
+}  // namespace
+}  // namespace cleftplate
+
+namespace cleftplate {
+namespace {
+
+TEST(DeformationQuality, FindsAFoldAndAStretchedEdgeAndNothingOnTheIdentity) {
+  const Mesh flat = testing::grid(10, 1.0);
+  const DeformationQuality same = deformation_quality(flat, flat.vertices, 3.0);
+  EXPECT_EQ(same.folds, 0);
+  EXPECT_EQ(same.flipped, 0);
+  EXPECT_DOUBLE_EQ(same.max_stretch, 1.0);
+  // One interior vertex dragged 3 mm across its neighbours: the triangles around it turn over.
+  Vertices folded = flat.vertices;
+  int middle = -1;
+  for (int v = 0; v < flat.num_vertices(); ++v)
+    if (flat.vertex(v).isApprox(Eigen::Vector3d(5, 5, 0))) middle = v;
+  ASSERT_GE(middle, 0);
+  folded(middle, 0) += 3.0;
+  std::vector<char> marked;
+  const DeformationQuality q = deformation_quality(flat, folded, 3.0, &marked);
+  EXPECT_GT(q.folds, 0);
+  EXPECT_GT(q.flipped, 0);
+  EXPECT_GT(q.max_stretch, 3.0);
+  EXPECT_GT(q.overstretched, 0);
+  EXPECT_TRUE(marked[middle]);
+  EXPECT_FALSE(marked[0]);
+}
+
+/// A uclp cast of the first family and its template.
+struct UclpCase {
+  Phantom phantom = make_phantom(testing::noisy_cast({CleftType::Uclp, Side::Left}, 41));
+  Template t = load_template(default_template_directory(), {CleftType::Uclp, Side::Left});
+};
+
+TEST(LandmarkAgreement, TruthLandmarksAgreeAndTwoOnOnePointDoNot) {
+  const UclpCase c;
+  const LandmarkAgreement truth = landmark_agreement(c.t, c.phantom.landmarks);
+  EXPECT_TRUE(truth.set_aside.empty()) << truth.reasons.front();
+  for (const auto& [name, r] : truth.residual) EXPECT_LT(r, kOutlierFloor) << name;
+  // The incisal point put on the cleft's medial point (the sculpted family's clefts at the
+  // midline do this): the incisal point gives way, the cleft's point stays.
+  Landmarks merged = c.phantom.landmarks;
+  merged[landmark::kIncisal] = merged.at("cleft_left_medial");
+  const LandmarkAgreement a = landmark_agreement(c.t, merged);
+  ASSERT_EQ(a.set_aside.size(), 1u);
+  EXPECT_EQ(a.set_aside.front(), landmark::kIncisal);
+  EXPECT_NE(a.reasons.front().find("lies on cleft_left_medial"), std::string::npos) << a.reasons.front();
+}
+
+TEST(LandmarkAgreement, ALandmarkFarFromWhereTheOthersPutItIsSetAsideAndReported) {
+  const UclpCase c;
+  Landmarks wrong = c.phantom.landmarks;
+  // The left tuberosity placed 15 mm off, on the scan (a click on the wrong side of the arch's end).
+  const SurfaceLocator scan(c.phantom.scan);
+  const Eigen::Vector3d across = (wrong.at(landmark::kTuberosityRight) - wrong.at(landmark::kTuberosityLeft)).normalized();
+  wrong[landmark::kTuberosityLeft] = scan.closest(wrong.at(landmark::kTuberosityLeft) + 15.0 * across).point;
+  const RegistrationResult r = register_template(c.t, c.phantom.scan, wrong);
+  const auto& set_aside = r.quality.landmarks.set_aside;
+  for (const auto& [name, residual] : r.quality.landmarks.residual) std::printf("%s %.2f\n", name.c_str(), residual);
+  ASSERT_EQ(set_aside.size(), 1u);
+  EXPECT_EQ(set_aside.front(), landmark::kTuberosityLeft);
+  EXPECT_GT(r.quality.landmarks.residual.at(landmark::kTuberosityLeft), kOutlierFloor);
+  ASSERT_FALSE(r.quality.warnings.empty());
+  EXPECT_NE(r.quality.warnings.front().find(landmark::kTuberosityLeft), std::string::npos);
+  // Registered without it, the template lands as with the truth: the left tuberosity's vertex
+  // within 2 mm of the true point.
+  EXPECT_LT((r.registered.vertex(c.t.landmark_vertices.at(landmark::kTuberosityLeft)) -
+             c.phantom.landmarks.at(landmark::kTuberosityLeft)).norm(), 2.0);
+}
+
+TEST(RegistrationGuard, TheSecondFamilysHardCastFoldsLessWithTheGuard) {
+  // A sculpted uclp cast whose lesser segment stands 9 mm above the greater one's end: the
+  // template folds there as it follows.
+  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 21);
+  options.family = PhantomFamily::Sculpted;
+  const Phantom phantom = make_phantom(options);
+  const Template t = load_template(default_template_directory(), options.diagnosis);
+  RegistrationOptions unguarded;
+  unguarded.nicp.guard = false;
+  const RegistrationResult free = register_template(t, phantom.scan, phantom.landmarks, unguarded);
+  const RegistrationResult guarded = register_template(t, phantom.scan, phantom.landmarks);
+  EXPECT_GT(guarded.quality.backoffs, 0);
+  EXPECT_GT(guarded.quality.guarded_vertices, 0);
+  EXPECT_LT(guarded.quality.deformation.folds, free.quality.deformation.folds);
+  EXPECT_LT(guarded.quality.deformation.max_stretch, free.quality.deformation.max_stretch);
+  // Its report says what is left.
+  EXPECT_EQ(guarded.quality.deformation.folds > 0 || guarded.quality.deformation.overstretched > 0, !guarded.quality.warnings.empty());
+  for (const char* region : {"ridge", "palate"}) {
+    ASSERT_TRUE(guarded.quality.region_coverage.count(region)) << region;
+    EXPECT_GT(guarded.quality.region_coverage.at(region), 0.5) << region;
+  }
 }
 
 }  // namespace

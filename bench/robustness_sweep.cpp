@@ -1,0 +1,233 @@
+// Registration and plate on anatomy unlike the templates': phantoms of the sculpted family and
+// randomly warped phantoms of the heightfield family, every diagnosis, casts and intraoral scans
+// (some with sparse buccal data and holes), random poses, registered with their truth landmarks.
+// One CSV row per scan, then a table per family, type and style.
+//
+//   robustness_sweep [--seeds N] [--first S] [--triangles T] [--family F] [--csv FILE] [--dump DIR]
+//
+// --dump writes each scan, registered template and plate there (canonical frame), named by seed;
+// --only SEED runs that scan alone.
+//
+// Columns: printable; self-intersecting pairs (and where: tissue side, oral side, rim); the
+// registration's quality report (folds, stretch); the share of the tissue side within ±10% of
+// the nominal thickness; ridge fit median and the p99 depth of the intaglio in the tissue; the
+// farthest plate vertex from the scan off the bridge and the rim (a spike); the share of the
+// ridge's scan points beneath the intaglio.
+#include "anatomy/template.h"
+#include "mesh/geometry.h"
+#include "mesh/intersections.h"
+#include "mesh/io.h"
+#include "mesh/spatial.h"
+#include "mesh/topology.h"
+#include "plate/plate.h"
+#include "registration/register.h"
+#include "support/cases.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <numeric>
+#include <string>
+
+using namespace cleftplate;
+
+namespace {
+
+struct Style {
+  const char* name;
+  bool cast, sparse, holes;
+};
+constexpr Style kStyles[] = {{"cast", true, false, false}, {"intraoral", false, false, false}, {"intraoral-sparse-holes", false, true, true}};
+
+struct Row {
+  std::string family, type, style;
+  int seed = 0;
+  bool printable = false;
+  int pairs = 0, pairs_tissue = 0, pairs_oral = 0, pairs_rim = 0;
+  int folds = 0;
+  double stretch = 0;
+  double thickness_within = 0;
+  double ridge_median = 0, penetration_p99 = 0, spike = 0, coverage = 0;
+  double seconds = 0;
+  double landmark_residual = 0;
+  std::string set_aside;
+};
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+}
+
+Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& style, int seed, int triangles, const std::string& dump) {
+  Row row;
+  row.family = family == PhantomFamily::Sculpted ? "sculpted" : "heightfield-warped";
+  row.type = testing::diagnosis_label(diagnosis);
+  row.style = style.name;
+  row.seed = seed;
+  const auto start = std::chrono::steady_clock::now();
+  PhantomOptions options = testing::noisy_cast(diagnosis, static_cast<std::uint64_t>(seed), triangles);
+  options.family = family;
+  options.cast_base = style.cast;
+  options.sparse_buccal = style.sparse;
+  options.holes = style.holes;
+  Phantom phantom = make_phantom(options);
+  if (family == PhantomFamily::Heightfield) random_warp(phantom, static_cast<std::uint64_t>(seed) * 7919 + 13, 1.0);
+  const Template t = load_template(default_template_directory(), diagnosis);
+  const ScanIndex index(phantom.scan);
+  const RegistrationResult registration = register_template(t, phantom.scan, phantom.landmarks, {}, &index.locator());
+  const Plate plate = make_plate(t, registration.registered, phantom.scan, PlateOptions{}, &index);
+  row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  row.printable = plate.checks.printable;
+  for (const auto& [name, r] : registration.quality.landmarks.residual) row.landmark_residual = std::max(row.landmark_residual, r);
+  for (const auto& name : registration.quality.landmarks.set_aside) row.set_aside += (row.set_aside.empty() ? "" : " ") + name;
+  if (!dump.empty()) {
+    // In the canonical frame, for pictures.
+    const Eigen::Matrix4d back = phantom.pose.inverse();
+    auto canonical = [&](Mesh m) {
+      for (int i = 0; i < m.num_vertices(); ++i)
+        m.vertices.row(i) = (back.topLeftCorner<3, 3>() * m.vertex(i) + back.topRightCorner<3, 1>()).transpose();
+      return m;
+    };
+    const std::string stem = dump + "/" + std::to_string(seed);
+    write_mesh(canonical(phantom.scan), stem + "-scan.ply");
+    write_mesh(canonical(registration.registered), stem + "-registered.ply");
+    write_mesh(canonical(plate.solid), stem + "-plate.stl");
+  }
+
+  // The registration's folds and stretch over the plate's faces, against the aligned template.
+  {
+    Mesh aligned = t.mesh;
+    for (int i = 0; i < aligned.num_vertices(); ++i) aligned.vertices.row(i) = registration.alignment.apply(t.mesh.vertex(i)).transpose();
+    const Vertices before = triangle_normals(aligned), after = triangle_normals(registration.registered);
+    for (int f : t.plate_faces) row.folds += before.row(f).dot(after.row(f)) < 0;
+    const EdgeTopology edges = edge_topology(t.mesh);
+    std::vector<double> ratio;
+    for (const auto& [a, b] : edges.edges)
+      ratio.push_back((registration.registered.vertex(a) - registration.registered.vertex(b)).norm() /
+                      std::max(1e-9, (aligned.vertex(a) - aligned.vertex(b)).norm()));
+    row.stretch = *std::max_element(ratio.begin(), ratio.end());
+  }
+
+  // Where the shell intersects itself: its first n vertices are the tissue side, the next n the
+  // oral side, the rest the rim.
+  const int n = plate.intaglio.num_vertices();
+  const SelfIntersections found = find_self_intersections(plate.solid);
+  row.pairs = static_cast<int>(found.pairs.size());
+  for (const auto& [a, b] : found.pairs) {
+    int tissue = 0, oral = 0, rim = 0;
+    for (int f : {a, b})
+      for (int c = 0; c < 3; ++c) {
+        const int v = plate.solid.triangles(f, c);
+        (v < n ? tissue : v < 2 * n ? oral : rim)++;
+      }
+    if (rim) ++row.pairs_rim;
+    else if (tissue >= oral) ++row.pairs_tissue;
+    else ++row.pairs_oral;
+  }
+
+  // Thickness along the tissue side's inward rays (as `check` casts them), against 2 mm ± 10%.
+  {
+    const SurfaceLocator locator(plate.solid);
+    const Vertices normals = triangle_normals(plate.solid);
+    const Eigen::VectorXd areas = triangle_areas(plate.solid);
+    const int tissue_faces = plate.intaglio.num_triangles();  // the shell starts with them
+    double within = 0, total = 0;
+    for (int f = 0; f < tissue_faces; ++f) {
+      const Eigen::Vector3d c = (plate.solid.vertex(plate.solid.triangles(f, 0)) + plate.solid.vertex(plate.solid.triangles(f, 1)) +
+                                 plate.solid.vertex(plate.solid.triangles(f, 2))) / 3.0;
+      const auto hit = locator.first_hit(c, -normals.row(f).transpose(), f, 1e-7);
+      total += areas[f];
+      if (hit && std::abs(hit->distance - 2.0) <= 0.2) within += areas[f];
+    }
+    row.thickness_within = total > 0 ? within / total : 0;
+  }
+
+  // Fit, depth, spikes.
+  const auto* region = plate.intaglio.property("region");
+  auto region_of = [&](int v) { return static_cast<Region>(static_cast<int>(region->values[v])); };
+  std::vector<int> ridge;
+  for (int v = 0; v < n; ++v)
+    if (region && region_of(v) == Region::Ridge) ridge.push_back(v);
+  row.ridge_median = measure_fit(plate.intaglio, ridge, phantom.scan, &index).median;
+  const auto outline = boundary_vertices(plate.intaglio);
+  const Vertices oral = vertex_normals(plate.intaglio, NormalWeighting::Area);
+  std::vector<double> depth;
+  const auto scan_edge = boundary_vertices(phantom.scan);
+  for (int v = 0; v < n; ++v) {
+    const SurfacePoint hit = index.locator().closest(plate.intaglio.vertex(v));
+    const bool bridge = region && region_of(v) == Region::Cleft;
+    // Over a hole or beyond the scan's edge there is no tissue to measure against (as measure_fit).
+    bool over_gap = false;
+    for (int c = 0; c < 3; ++c) over_gap |= scan_edge[phantom.scan.triangles(hit.triangle, c)] && hit.distance > 0.05;
+    if (over_gap) continue;
+    if (!bridge && !outline[v]) row.spike = std::max(row.spike, hit.distance);
+    // Inside the tissue: the plate's oral normal points away from the scan point.
+    if (!bridge) depth.push_back(std::max(0.0, (hit.point - plate.intaglio.vertex(v)).dot(oral.row(v).transpose())));
+  }
+  row.penetration_p99 = quantile(depth, 0.99);
+  row.coverage = testing::region_coverage(phantom, plate.intaglio, Region::Ridge);
+  return row;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int seeds = 2, first = 101, triangles = 60000;
+  std::string only, csv_path, dump;
+  int single = -1;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--seeds")) seeds = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--first")) first = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--triangles")) triangles = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--family")) only = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--csv")) csv_path = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--dump")) dump = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--only")) single = std::atoi(argv[i + 1]);
+  }
+  FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
+  std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
+                    "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside\n");
+  std::vector<Row> rows;
+  int k = 0;
+  for (const PhantomFamily family : {PhantomFamily::Sculpted, PhantomFamily::Heightfield}) {
+    if (!only.empty() && only != family_name(family)) continue;
+    for (int s = 0; s < seeds; ++s)
+      for (const auto& diagnosis : testing::kEveryDiagnosis)
+        for (const Style& style : kStyles) {
+          const int seed = first + (k++);
+          if (single >= 0 && seed != single) continue;
+          const Row r = run(family, diagnosis, style, seed, triangles, dump);
+          rows.push_back(r);
+          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s\n", r.family.c_str(), r.type.c_str(),
+                       r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
+                       r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str());
+          std::fflush(csv);
+        }
+  }
+  // Per family, type and style.
+  std::map<std::string, std::vector<const Row*>> groups;
+  for (const Row& r : rows) groups[r.family + " | " + r.type + " | " + r.style].push_back(&r);
+  std::printf("\n| family | type | style | scans | printable | thickness ±10%% (worst) | ridge median (worst) | p99 depth (worst) | spike (worst) | crest (worst) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [key, group] : groups) {
+    int printable = 0;
+    double within = 1, ridge = 0, depth = 0, spike = 0, crest = 1;
+    for (const Row* r : group) {
+      printable += r->printable;
+      within = std::min(within, r->thickness_within);
+      ridge = std::max(ridge, r->ridge_median);
+      depth = std::max(depth, r->penetration_p99);
+      spike = std::max(spike, r->spike);
+      crest = std::min(crest, r->coverage);
+    }
+    std::printf("| %s | %zu | %d | %.1f%% | %.3f | %.3f | %.2f | %.1f%% |\n", key.c_str(), group.size(), printable, 100 * within, ridge,
+                depth, spike, 100 * crest);
+  }
+  int printable = 0;
+  for (const Row& r : rows) printable += r.printable;
+  std::printf("printable: %d of %zu\n", printable, rows.size());
+}
