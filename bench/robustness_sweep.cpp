@@ -3,16 +3,25 @@
 // (some with sparse buccal data and holes), random poses, registered with their truth landmarks.
 // One CSV row per scan, then a table per family, type and style.
 //
-//   robustness_sweep [--seeds N] [--first S] [--triangles T] [--family F] [--csv FILE] [--dump DIR]
+//   robustness_sweep [--seeds N] [--first S] [--triangles T] [--family F] [--csv FILE] [--dump DIR] [--only SEED]
 //
 // --dump writes each scan, registered template and plate there (canonical frame), named by seed;
 // --only SEED runs that scan alone.
 //
-// Columns: printable; self-intersecting pairs (and where: tissue side, oral side, rim); the
-// registration's quality report (folds, stretch); the share of the tissue side within ±10% of
-// the nominal thickness; ridge fit median and the p99 depth of the intaglio in the tissue; the
-// farthest plate vertex from the scan off the bridge and the rim (a spike); the share of the
-// ridge's scan points beneath the intaglio.
+// Columns:
+// - printable (the plate's own checks), and whether the shell was made as a volume (`volume`);
+// - self-intersecting pairs of the plate as written (and where: tissue side, oral side, rim);
+// - folds: plate triangles the registration turned more than 90° from the aligned template;
+//   stretch: the largest edge length ratio of the registered template;
+// - thickness_within: the share of the tissue side's area whose ray straight into the plate
+//   (as `check` casts them) meets the other side within 2 mm ± 10%;
+// - ridge_median: the ridge intaglio's median distance to the scan (measure_fit);
+// - penetration_p99: over the plate's vertices within 0.5 mm of the scan (off its edges), the
+//   99th percentile of how deep they lie inside the tissue;
+// - spike: the farthest tissue-side vertex from the scan, off the bridge and the outline, where
+//   the scan has surface;
+// - crest_coverage: the share of the ridge's scan points beneath the intaglio;
+// - landmark_residual, set_aside: the landmark agreement check (register.h); cut_away_mm2.
 #include "anatomy/template.h"
 #include "mesh/geometry.h"
 #include "mesh/intersections.h"
@@ -54,6 +63,8 @@ struct Row {
   double seconds = 0;
   double landmark_residual = 0;
   std::string set_aside;
+  bool volume = false;
+  double cut_away = 0;
 };
 
 double quantile(std::vector<double> v, double q) {
@@ -82,6 +93,8 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   const Plate plate = make_plate(t, registration.registered, phantom.scan, PlateOptions{}, &index);
   row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   row.printable = plate.checks.printable;
+  row.volume = plate.from_volume;
+  row.cut_away = plate.cut_away_mm2;
   for (const auto& [name, r] : registration.quality.landmarks.residual) row.landmark_residual = std::max(row.landmark_residual, r);
   for (const auto& name : registration.quality.landmarks.set_aside) row.set_aside += (row.set_aside.empty() ? "" : " ") + name;
   if (!dump.empty()) {
@@ -129,17 +142,17 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
     else ++row.pairs_oral;
   }
 
-  // Thickness along the tissue side's inward rays (as `check` casts them), against 2 mm ± 10%.
+  // Thickness along rays from the tissue side's triangles straight into the plate (as `check`
+  // casts them), against 2 mm ± 10%. The intaglio faces the oral side: into the plate.
   {
     const SurfaceLocator locator(plate.solid);
-    const Vertices normals = triangle_normals(plate.solid);
-    const Eigen::VectorXd areas = triangle_areas(plate.solid);
-    const int tissue_faces = plate.intaglio.num_triangles();  // the shell starts with them
+    const Vertices normals = triangle_normals(plate.intaglio);
+    const Eigen::VectorXd areas = triangle_areas(plate.intaglio);
     double within = 0, total = 0;
-    for (int f = 0; f < tissue_faces; ++f) {
-      const Eigen::Vector3d c = (plate.solid.vertex(plate.solid.triangles(f, 0)) + plate.solid.vertex(plate.solid.triangles(f, 1)) +
-                                 plate.solid.vertex(plate.solid.triangles(f, 2))) / 3.0;
-      const auto hit = locator.first_hit(c, -normals.row(f).transpose(), f, 1e-7);
+    for (int f = 0; f < plate.intaglio.num_triangles(); ++f) {
+      const Eigen::Vector3d c = (plate.intaglio.vertex(plate.intaglio.triangles(f, 0)) + plate.intaglio.vertex(plate.intaglio.triangles(f, 1)) +
+                                 plate.intaglio.vertex(plate.intaglio.triangles(f, 2))) / 3.0;
+      const auto hit = locator.first_hit(c, normals.row(f).transpose(), -1, 1e-4);
       total += areas[f];
       if (hit && std::abs(hit->distance - 2.0) <= 0.2) within += areas[f];
     }
@@ -154,8 +167,6 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
     if (region && region_of(v) == Region::Ridge) ridge.push_back(v);
   row.ridge_median = measure_fit(plate.intaglio, ridge, phantom.scan, &index).median;
   const auto outline = boundary_vertices(plate.intaglio);
-  const Vertices oral = vertex_normals(plate.intaglio, NormalWeighting::Area);
-  std::vector<double> depth;
   const auto scan_edge = boundary_vertices(phantom.scan);
   for (int v = 0; v < n; ++v) {
     const SurfacePoint hit = index.locator().closest(plate.intaglio.vertex(v));
@@ -166,9 +177,23 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
     if (over_gap) continue;
     if (!bridge && !outline[v]) row.spike = std::max(row.spike, hit.distance);
     // Inside the tissue: the plate's oral normal points away from the scan point.
-    if (!bridge) depth.push_back(std::max(0.0, (hit.point - plate.intaglio.vertex(v)).dot(oral.row(v).transpose())));
   }
-  row.penetration_p99 = quantile(depth, 0.99);
+  // How deep the plate goes into the tissue: its vertices within 0.5 mm of the scan, inside it
+  // (behind the scan's surface as its normals face), off its edges.
+  {
+    const Vertices scan_normals = vertex_normals(phantom.scan, NormalWeighting::Area);
+    std::vector<double> inside;
+    for (int v = 0; v < plate.solid.num_vertices(); ++v) {
+      const SurfacePoint hit = index.locator().closest(plate.solid.vertex(v));
+      if (hit.distance > 0.5) continue;
+      bool on_edge = false;
+      for (int c = 0; c < 3; ++c) on_edge |= scan_edge[phantom.scan.triangles(hit.triangle, c)] != 0;
+      if (on_edge) continue;
+      const Eigen::Vector3d n = interpolated_normal(phantom.scan, scan_normals, hit);
+      inside.push_back(std::max(0.0, (hit.point - plate.solid.vertex(v)).dot(n)));
+    }
+    row.penetration_p99 = quantile(inside, 0.99);
+  }
   row.coverage = testing::region_coverage(phantom, plate.intaglio, Region::Ridge);
   return row;
 }
@@ -190,7 +215,7 @@ int main(int argc, char** argv) {
   }
   FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
   std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
-                    "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside\n");
+                    "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside,volume,cut_away_mm2\n");
   std::vector<Row> rows;
   int k = 0;
   for (const PhantomFamily family : {PhantomFamily::Sculpted, PhantomFamily::Heightfield}) {
@@ -202,30 +227,31 @@ int main(int argc, char** argv) {
           if (single >= 0 && seed != single) continue;
           const Row r = run(family, diagnosis, style, seed, triangles, dump);
           rows.push_back(r);
-          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s\n", r.family.c_str(), r.type.c_str(),
+          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f\n", r.family.c_str(), r.type.c_str(),
                        r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
-                       r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str());
+                       r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str(), r.volume, r.cut_away);
           std::fflush(csv);
         }
   }
   // Per family, type and style.
   std::map<std::string, std::vector<const Row*>> groups;
   for (const Row& r : rows) groups[r.family + " | " + r.type + " | " + r.style].push_back(&r);
-  std::printf("\n| family | type | style | scans | printable | thickness ±10%% (worst) | ridge median (worst) | p99 depth (worst) | spike (worst) | crest (worst) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("\n| family | type | style | scans | printable | as a volume | thickness ±10%% (worst) | ridge median (worst) | p99 depth (worst) | spike (worst) | ridge covered (worst) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [key, group] : groups) {
-    int printable = 0;
+    int printable = 0, volume = 0;
     double within = 1, ridge = 0, depth = 0, spike = 0, crest = 1;
     for (const Row* r : group) {
       printable += r->printable;
+      volume += r->volume;
       within = std::min(within, r->thickness_within);
       ridge = std::max(ridge, r->ridge_median);
       depth = std::max(depth, r->penetration_p99);
       spike = std::max(spike, r->spike);
       crest = std::min(crest, r->coverage);
     }
-    std::printf("| %s | %zu | %d | %.1f%% | %.3f | %.3f | %.2f | %.1f%% |\n", key.c_str(), group.size(), printable, 100 * within, ridge,
-                depth, spike, 100 * crest);
+    std::printf("| %s | %zu | %d | %d | %.1f%% | %.3f | %.3f | %.2f | %.1f%% |\n", key.c_str(), group.size(), printable, volume, 100 * within,
+                ridge, depth, spike, 100 * crest);
   }
   int printable = 0;
   for (const Row& r : rows) printable += r.printable;

@@ -216,6 +216,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
                                  {"vertices_over_gaps", fit.over_gaps}}},
                      {"problems", plate.checks.problems}};
   report["plate"]["construction"] = plate.from_volume ? "volume" : "shell";
+  report["plate"]["cut_away_mm2"] = plate.cut_away_mm2;
   if (plate.from_volume) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;
   if (result.registration_quality) report["registration"] = registration_json(*result.registration_quality);
   const DesignTimings& tm = result.timings;

@@ -314,6 +314,11 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   std::snprintf(line, sizeof line, "[4/4] plate %s; ridge fit median %.2f mm, p95 %.2f mm", r.plate.checks.printable ? "printable" : "NOT printable",
                 r.fit.median, r.fit.p95);
   say(line);
+  if (r.plate.cut_away_mm2 > 0) {
+    std::snprintf(line, sizeof line, "%.0f mm² of the registered template stood more than 3 mm off the scan and was cut away: review the plate's outline there",
+                  r.plate.cut_away_mm2);
+    r.warnings.push_back(line);
+  }
   if (r.plate.from_volume)
     r.warnings.push_back("the plate's shell intersected itself in " + std::to_string(r.plate.direct_self_intersections) +
                          " places; it was made as a volume about its mid-surface instead: review its rim and the cleft's bridge");

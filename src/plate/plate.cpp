@@ -64,6 +64,8 @@ constexpr double kInsideReach = 3.0;  // mm: a seated vertex this deep inside th
 // mm: the lattice of a plate made as a volume. Its tissue side lies within about h²/(8r) of the
 // intaglio where that bends at radius r (0.01 mm at a 2 mm crest).
 constexpr double kVolumeSpacing = 0.4;
+constexpr double kFoldedFromOffset = 0.3;  // a plate triangle turned this far (cos) from its offset direction has folded
+constexpr double kSpike = 3.0;  // mm: a registered tissue-side vertex this far off the scan is a spike
 
 /// Whether all three corners of triangle f are marked.
 bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
@@ -629,6 +631,33 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   Plate plate;
   const std::vector<int>& faces = options.include_premaxilla ? t.plate_faces_with_premaxilla : t.plate_faces;
   Mesh surface = submesh_by_triangles(registered, faces);
+  std::optional<ScanIndex> own_index;
+  if (!index) index = &own_index.emplace(scan);
+  assert(&index->parts().scan == &scan);
+  // Spikes: tissue-side parts that the registration left standing more than kSpike off the scan
+  // where the scan has surface (not over a hole or beyond its edge, where the template only
+  // follows its stiffness) are cut away rather than made.
+  {
+    const auto* region = surface.property("region");
+    const std::vector<char> scan_edge = boundary_vertices(scan);
+    std::vector<char> spike(surface.num_vertices(), 0);
+    tbb::parallel_for(0, surface.num_vertices(), [&](int v) {
+      if (region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) return;
+      const SurfacePoint hit = index->locator().closest(surface.vertex(v));
+      if (hit.distance <= kSpike) return;
+      for (int c = 0; c < 3; ++c)
+        if (scan_edge[scan.triangles(hit.triangle, c)]) return;
+      spike[v] = 1;
+    });
+    std::vector<int> kept;
+    for (int f = 0; f < surface.num_triangles(); ++f)
+      if (!any_corner(surface, f, spike)) kept.push_back(f);
+    if (static_cast<int>(kept.size()) < surface.num_triangles()) {
+      const double before = surface_area(surface);
+      surface = submesh_by_triangles(surface, kept);
+      plate.cut_away_mm2 = before - surface_area(surface);
+    }
+  }
   remove_nonmanifold_fans(surface);
   keep_largest_component(surface);
   if (surface.num_triangles() == 0) throw InputError("the plate face set is empty");
@@ -656,9 +685,6 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   std::vector<char> near_outline(on_boundary.begin(), on_boundary.end());
   grow(near_outline, neighbours, rings(3));
   // The scan's facing: the registered tissue side lies on it, so its normals decide.
-  std::optional<ScanIndex> own_index;
-  if (!index) index = &own_index.emplace(scan);
-  assert(&index->parts().scan == &scan);
   Tissue tissue(index->parts());
   {
     const Vertices oral = vertex_normals(surface, NormalWeighting::Area);
@@ -897,6 +923,29 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     plate.direct_self_intersections = static_cast<int>(solid_intersections->pairs.size());
     Mesh source = surface;
     source.vertices = intaglio;
+    // Folded parts of the surface would give the volume a second sheet, and the plate a double
+    // thickness: the triangles turned far from the offset directions, and a ring around them, are
+    // left out. The volume closes over gaps narrower than its thickness.
+    {
+      const Vertices normals = triangle_normals(source);
+      std::vector<char> folded_corner(n, 0);
+      for (int f = 0; f < source.num_triangles(); ++f) {
+        Eigen::RowVector3d d = Eigen::RowVector3d::Zero();
+        for (int c = 0; c < 3; ++c) d += directions.row(source.triangles(f, c));
+        if (normals.row(f).dot(d.normalized()) < kFoldedFromOffset)
+          for (int c = 0; c < 3; ++c) folded_corner[source.triangles(f, c)] = 1;
+      }
+      std::vector<int> kept;
+      for (int f = 0; f < source.num_triangles(); ++f)
+        if (!any_corner(source, f, folded_corner)) kept.push_back(f);
+      if (static_cast<int>(kept.size()) < source.num_triangles()) {
+        std::vector<int> vertex_of;
+        source = submesh_by_triangles(source, kept, &vertex_of);
+        Vertices kept_directions(source.num_vertices(), 3);
+        for (int v = 0; v < source.num_vertices(); ++v) kept_directions.row(v) = directions.row(vertex_of[v]);
+        directions = kept_directions;
+      }
+    }
     // Out of the tissue: behind the scan as its normals face, where its closest point is no
     // point of its edge (beyond a ragged border or over a hole the side is not known).
     const std::vector<char> scan_edge = boundary_vertices(scan);
@@ -907,10 +956,47 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       return -(p - hit.point).dot(tissue.facing * interpolated_normal(scan, tissue.normals, hit));
     };
     SolidShell shell = solidify(source, directions, options.thickness, kVolumeSpacing, inside_tissue);
-    plate.solid = std::move(shell.solid);
-    plate.intaglio = std::move(shell.intaglio);
+    // The lattice leaves the tissue side up to a few tenths of its spacing in the tissue where the
+    // two fields meet: those vertices come out onto it along its normal, if the shell stays free
+    // of self-intersections so.
+    Mesh lifted = shell.solid;
+    bool moved = false;
+    for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k) {
+      const int v = shell.intaglio_vertices[k];
+      const double depth = inside_tissue(lifted.vertex(v));
+      if (depth <= 0 || depth > kVolumeSpacing) continue;
+      const SurfacePoint hit = tissue.locator.closest(lifted.vertex(v));
+      const Eigen::Vector3d out = tissue.facing * interpolated_normal(scan, tissue.normals, hit);
+      lifted.vertices.row(v) += (depth + 1e-3) * out.transpose();
+      moved = true;
+    }
+    // Where a lifted vertex makes the shell cross itself, it goes back; a few rounds.
+    SelfIntersections found;
+    for (int round = 0; moved && round < 4; ++round) {
+      found = find_self_intersections(lifted);
+      if (found.pairs.empty()) break;
+      for (const auto& [f, g] : found.pairs)
+        for (int tri : {f, g})
+          for (int c = 0; c < 3; ++c) {
+            const int v = lifted.triangles(tri, c);
+            lifted.vertices.row(v) = shell.solid.vertices.row(v);
+          }
+      if (round == 3) found = find_self_intersections(lifted);
+    }
+    if (moved && found.pairs.empty()) {
+      for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k)
+        shell.intaglio.vertices.row(static_cast<Eigen::Index>(k)) = lifted.vertices.row(shell.intaglio_vertices[k]);
+      plate.solid = std::move(lifted);
+      plate.intaglio = std::move(shell.intaglio);
+      plate.checks = check_printability(plate.solid, {}, &found);
+    } else {
+      for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k)
+        shell.intaglio.vertices.row(static_cast<Eigen::Index>(k)) = shell.solid.vertices.row(shell.intaglio_vertices[k]);
+      plate.solid = std::move(shell.solid);
+      plate.intaglio = std::move(shell.intaglio);
+      plate.checks = check_printability(plate.solid);
+    }
     plate.from_volume = true;
-    plate.checks = check_printability(plate.solid);
     return plate;
   }
   plate.solid = solid;

@@ -56,6 +56,7 @@ struct Plate {
   Mesh intaglio;            // the tissue side (faces the tissue)
   PrintabilityReport checks;
   int repaired_vertices = 0;  // polished-side vertices smoothed to remove self-intersections
+  double cut_away_mm2 = 0;    // registered surface cut away as spikes (more than 3 mm off the scan)
   bool from_volume = false;   // made as a volume (solidify.h): the direct shell intersected itself
   int direct_self_intersections = 0;  // then: its intersecting pairs
 };

@@ -89,8 +89,10 @@ SolidShell solidify(const Mesh& intaglio, const Vertices& directions, double thi
       on_outline |= hit.barycentric[k] < 1e-6 && topology.is_boundary(topology.triangle_edges[hit.triangle][k]);
       on_outline |= hit.barycentric[k] > 1 - 1e-6 && outline_vertex[mid.triangles(hit.triangle, k)];
     }
-    tissue_side[v] = !on_outline && (p - hit.point).dot(up) < 0;
     const SurfacePoint below = on_intaglio.closest(p);
+    // Where the surface folds, the far side of one sheet can lie below another: on the tissue
+    // side, a point lies on the intaglio itself.
+    tissue_side[v] = !on_outline && (p - hit.point).dot(up) < 0 && below.distance < 0.25 * thickness;
     int corner = 0;
     for (int c = 1; c < 3; ++c)
       if (below.barycentric[c] > below.barycentric[corner]) corner = c;
@@ -106,7 +108,7 @@ SolidShell solidify(const Mesh& intaglio, const Vertices& directions, double thi
     for (int v = 0; v < m; ++v) values_here[v] = property.values[source_vertex[v]];
     with_properties.set_property(property.name, property.type, values_here);
   }
-  shell.intaglio = submesh_by_triangles(with_properties, tissue_faces);
+  shell.intaglio = submesh_by_triangles(with_properties, tissue_faces, &shell.intaglio_vertices);
   // The tissue side faces the tissue in the solid; the intaglio faces the oral side, as the surface it came from.
   shell.intaglio.triangles.col(1).swap(shell.intaglio.triangles.col(2));
   return shell;

@@ -12,6 +12,7 @@ namespace cleftplate {
 struct SolidShell {
   Mesh solid;     // outward oriented
   Mesh intaglio;  // the triangles of `solid` on the tissue side, with the source's vertex properties
+  std::vector<int> intaglio_vertices;  // for each intaglio vertex, its vertex in `solid`
   double spacing = 0;  // mm, of the lattice it was marched on
 };
 

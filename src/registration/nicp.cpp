@@ -65,7 +65,8 @@ struct Match {
 }  // namespace
 
 DeformationQuality deformation_quality(const Mesh& start, const Vertices& deformed, double max_stretch,
-                                       std::vector<char>* folded_vertices) {
+                                       std::vector<char>* folded_vertices, const std::vector<char>* faces) {
+  auto counts = [&](int f) { return !faces || (*faces)[f]; };
   DeformationQuality q;
   Mesh now = start;
   now.vertices = deformed;
@@ -76,10 +77,13 @@ DeformationQuality deformation_quality(const Mesh& start, const Vertices& deform
   // Neighbours that met at under 60° and now meet at over 100°: the surface folded back there.
   constexpr double kWasSmooth = 0.5, kFolded = -0.17;
   for (int e = 0; e < topology.num_edges(); ++e) {
-    const auto& faces = topology.edge_triangles[e];
-    if (faces.size() == 2 && before.row(faces[0]).dot(before.row(faces[1])) > kWasSmooth &&
-        after.row(faces[0]).dot(after.row(faces[1])) < kFolded)
-      folded[faces[0]] = folded[faces[1]] = 1;
+    const auto& beside = topology.edge_triangles[e];
+    bool counted = false;
+    for (int f : beside) counted |= counts(f);
+    if (!counted) continue;
+    if (beside.size() == 2 && before.row(beside[0]).dot(before.row(beside[1])) > kWasSmooth &&
+        after.row(beside[0]).dot(after.row(beside[1])) < kFolded)
+      folded[beside[0]] = folded[beside[1]] = 1;
     const auto [a, b] = topology.edges[e];
     const double length = (deformed.row(a) - deformed.row(b)).norm(), original = (start.vertex(a) - start.vertex(b)).norm();
     const double ratio = std::max(length, 1e-12) / std::max(original, 1e-12);
@@ -91,6 +95,7 @@ DeformationQuality deformation_quality(const Mesh& start, const Vertices& deform
     }
   }
   for (int f = 0; f < start.num_triangles(); ++f) {
+    if (!counts(f)) continue;
     q.flipped += before.row(f).dot(after.row(f)) < 0;
     if (!folded[f]) continue;
     ++q.folds;
@@ -110,6 +115,7 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   std::vector<double> multiplier = problem.stiffness.empty() ? std::vector<double>(n, 1.0) : problem.stiffness;
   const std::vector<char> no_data = problem.no_data.empty() ? std::vector<char>(n, 0) : problem.no_data;
   std::vector<char> guarded(n, 0);
+  const std::vector<char>* watched = problem.guarded_faces.empty() ? nullptr : &problem.guarded_faces;
   const auto source_neighbours = options.guard ? vertex_neighbours(source) : std::vector<std::vector<int>>{};
 
   std::optional<SurfaceLocator> own_locator;
@@ -283,7 +289,7 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
     }
     if (!options.guard) break;
     std::vector<char> bad;
-    const DeformationQuality quality = deformation_quality(source, current, options.max_stretch, &bad);
+    const DeformationQuality quality = deformation_quality(source, current, options.max_stretch, &bad, watched);
     if (quality.folds == 0 && quality.overstretched == 0) break;
     if (attempt >= options.max_backoffs) break;
     // Again from the step's start, stiffer around what folded or stretched.
@@ -306,7 +312,7 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   }
   result.vertices = current;
   result.guarded_vertices = static_cast<int>(std::count(guarded.begin(), guarded.end(), 1));
-  result.quality = deformation_quality(source, current, options.max_stretch);
+  result.quality = deformation_quality(source, current, options.max_stretch, nullptr, watched);
   result.matched.resize(n);
   for (int i = 0; i < n; ++i) result.matched[i] = matches[i].weight > 0;
   result.symbolic_analyses = cholesky.analyses();

@@ -29,9 +29,10 @@ struct NicpOptions {
   // checked for folds (two neighbouring triangles that faced alike now face apart) and for edges
   // stretched or shrunk beyond `max_stretch`. Where it finds them, the step is taken again from
   // where it began, with the template stiffer there (×`backoff_stiffening`, two rings around),
-  // up to `max_backoffs` times per step.
+  // up to `max_backoffs` times per step. A bound of 3 is too tight: a displaced premaxilla
+  // stretches the template that far, and stiffened there it no longer reaches the landmarks.
   bool guard = true;
-  double max_stretch = 3.0;
+  double max_stretch = 5.0;
   double backoff_stiffening = 4.0;
   int max_backoffs = 2;
 };
@@ -42,6 +43,7 @@ struct NicpProblem {
   const SurfaceLocator* target_locator = nullptr;  // the scan's, when built already (else NICP builds one)
   std::vector<double> stiffness;  // per source vertex, multiplies α (empty: all 1)
   std::vector<char> no_data;      // per source vertex, 1: no data term (the template's cleft)
+  std::vector<char> guarded_faces;  // per source triangle, 1: the guard watches it (empty: all)
   std::vector<std::pair<int, Eigen::Vector3d>> landmarks;  // source vertex ↔ target point
   std::vector<double> landmark_weights;  // per landmark pair, multiplies β² (empty: all 1)
 };
@@ -56,8 +58,9 @@ struct DeformationQuality {
 
 /// The quality of `deformed` (same topology as `start`); `folded_vertices`, when given, marks
 /// the corners of folded triangles and the ends of edges beyond `max_stretch`.
+/// `faces`, when given, marks the triangles that count (an edge counts when a triangle beside it does).
 DeformationQuality deformation_quality(const Mesh& start, const Vertices& deformed, double max_stretch,
-                                       std::vector<char>* folded_vertices = nullptr);
+                                       std::vector<char>* folded_vertices = nullptr, const std::vector<char>* faces = nullptr);
 
 struct NicpTimings {
   double correspondences = 0, assembly = 0, factorization = 0, solve = 0;  // seconds, summed

@@ -80,6 +80,7 @@ LandmarkAgreement landmark_agreement(const Template& t, const Landmarks& scan_la
     if (count < 4) break;
     std::string worst;
     double worst_excess = 0, worst_limit = 0;
+    agreement.doubtful.clear();
     for (const auto& name : names) {
       const SimilarityTransform alignment = fit_without(name);
       agreement.residual[name] = residual(alignment, name);
@@ -90,6 +91,7 @@ LandmarkAgreement landmark_agreement(const Template& t, const Landmarks& scan_la
       std::sort(others.begin(), others.end());
       const double median = others[others.size() / 2];
       agreement.typical[name] = median;
+      if (agreement.residual[name] > std::max(kDoubtFloor, kOutlierRatio * median)) agreement.doubtful.push_back(name);
       const double limit = std::max(kOutlierFloor, kOutlierRatio * median);
       if (agreement.residual[name] > limit && agreement.residual[name] / limit > worst_excess) {
         worst = name;
@@ -113,6 +115,9 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   Landmarks scan_landmarks = given_landmarks;
   for (const auto& name : result.quality.landmarks.set_aside) scan_landmarks.erase(name);
   for (const auto& reason : result.quality.landmarks.reasons) result.quality.warnings.push_back("landmark set aside: " + reason);
+  for (const auto& name : result.quality.landmarks.doubtful)
+    result.quality.warnings.push_back("landmark " + name + " lies " + mm(result.quality.landmarks.residual.at(name)) +
+                                      " from where the other landmarks put it: check it (used as given)");
   std::vector<Eigen::Vector3d> from, to;
   std::vector<double> weights;
   std::vector<std::pair<int, Eigen::Vector3d>> pairs;
@@ -141,24 +146,28 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   problem.target = &scan;
   problem.target_locator = scan_locator;
   // A pull on one vertex raises a cone there, however stiff the template: each landmark moves
-  // the template around it as a patch, the landmark's own vertex fully and its neighbours within
-  // kPatch (template millimetres) less with distance, all by the landmark's displacement.
+  // the template around it as a patch, the landmark's own vertex fully and its neighbours less
+  // with distance, all by the landmark's displacement. A patch reaches kPatch (template
+  // millimetres), or half way to the next landmark, so that no two patches pull one vertex.
   constexpr double kPatch = 2.0;
   const auto neighbours = vertex_neighbours(source);
   for (const auto& [vertex, point] : pairs) {
     const Eigen::Vector3d centre = t.mesh.vertex(vertex);
+    double reach = kPatch;
+    for (const auto& [other, other_point] : pairs)
+      if (other != vertex) reach = std::min(reach, 0.5 * (t.mesh.vertex(other) - centre).norm());
     const Eigen::Vector3d shift = point - source.vertex(vertex);
     std::vector<int> patch = {vertex};
     std::vector<char> seen(source.num_vertices(), 0);
     seen[vertex] = 1;
     for (size_t k = 0; k < patch.size(); ++k)
       for (int w : neighbours[patch[k]])
-        if (!seen[w] && (t.mesh.vertex(w) - centre).norm() < kPatch) {
+        if (!seen[w] && (t.mesh.vertex(w) - centre).norm() < reach) {
           seen[w] = 1;
           patch.push_back(w);
         }
     for (int w : patch) {
-      const double falloff = 1 - (t.mesh.vertex(w) - centre).norm() / kPatch;
+      const double falloff = 1 - (t.mesh.vertex(w) - centre).norm() / reach;
       problem.landmarks.emplace_back(w, source.vertex(w) + shift);
       problem.landmark_weights.push_back(falloff * falloff);
     }
@@ -177,6 +186,10 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
     for (int v = 0; v < source.num_vertices(); ++v)
       if (!in_plate[v] && (t.region(v) == Region::Outside || t.region(v) == Region::Buccal)) problem.no_data[v] = 1;
   }
+  // What the plate is made of is what the guard watches: folds beyond it cost nothing.
+  problem.guarded_faces.assign(source.num_triangles(), 0);
+  for (const auto* faces : {&t.plate_faces, &t.plate_faces_with_premaxilla})
+    for (int f : *faces) problem.guarded_faces[f] = 1;
   result.nicp = nicp(problem, options.nicp);
   result.registered = source;
   result.registered.vertices = result.nicp.vertices;

@@ -26,6 +26,7 @@ struct LandmarkAgreement {
   std::map<std::string, double> typical;   // mm, the median of the others' residuals in that alignment
   std::vector<std::string> set_aside;      // in the order found; each with the reason below
   std::vector<std::string> reasons;
+  std::vector<std::string> doubtful;  // used, but beyond kDoubtFloor (and the ratio): worth a look
 };
 
 /// The landmarks' agreement with the template. A landmark is set aside when it lands on another
@@ -33,8 +34,12 @@ struct LandmarkAgreement {
 /// 1 mm): then the one of lower standing goes (incisal, then tuberosities, canines, cleft points).
 /// And one is set aside when the template, aligned to the other landmarks alone, puts it more than
 /// max(kOutlierFloor, kOutlierRatio × the others' median residual) from where it was given: the
-/// one that exceeds its limit most, one at a time, while four remain.
-constexpr double kOutlierFloor = 8.0;  // mm
+/// one that exceeds its limit most, one at a time, while four remain. Beyond kDoubtFloor (and the
+/// ratio) it is kept but called doubtful: a displaced segment of a real cleft lies that far off
+/// (the second jaw family has cleft points 13 mm from where the rest put them), a wrong click
+/// usually farther.
+constexpr double kDoubtFloor = 8.0;     // mm
+constexpr double kOutlierFloor = 16.0;  // mm
 constexpr double kOutlierRatio = 4.0;
 LandmarkAgreement landmark_agreement(const Template& t, const Landmarks& scan_landmarks, bool with_scale = true);
 

@@ -99,4 +99,22 @@ expect "a broken module is refused with the loader's reason, not a crash" '[ $st
 CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --type cp \
   -o "$work/given" >/dev/null 2>&1; status=$?
 expect "given landmarks and type design without the module" '[ $status -eq 0 ] && [ -s "$work/given/plate.stl" ]'
+expect "report.json carries the registration's quality report" 'python3 -c "
+import json,sys
+q=json.load(open(\"$work/out/report.json\"))[\"registration\"]
+sys.exit(0 if all(k in q for k in (\"folds\",\"max_stretch\",\"region_coverage\",\"landmark_residuals_mm\",\"landmarks_set_aside\")) and q[\"region_coverage\"][\"ridge\"]>0.8 else 1)"'
+# A cast of the second jaw family, whose cleft sits at the midline (the incisal point on the
+# cleft's edge) and whose lesser segment stands high: the plate's shell folds, and it is made as
+# a volume instead. It must still be printable.
+"$cleftplate" phantom --family sculpted --type uclp --side left --cast-base --seed 21 --triangles 60000 --pose random \
+  -o "$work/sculpted.stl" --truth "$work/sculpted.json" >/dev/null
+"$cleftplate" design "$work/sculpted.stl" --landmarks "$work/sculpted.json" -o "$work/sculpted" >/dev/null 2>"$work/progress"; status=$?
+expect "a sculpted cast with its true landmarks gives a printable plate (exit 0)" '[ $status -eq 0 ]'
+expect "the report says the incisal point was set aside and how the plate was made" 'python3 -c "
+import json,sys
+r=json.load(open(\"$work/sculpted/report.json\"))
+aside=[a[\"landmark\"] for a in r[\"registration\"][\"landmarks_set_aside\"]]
+sys.exit(0 if aside==[\"incisal\"] and r[\"plate\"][\"construction\"] in (\"shell\",\"volume\") and r[\"plate\"][\"printable\"] else 1)"'
+"$cleftplate" check "$work/sculpted/plate.stl" >/dev/null; status=$?
+expect "check agrees: that plate is printable" '[ $status -eq 0 ]'
 finish

@@ -180,7 +180,8 @@ TEST(LandmarkAgreement, TruthLandmarksAgreeAndTwoOnOnePointDoNot) {
   const UclpCase c;
   const LandmarkAgreement truth = landmark_agreement(c.t, c.phantom.landmarks);
   EXPECT_TRUE(truth.set_aside.empty()) << truth.reasons.front();
-  for (const auto& [name, r] : truth.residual) EXPECT_LT(r, kOutlierFloor) << name;
+  EXPECT_TRUE(truth.doubtful.empty());
+  for (const auto& [name, r] : truth.residual) EXPECT_LT(r, kDoubtFloor) << name;
   // The incisal point put on the cleft's medial point (the sculpted family's clefts at the
   // midline do this): the incisal point gives way, the cleft's point stays.
   Landmarks merged = c.phantom.landmarks;
@@ -191,16 +192,30 @@ TEST(LandmarkAgreement, TruthLandmarksAgreeAndTwoOnOnePointDoNot) {
   EXPECT_NE(a.reasons.front().find("lies on cleft_left_medial"), std::string::npos) << a.reasons.front();
 }
 
+TEST(LandmarkAgreement, ALandmarkTenMillimetresOffIsCalledDoubtful) {
+  const UclpCase c;
+  Landmarks wrong = c.phantom.landmarks;
+  const SurfaceLocator scan(c.phantom.scan);
+  // The left canine moved 10 mm towards the back, on the scan.
+  const Eigen::Vector3d back = (wrong.at(landmark::kTuberosityLeft) - wrong.at(landmark::kCanineLeft)).normalized();
+  wrong[landmark::kCanineLeft] = scan.closest(wrong.at(landmark::kCanineLeft) + 10.0 * back).point;
+  const RegistrationResult r = register_template(c.t, c.phantom.scan, wrong);
+  EXPECT_TRUE(r.quality.landmarks.set_aside.empty());
+  ASSERT_EQ(r.quality.landmarks.doubtful, std::vector<std::string>{landmark::kCanineLeft});
+  bool warned = false;
+  for (const auto& w : r.quality.warnings) warned |= w.find("landmark canine_left lies") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
 TEST(LandmarkAgreement, ALandmarkFarFromWhereTheOthersPutItIsSetAsideAndReported) {
   const UclpCase c;
   Landmarks wrong = c.phantom.landmarks;
-  // The left tuberosity placed 15 mm off, on the scan (a click on the wrong side of the arch's end).
+  // The left tuberosity placed 20 mm off, on the scan (a click across the arch's end).
   const SurfaceLocator scan(c.phantom.scan);
   const Eigen::Vector3d across = (wrong.at(landmark::kTuberosityRight) - wrong.at(landmark::kTuberosityLeft)).normalized();
-  wrong[landmark::kTuberosityLeft] = scan.closest(wrong.at(landmark::kTuberosityLeft) + 15.0 * across).point;
+  wrong[landmark::kTuberosityLeft] = scan.closest(wrong.at(landmark::kTuberosityLeft) + 20.0 * across).point;
   const RegistrationResult r = register_template(c.t, c.phantom.scan, wrong);
   const auto& set_aside = r.quality.landmarks.set_aside;
-  for (const auto& [name, residual] : r.quality.landmarks.residual) std::printf("%s %.2f\n", name.c_str(), residual);
   ASSERT_EQ(set_aside.size(), 1u);
   EXPECT_EQ(set_aside.front(), landmark::kTuberosityLeft);
   EXPECT_GT(r.quality.landmarks.residual.at(landmark::kTuberosityLeft), kOutlierFloor);
@@ -228,7 +243,9 @@ TEST(RegistrationGuard, TheSecondFamilysHardCastFoldsLessWithTheGuard) {
   EXPECT_LT(guarded.quality.deformation.folds, free.quality.deformation.folds);
   EXPECT_LT(guarded.quality.deformation.max_stretch, free.quality.deformation.max_stretch);
   // Its report says what is left.
-  EXPECT_EQ(guarded.quality.deformation.folds > 0 || guarded.quality.deformation.overstretched > 0, !guarded.quality.warnings.empty());
+  bool warned = false;
+  for (const auto& w : guarded.quality.warnings) warned |= w.find("folds") != std::string::npos || w.find("stretched") != std::string::npos;
+  EXPECT_EQ(guarded.quality.deformation.folds > 0 || guarded.quality.deformation.overstretched > 0, warned);
   for (const char* region : {"ridge", "palate"}) {
     ASSERT_TRUE(guarded.quality.region_coverage.count(region)) << region;
     EXPECT_GT(guarded.quality.region_coverage.at(region), 0.5) << region;
