@@ -290,9 +290,9 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
     if (!options.guard) break;
     std::vector<char> bad;
     const DeformationQuality quality = deformation_quality(source, current, options.max_stretch, &bad, watched);
-    if (quality.folds == 0 && quality.overstretched == 0) break;
+    if (quality.folds == 0) break;
     if (attempt >= options.max_backoffs) break;
-    // Again from the step's start, stiffer around what folded or stretched.
+    // Again from the step's start, stiffer around what folded (and the overstretched edges there).
     for (int ring = 0; ring < 2; ++ring) {
       std::vector<char> next = bad;
       for (int v = 0; v < n; ++v)

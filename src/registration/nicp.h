@@ -26,11 +26,12 @@ struct NicpOptions {
   // rather than computed again, up to this many changes.
   int max_rank_update = 500;
   // Guards against a registration that runs away. After each stiffness step the template is
-  // checked for folds (two neighbouring triangles that faced alike now face apart) and for edges
-  // stretched or shrunk beyond `max_stretch`. Where it finds them, the step is taken again from
-  // where it began, with the template stiffer there (×`backoff_stiffening`, two rings around),
-  // up to `max_backoffs` times per step. A bound of 3 is too tight: a displaced premaxilla
-  // stretches the template that far, and stiffened there it no longer reaches the landmarks.
+  // checked for folds (two neighbouring triangles that faced alike now face apart). Where it finds
+  // them, the step is taken again from where it began, with the template stiffer there
+  // (×`backoff_stiffening`, two rings around, and around the edges stretched or shrunk beyond
+  // `max_stretch` at the time), up to `max_backoffs` times per step. Stretch alone does not call
+  // for a second try: a displaced premaxilla or a landmark's pull stretches the template that far,
+  // and stiffened there it no longer reaches the landmarks or lets the bridge clear the tissue.
   bool guard = true;
   double max_stretch = 5.0;
   double backoff_stiffening = 4.0;

@@ -187,9 +187,15 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
       if (!in_plate[v] && (t.region(v) == Region::Outside || t.region(v) == Region::Buccal)) problem.no_data[v] = 1;
   }
   // What the plate is made of is what the guard watches: folds beyond it cost nothing.
+  // The cleft's part has no data: it follows its neighbours, and the bridge is faired over it
+  // in any case.
   problem.guarded_faces.assign(source.num_triangles(), 0);
   for (const auto* faces : {&t.plate_faces, &t.plate_faces_with_premaxilla})
-    for (int f : *faces) problem.guarded_faces[f] = 1;
+    for (int f : *faces) {
+      bool cleft = true;
+      for (int c = 0; c < 3; ++c) cleft = cleft && t.region(t.mesh.triangles(f, c)) == Region::Cleft;
+      problem.guarded_faces[f] = !cleft;
+    }
   result.nicp = nicp(problem, options.nicp);
   result.registered = source;
   result.registered.vertices = result.nicp.vertices;

@@ -2,6 +2,8 @@
 
 #include "anatomy/phantom.h"
 #include "registration/register.h"
+#include "mesh/spatial.h"
+#include "mesh/topology.h"
 #include "support/cases.h"
 
 #include <gtest/gtest.h>
@@ -158,6 +160,72 @@ TEST(Plate, ThicknessFollowsTheOption) {
     const Plate plate = make_plate(t, registered.registered, phantom.scan, plate_options);
     EXPECT_NEAR(plate.checks.thickness_mm.median, thickness, 0.05 * thickness);
   }
+}
+
+}  // namespace
+}  // namespace cleftplate
+
+namespace cleftplate {
+namespace {
+
+/// The farthest intaglio vertex from the scan, off the cleft's bridge and the outline, where the
+/// scan has surface (not over a hole or beyond its edge): a spike.
+double farthest_off_the_scan(const Plate& plate, const Mesh& scan) {
+  const SurfaceLocator locator(scan);
+  const auto scan_edge = boundary_vertices(scan);
+  const auto outline = boundary_vertices(plate.intaglio);
+  const auto* region = plate.intaglio.property("region");
+  double farthest = 0;
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v) {
+    if (outline[v] || (region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft)) continue;
+    const SurfacePoint hit = locator.closest(plate.intaglio.vertex(v));
+    bool over_gap = false;
+    for (int c = 0; c < 3; ++c) over_gap |= scan_edge[scan.triangles(hit.triangle, c)] != 0;
+    if (!over_gap) farthest = std::max(farthest, hit.distance);
+  }
+  return farthest;
+}
+
+TEST(PlateFromABadStart, AWrongLandmarkIsFlaggedAndThePlateIsStillPrintableWithoutSpikes) {
+  // The left canine clicked 10 mm towards the back.
+  const Phantom phantom = make_phantom(testing::noisy_cast({CleftType::Uclp, Side::Left}, 43));
+  const Template t = load_template(default_template_directory(), phantom.diagnosis);
+  const Landmarks wrong = testing::moved_landmark(phantom, landmark::kCanineLeft, landmark::kTuberosityLeft, 10.0);
+  const RegistrationResult r = register_template(t, phantom.scan, wrong);
+  bool flagged = false;
+  for (const auto& w : r.quality.warnings) flagged |= w.find("canine_left") != std::string::npos;
+  EXPECT_TRUE(flagged);
+  const Plate plate = make_plate(t, r.registered, phantom.scan);
+  EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
+  EXPECT_LE(farthest_off_the_scan(plate, phantom.scan), 3.0);
+}
+
+TEST(PlateFromABadStart, ASecondFamilyCastWhoseShellFoldsIsMadeAsAVolume) {
+  // The sculpted uclp cast of the registration guard's test: with the truth landmarks its shell,
+  // built from two sides and a rim, intersects itself; the plate is made as a volume, printable,
+  // out of the tissue and without spikes.
+  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 21);
+  options.family = PhantomFamily::Sculpted;
+  const Phantom phantom = make_phantom(options);
+  const Template t = load_template(default_template_directory(), phantom.diagnosis);
+  const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks);
+  PlateOptions no_volume;
+  no_volume.volume_fallback = false;
+  const Plate shell = make_plate(t, r.registered, phantom.scan, no_volume);
+  EXPECT_FALSE(shell.checks.printable);
+  const Plate plate = make_plate(t, r.registered, phantom.scan);
+  EXPECT_TRUE(plate.from_volume);
+  EXPECT_EQ(plate.direct_self_intersections, shell.checks.self_intersections);
+  EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
+  EXPECT_NEAR(plate.checks.thickness_mm.median, 2.0, 0.05);
+  EXPECT_LE(farthest_off_the_scan(plate, phantom.scan), 3.0);
+  std::vector<int> ridge;
+  const auto* region = plate.intaglio.property("region");
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
+    if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
+  const PlateFit fit = measure_fit(plate.intaglio, ridge, phantom.scan);
+  EXPECT_LE(fit.median, 0.1);
+  EXPECT_LE(fit.max_penetration, 0.3);
 }
 
 }  // namespace

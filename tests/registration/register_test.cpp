@@ -194,11 +194,8 @@ TEST(LandmarkAgreement, TruthLandmarksAgreeAndTwoOnOnePointDoNot) {
 
 TEST(LandmarkAgreement, ALandmarkTenMillimetresOffIsCalledDoubtful) {
   const UclpCase c;
-  Landmarks wrong = c.phantom.landmarks;
-  const SurfaceLocator scan(c.phantom.scan);
-  // The left canine moved 10 mm towards the back, on the scan.
-  const Eigen::Vector3d back = (wrong.at(landmark::kTuberosityLeft) - wrong.at(landmark::kCanineLeft)).normalized();
-  wrong[landmark::kCanineLeft] = scan.closest(wrong.at(landmark::kCanineLeft) + 10.0 * back).point;
+  // The left canine moved 10 mm towards the back.
+  const Landmarks wrong = testing::moved_landmark(c.phantom, landmark::kCanineLeft, landmark::kTuberosityLeft, 10.0);
   const RegistrationResult r = register_template(c.t, c.phantom.scan, wrong);
   EXPECT_TRUE(r.quality.landmarks.set_aside.empty());
   ASSERT_EQ(r.quality.landmarks.doubtful, std::vector<std::string>{landmark::kCanineLeft});
@@ -209,11 +206,8 @@ TEST(LandmarkAgreement, ALandmarkTenMillimetresOffIsCalledDoubtful) {
 
 TEST(LandmarkAgreement, ALandmarkFarFromWhereTheOthersPutItIsSetAsideAndReported) {
   const UclpCase c;
-  Landmarks wrong = c.phantom.landmarks;
-  // The left tuberosity placed 20 mm off, on the scan (a click across the arch's end).
-  const SurfaceLocator scan(c.phantom.scan);
-  const Eigen::Vector3d across = (wrong.at(landmark::kTuberosityRight) - wrong.at(landmark::kTuberosityLeft)).normalized();
-  wrong[landmark::kTuberosityLeft] = scan.closest(wrong.at(landmark::kTuberosityLeft) + 20.0 * across).point;
+  // The left tuberosity placed 20 mm off, across the arch's end.
+  const Landmarks wrong = testing::moved_landmark(c.phantom, landmark::kTuberosityLeft, landmark::kTuberosityRight, 20.0);
   const RegistrationResult r = register_template(c.t, c.phantom.scan, wrong);
   const auto& set_aside = r.quality.landmarks.set_aside;
   ASSERT_EQ(set_aside.size(), 1u);

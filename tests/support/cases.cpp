@@ -20,6 +20,14 @@ RegisteredPhantom register_phantom(const PhantomOptions& options, const Registra
   return c;
 }
 
+Landmarks moved_landmark(const Phantom& phantom, const std::string& name, const std::string& towards, double mm) {
+  Landmarks moved = phantom.landmarks;
+  const SurfaceLocator scan(phantom.scan);
+  const Eigen::Vector3d direction = (moved.at(towards) - moved.at(name)).normalized();
+  moved[name] = scan.closest(moved.at(name) + mm * direction).point;
+  return moved;
+}
+
 PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, int triangles) {
   PhantomOptions options;
   options.diagnosis = diagnosis;

@@ -25,6 +25,10 @@ struct RegisteredPhantom {
 /// phantom's truth landmarks.
 RegisteredPhantom register_phantom(const PhantomOptions& options, const RegistrationOptions& registration = {});
 
+/// The phantom's truth landmarks with `name` moved `mm` towards the landmark `towards`, then
+/// back onto the scan: a click in the wrong place.
+Landmarks moved_landmark(const Phantom& phantom, const std::string& name, const std::string& towards, double mm);
+
 /// A cast in a random pose with 0.05 mm noise: the standard hard case of the tests.
 PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, int triangles = 60000);
 

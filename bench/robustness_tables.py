@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""Tables of robustness_sweep's CSV files: one row per family, type and style, the totals per
+family, and the worst scans by each measure.
+
+    python3 bench/robustness_tables.py sculpted.csv heightfield.csv > robustness.md
+"""
+import csv
+import statistics
+import sys
+
+
+def load(paths):
+    rows = []
+    for path in paths:
+        with open(path) as f:
+            rows += list(csv.DictReader(f))
+    return rows
+
+
+def num(row, key):
+    return float(row[key])
+
+
+def summary(rows):
+    return {
+        "scans": len(rows),
+        "printable": sum(int(r["printable"]) for r in rows),
+        "volume": sum(int(r["volume"]) for r in rows),
+        "within_median": statistics.median(num(r, "thickness_within") for r in rows),
+        "within_worst": min(num(r, "thickness_within") for r in rows),
+        "within_95": sum(num(r, "thickness_within") >= 0.95 for r in rows),
+        "ridge_worst": max(num(r, "ridge_median") for r in rows),
+        "depth_worst": max(num(r, "penetration_p99") for r in rows),
+        "spike_worst": max(num(r, "spike") for r in rows),
+        "spikes_over_3": sum(num(r, "spike") > 3.0 for r in rows),
+        "covered_worst": min(num(r, "crest_coverage") for r in rows),
+        "seconds_median": statistics.median(num(r, "seconds") for r in rows),
+    }
+
+
+def line(label, s):
+    return (f"| {label} | {s['scans']} | {s['printable']} | {s['volume']} | {100 * s['within_median']:.1f}% "
+            f"({100 * s['within_worst']:.1f}%) | {s['within_95']} | {s['ridge_worst']:.3f} | {s['depth_worst']:.3f} | "
+            f"{s['spike_worst']:.2f} ({s['spikes_over_3']}) | {100 * s['covered_worst']:.1f}% | {s['seconds_median']:.1f} |")
+
+
+HEADER = ("| {} | scans | printable | made as a volume | thickness within ±10%: median (worst) | scans ≥ 95% | "
+          "ridge fit median, worst (mm) | p99 depth in tissue, worst (mm) | spike, worst (mm) (scans over 3 mm) | "
+          "ridge covered, worst | seconds, median |\n|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def main(paths):
+    rows = load(paths)
+    families = sorted({r["family"] for r in rows})
+    print(HEADER.format("family"))
+    for family in families:
+        print(line(family, summary([r for r in rows if r["family"] == family])))
+    for family in families:
+        print(f"\n### {family}\n")
+        print(HEADER.format("type, style"))
+        mine = [r for r in rows if r["family"] == family]
+        for key in sorted({(r["type"], r["style"]) for r in mine}):
+            print(line(f"{key[0]}, {key[1]}", summary([r for r in mine if (r["type"], r["style"]) == key])))
+    print("\n### Worst scans\n")
+    print("| measure | family | type | style | seed | value |\n|---|---|---|---|---|---|")
+    for measure, key, worst_first in (("thickness within ±10%", "thickness_within", False), ("spike (mm)", "spike", True),
+                                      ("p99 depth (mm)", "penetration_p99", True), ("ridge fit median (mm)", "ridge_median", True),
+                                      ("ridge covered", "crest_coverage", False)):
+        for r in sorted(rows, key=lambda r: num(r, key), reverse=worst_first)[:3]:
+            print(f"| {measure} | {r['family']} | {r['type']} | {r['style']} | {r['seed']} | {num(r, key):.3f} |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
