@@ -289,7 +289,9 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
         register_template(r.templ, scan, r.landmarks, options.registration, &scan_index.locator());
     r.registered = registered.registered;
     r.registration_quality = registered.quality;
-    for (const auto& warning : registered.quality.warnings) r.warnings.push_back("registration: " + warning);
+    // Folds and stretch are in the registration's report; what the plate made of them, in the
+    // plate's. The landmarks it set aside or doubts need a look.
+    for (const auto& warning : registered.quality.review) r.warnings.push_back(warning);
     r.timings.registration = seconds_since(stage);
     std::snprintf(line, sizeof line, "[2/4] registered the %s template (%d solves) in %.2f s", type_name(r.diagnosis.type),
                   registered.nicp.iterations, r.timings.registration);

@@ -118,6 +118,7 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   for (const auto& name : result.quality.landmarks.doubtful)
     result.quality.warnings.push_back("landmark " + name + " lies " + mm(result.quality.landmarks.residual.at(name)) +
                                       " from where the other landmarks put it: check it (used as given)");
+  result.quality.review = result.quality.warnings;
   std::vector<Eigen::Vector3d> from, to;
   std::vector<double> weights;
   std::vector<std::pair<int, Eigen::Vector3d>> pairs;

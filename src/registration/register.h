@@ -51,6 +51,7 @@ struct RegistrationQuality {
   int backoffs = 0, guarded_vertices = 0;
   LandmarkAgreement landmarks;
   std::vector<std::string> warnings;  // one sentence each
+  std::vector<std::string> review;    // those of them that ask a person to look: the landmarks set aside or doubtful
 };
 
 struct RegistrationResult {
