@@ -11,6 +11,15 @@
 namespace cleftplate {
 namespace {
 
+/// The intaglio's vertices of one region.
+std::vector<int> intaglio_vertices(const Plate& plate, Region wanted) {
+  std::vector<int> found;
+  const auto* region = plate.intaglio.property("region");
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
+    if (static_cast<Region>(static_cast<int>(region->values[v])) == wanted) found.push_back(v);
+  return found;
+}
+
 struct Case {
   CleftDiagnosis diagnosis;
   bool premaxilla;
@@ -54,16 +63,10 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
     EXPECT_TRUE(r.printable) << (r.problems.empty() ? "" : r.problems.front());
     EXPECT_EQ(r.self_intersections, 0);
   }
-  std::vector<int> ridge;
-  const auto* region = plate.intaglio.property("region");
-  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
-    if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
-  const PlateFit fit = measure_fit(plate.intaglio, ridge, phantom.scan);
+  const PlateFit fit = measure_fit(plate.intaglio, intaglio_vertices(plate, Region::Ridge), phantom.scan);
   EXPECT_LE(fit.median, 0.1);
   // The cleft bridge stays on the oral side of the tissue: it never dips into the cleft.
-  std::vector<int> bridge;
-  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
-    if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) bridge.push_back(v);
+  const std::vector<int> bridge = intaglio_vertices(plate, Region::Cleft);
   ASSERT_FALSE(bridge.empty());
   const PlateFit bridge_fit = measure_fit(plate.intaglio, bridge, phantom.scan);
   EXPECT_LE(bridge_fit.max_penetration, 0.05);
@@ -219,11 +222,7 @@ TEST(PlateFromABadStart, ASecondFamilyCastWhoseShellFoldsIsMadeAsAVolume) {
   EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
   EXPECT_NEAR(plate.checks.thickness_mm.median, 2.0, 0.05);
   EXPECT_LE(farthest_off_the_scan(plate, phantom.scan), 3.0);
-  std::vector<int> ridge;
-  const auto* region = plate.intaglio.property("region");
-  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
-    if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
-  const PlateFit fit = measure_fit(plate.intaglio, ridge, phantom.scan);
+  const PlateFit fit = measure_fit(plate.intaglio, intaglio_vertices(plate, Region::Ridge), phantom.scan);
   EXPECT_LE(fit.median, 0.1);
   EXPECT_LE(fit.max_penetration, 0.3);
 }
