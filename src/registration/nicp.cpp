@@ -147,167 +147,167 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
     const double alpha = options.stiffness[step], beta = options.landmark_weight[step];
     const Vertices step_start = current;
     for (int attempt = 0;; ++attempt) {
-    for (int iteration = 0; iteration < options.max_iterations_per_step; ++iteration) {
-      auto start = Clock::now();
-      Mesh deformed = source;
-      deformed.vertices = current;
-      const Vertices source_normals = vertex_normals(deformed, NormalWeighting::Area);
-      tbb::parallel_for(0, n, [&](int i) {
-        Match m;
-        const Eigen::Vector3d v = current.row(i).transpose();
-        // The last iteration's match is near: the search starts from it.
-        const SurfacePoint hit = hits[i].triangle < 0 ? locator.closest(v) : locator.closest(v, hits[i]);
-        hits[i] = hit;
-        m.point = hit.point;
-        if (no_data[i] || hit.distance > options.max_distance ||
-            (options.exclude_boundary && on_target_boundary(boundary, target, hit))) {
+      for (int iteration = 0; iteration < options.max_iterations_per_step; ++iteration) {
+        auto start = Clock::now();
+        Mesh deformed = source;
+        deformed.vertices = current;
+        const Vertices source_normals = vertex_normals(deformed, NormalWeighting::Area);
+        tbb::parallel_for(0, n, [&](int i) {
+          Match m;
+          const Eigen::Vector3d v = current.row(i).transpose();
+          // The last iteration's match is near: the search starts from it.
+          const SurfacePoint hit = hits[i].triangle < 0 ? locator.closest(v) : locator.closest(v, hits[i]);
+          hits[i] = hit;
+          m.point = hit.point;
+          if (no_data[i] || hit.distance > options.max_distance ||
+              (options.exclude_boundary && on_target_boundary(boundary, target, hit))) {
+            matches[i] = m;
+            return;
+          }
+          const Eigen::Vector3d normal = interpolated_normal(target, target_normals, hit);
+          const double agreement = normal.dot(source_normals.row(i).transpose());
+          m.agreement = agreement;
+          // Until the scan's facing is known, both facings count.
+          if ((orientation_decided ? agreement : std::abs(agreement)) < options.normal_threshold) {
+            matches[i] = m;
+            return;
+          }
+          const Eigen::Vector3d c = hit.point - v;
+          if (options.angle_filter && c.norm() >= options.on_surface &&
+              std::abs(c.normalized().dot(normal)) < options.angle_threshold) {
+            m.angle_rejected = true;
+            matches[i] = m;
+            return;
+          }
+          m.weight = 1;
           matches[i] = m;
-          return;
+        });
+        if (!orientation_decided) {
+          // The scan's triangles may face the other way round: decide by the majority.
+          int agree = 0, disagree = 0;
+          for (const Match& m : matches)
+            if (m.weight > 0) (m.agreement >= 0 ? agree : disagree)++;
+          if (disagree > agree) {
+            target_normals = -target_normals;
+            result.target_flipped = true;
+          }
+          orientation_decided = true;
+          continue;  // redo the matches with the facing known
         }
-        const Eigen::Vector3d normal = interpolated_normal(target, target_normals, hit);
-        const double agreement = normal.dot(source_normals.row(i).transpose());
-        m.agreement = agreement;
-        // Until the scan's facing is known, both facings count.
-        if ((orientation_decided ? agreement : std::abs(agreement)) < options.normal_threshold) {
-          matches[i] = m;
-          return;
-        }
-        const Eigen::Vector3d c = hit.point - v;
-        if (options.angle_filter && c.norm() >= options.on_surface &&
-            std::abs(c.normalized().dot(normal)) < options.angle_threshold) {
-          m.angle_rejected = true;
-          matches[i] = m;
-          return;
-        }
-        m.weight = 1;
-        matches[i] = m;
-      });
-      if (!orientation_decided) {
-        // The scan's triangles may face the other way round: decide by the majority.
-        int agree = 0, disagree = 0;
-        for (const Match& m : matches)
-          if (m.weight > 0) (m.agreement >= 0 ? agree : disagree)++;
-        if (disagree > agree) {
-          target_normals = -target_normals;
-          result.target_flipped = true;
-        }
-        orientation_decided = true;
-        continue;  // redo the matches with the facing known
-      }
-      result.timings.correspondences += seconds_since(start);
+        result.timings.correspondences += seconds_since(start);
 
-      // Normal equations AᵀA X = AᵀB of E = E_d + α² E_s + β² E_l, assembled directly. The matrix
-      // depends on the matches only through their weights (E_d's rows hold the template's own
-      // vertices): within a stiffness step it changes only where a weight changed.
-      start = Clock::now();
-      Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(size, 3);
-      for (int i = 0; i < n; ++i) {
-        const Eigen::Vector4d v = homogeneous(i);
-        rhs.block<4, 3>(4 * i, 0) += kTikhonov * Eigen::Matrix<double, 4, 3>::Identity() +
-                                     matches[i].weight * matches[i].weight * v * matches[i].point.transpose();
-      }
-      for (size_t k = 0; k < problem.landmarks.size(); ++k) {
-        const auto& [vertex, point] = problem.landmarks[k];
-        rhs.block<4, 3>(4 * vertex, 0) += landmark_weight(k) * beta * beta * homogeneous(vertex) * point.transpose();
-      }
-      std::vector<int> changed;
-      if (factored_step == static_cast<int>(step))
-        for (int i = 0; i < n; ++i)
-          if (matches[i].weight != factored_weight[i]) changed.push_back(i);
-      const bool refactor = factored_step != static_cast<int>(step) || static_cast<int>(changed.size()) > options.max_rank_update;
-      if (refactor) {
-        std::vector<Eigen::Triplet<double>> entries;
-        entries.reserve(10 * static_cast<size_t>(n) + 4 * static_cast<size_t>(source_edges.num_edges()));
-        std::vector<Eigen::Matrix4d> diagonal(n, kTikhonov * Eigen::Matrix4d::Identity());
+        // Normal equations AᵀA X = AᵀB of E = E_d + α² E_s + β² E_l, assembled directly. The matrix
+        // depends on the matches only through their weights (E_d's rows hold the template's own
+        // vertices): within a stiffness step it changes only where a weight changed.
+        start = Clock::now();
+        Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(size, 3);
         for (int i = 0; i < n; ++i) {
           const Eigen::Vector4d v = homogeneous(i);
-          diagonal[i] += matches[i].weight * matches[i].weight * v * v.transpose();
+          rhs.block<4, 3>(4 * i, 0) += kTikhonov * Eigen::Matrix<double, 4, 3>::Identity() +
+                                       matches[i].weight * matches[i].weight * v * matches[i].point.transpose();
         }
         for (size_t k = 0; k < problem.landmarks.size(); ++k) {
-          const int vertex = problem.landmarks[k].first;
-          const Eigen::Vector4d v = homogeneous(vertex);
-          diagonal[vertex] += landmark_weight(k) * beta * beta * v * v.transpose();
+          const auto& [vertex, point] = problem.landmarks[k];
+          rhs.block<4, 3>(4 * vertex, 0) += landmark_weight(k) * beta * beta * homogeneous(vertex) * point.transpose();
         }
-        for (int e = 0; e < source_edges.num_edges(); ++e) {
-          const auto [i, j] = source_edges.edges[e];
-          const double k = alpha * 0.5 * (multiplier[i] + multiplier[j]);
-          for (int r = 0; r < 4; ++r) {
-            const double value = k * k * g[r] * g[r];
-            diagonal[i](r, r) += value;
-            diagonal[j](r, r) += value;
-            entries.emplace_back(4 * std::max(i, j) + r, 4 * std::min(i, j) + r, -value);
+        std::vector<int> changed;
+        if (factored_step == static_cast<int>(step))
+          for (int i = 0; i < n; ++i)
+            if (matches[i].weight != factored_weight[i]) changed.push_back(i);
+        const bool refactor = factored_step != static_cast<int>(step) || static_cast<int>(changed.size()) > options.max_rank_update;
+        if (refactor) {
+          std::vector<Eigen::Triplet<double>> entries;
+          entries.reserve(10 * static_cast<size_t>(n) + 4 * static_cast<size_t>(source_edges.num_edges()));
+          std::vector<Eigen::Matrix4d> diagonal(n, kTikhonov * Eigen::Matrix4d::Identity());
+          for (int i = 0; i < n; ++i) {
+            const Eigen::Vector4d v = homogeneous(i);
+            diagonal[i] += matches[i].weight * matches[i].weight * v * v.transpose();
           }
-        }
-        for (int i = 0; i < n; ++i)
-          for (int r = 0; r < 4; ++r)
-            for (int c = 0; c <= r; ++c) entries.emplace_back(4 * i + r, 4 * i + c, diagonal[i](r, c));
-        Eigen::SparseMatrix<double> lower(size, size);
-        lower.setFromTriplets(entries.begin(), entries.end());
-        result.timings.assembly += seconds_since(start);
+          for (size_t k = 0; k < problem.landmarks.size(); ++k) {
+            const int vertex = problem.landmarks[k].first;
+            const Eigen::Vector4d v = homogeneous(vertex);
+            diagonal[vertex] += landmark_weight(k) * beta * beta * v * v.transpose();
+          }
+          for (int e = 0; e < source_edges.num_edges(); ++e) {
+            const auto [i, j] = source_edges.edges[e];
+            const double k = alpha * 0.5 * (multiplier[i] + multiplier[j]);
+            for (int r = 0; r < 4; ++r) {
+              const double value = k * k * g[r] * g[r];
+              diagonal[i](r, r) += value;
+              diagonal[j](r, r) += value;
+              entries.emplace_back(4 * std::max(i, j) + r, 4 * std::min(i, j) + r, -value);
+            }
+          }
+          for (int i = 0; i < n; ++i)
+            for (int r = 0; r < 4; ++r)
+              for (int c = 0; c <= r; ++c) entries.emplace_back(4 * i + r, 4 * i + c, diagonal[i](r, c));
+          Eigen::SparseMatrix<double> lower(size, size);
+          lower.setFromTriplets(entries.begin(), entries.end());
+          result.timings.assembly += seconds_since(start);
 
-        // The pattern never changes: CHOLMOD keeps its ordering and symbolic analysis; only the
-        // numeric factorization is redone.
-        start = Clock::now();
-        if (!cholesky.factorize(lower, 4)) throw std::runtime_error("NICP system is not positive definite");
-        ++result.factorizations;
-        result.timings.factorization += seconds_since(start);
-      } else if (!changed.empty()) {
-        // w_i² v_i v_iᵀ gained or lost at vertex i: one rank-one term each.
-        std::vector<Eigen::Triplet<double>> gained, lost;
-        for (int i : changed) {
-          const double delta = matches[i].weight * matches[i].weight - factored_weight[i] * factored_weight[i];
-          auto& terms = delta > 0 ? gained : lost;
-          const Eigen::Vector4d v = std::sqrt(std::abs(delta)) * homogeneous(i);
-          const int column = static_cast<int>(terms.size() / 4);
-          for (int r = 0; r < 4; ++r) terms.emplace_back(4 * i + r, column, v[r]);
+          // The pattern never changes: CHOLMOD keeps its ordering and symbolic analysis; only the
+          // numeric factorization is redone.
+          start = Clock::now();
+          if (!cholesky.factorize(lower, 4)) throw std::runtime_error("NICP system is not positive definite");
+          ++result.factorizations;
+          result.timings.factorization += seconds_since(start);
+        } else if (!changed.empty()) {
+          // w_i² v_i v_iᵀ gained or lost at vertex i: one rank-one term each.
+          std::vector<Eigen::Triplet<double>> gained, lost;
+          for (int i : changed) {
+            const double delta = matches[i].weight * matches[i].weight - factored_weight[i] * factored_weight[i];
+            auto& terms = delta > 0 ? gained : lost;
+            const Eigen::Vector4d v = std::sqrt(std::abs(delta)) * homogeneous(i);
+            const int column = static_cast<int>(terms.size() / 4);
+            for (int r = 0; r < 4; ++r) terms.emplace_back(4 * i + r, column, v[r]);
+          }
+          result.timings.assembly += seconds_since(start);
+          start = Clock::now();
+          for (const bool add : {true, false}) {
+            const auto& terms = add ? gained : lost;
+            if (terms.empty()) continue;
+            Eigen::SparseMatrix<double> c(size, static_cast<Eigen::Index>(terms.size() / 4));
+            c.setFromTriplets(terms.begin(), terms.end());
+            if (!cholesky.modify(c, add)) throw std::runtime_error("NICP system is not positive definite");
+          }
+          ++result.rank_updates;
+          result.timings.factorization += seconds_since(start);
+        } else {
+          result.timings.assembly += seconds_since(start);
         }
-        result.timings.assembly += seconds_since(start);
+        if (refactor) factored_step = static_cast<int>(step);
+        for (int i = 0; i < n; ++i) factored_weight[i] = matches[i].weight;
         start = Clock::now();
-        for (const bool add : {true, false}) {
-          const auto& terms = add ? gained : lost;
-          if (terms.empty()) continue;
-          Eigen::SparseMatrix<double> c(size, static_cast<Eigen::Index>(terms.size() / 4));
-          c.setFromTriplets(terms.begin(), terms.end());
-          if (!cholesky.modify(c, add)) throw std::runtime_error("NICP system is not positive definite");
-        }
-        ++result.rank_updates;
-        result.timings.factorization += seconds_since(start);
-      } else {
-        result.timings.assembly += seconds_since(start);
+        x = cholesky.solve(rhs);
+        Vertices next(n, 3);
+        for (int i = 0; i < n; ++i) next.row(i) = homogeneous(i).transpose() * x.block<4, 3>(4 * i, 0);
+        const double moved = (next - current).rowwise().norm().maxCoeff();
+        current = std::move(next);
+        result.timings.solve += seconds_since(start);
+        ++result.iterations;
+        if (moved < options.convergence) break;
       }
-      if (refactor) factored_step = static_cast<int>(step);
-      for (int i = 0; i < n; ++i) factored_weight[i] = matches[i].weight;
-      start = Clock::now();
-      x = cholesky.solve(rhs);
-      Vertices next(n, 3);
-      for (int i = 0; i < n; ++i) next.row(i) = homogeneous(i).transpose() * x.block<4, 3>(4 * i, 0);
-      const double moved = (next - current).rowwise().norm().maxCoeff();
-      current = std::move(next);
-      result.timings.solve += seconds_since(start);
-      ++result.iterations;
-      if (moved < options.convergence) break;
-    }
-    if (!options.guard) break;
-    std::vector<char> bad;
-    const DeformationQuality quality = deformation_quality(source, current, options.max_stretch, &bad, watched);
-    if (quality.folds == 0) break;
-    if (attempt >= options.max_backoffs) break;
-    // Again from the step's start, stiffer around what folded (and the overstretched edges there).
-    for (int ring = 0; ring < 2; ++ring) {
-      std::vector<char> next = bad;
-      for (int v = 0; v < n; ++v)
-        if (bad[v])
-          for (int w : source_neighbours[v]) next[w] = 1;
-      bad.swap(next);
-    }
-    for (int v = 0; v < n; ++v) {
-      if (!bad[v]) continue;
-      multiplier[v] *= options.backoff_stiffening;
-      guarded[v] = 1;
-    }
-    current = step_start;
-    factored_step = -1;
-    ++result.backoffs;
+      if (!options.guard) break;
+      std::vector<char> bad;
+      const DeformationQuality quality = deformation_quality(source, current, options.max_stretch, &bad, watched);
+      if (quality.folds == 0) break;
+      if (attempt >= options.max_backoffs) break;
+      // Again from the step's start, stiffer around what folded and the edges then overstretched.
+      for (int ring = 0; ring < 2; ++ring) {
+        std::vector<char> next = bad;
+        for (int v = 0; v < n; ++v)
+          if (bad[v])
+            for (int w : source_neighbours[v]) next[w] = 1;
+        bad.swap(next);
+      }
+      for (int v = 0; v < n; ++v) {
+        if (!bad[v]) continue;
+        multiplier[v] *= options.backoff_stiffening;
+        guarded[v] = 1;
+      }
+      current = step_start;
+      factored_step = -1;
+      ++result.backoffs;
     }
   }
   result.vertices = current;
