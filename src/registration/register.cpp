@@ -11,7 +11,7 @@ namespace cleftplate {
 namespace {
 /// Which of two landmarks on one point gives way: the one of lower standing.
 int standing(const std::string& name) {
-  if (name == "incisal") return 0;
+  if (name == landmark::kIncisal) return 0;
   if (name.rfind("tuberosity", 0) == 0) return 1;
   if (name.rfind("canine", 0) == 0) return 2;
   return 3;  // the cleft's points: they place the bridge
@@ -33,10 +33,11 @@ LandmarkAgreement landmark_agreement(const Template& t, const Landmarks& scan_la
   if (names.size() < 3) return agreement;
   std::map<std::string, bool> kept;
   for (const auto& name : names) kept[name] = true;
-  auto fit = [&] {
+  // The alignment of the template to the kept landmarks, but for `left_out` ("" for none).
+  auto fit_without = [&](const std::string& left_out) {
     std::vector<Eigen::Vector3d> from, to;
     for (const auto& name : names)
-      if (kept[name]) {
+      if (kept[name] && name != left_out) {
         from.push_back(t.mesh.vertex(t.landmark_vertices.at(name)));
         to.push_back(scan_landmarks.at(name));
       }
@@ -48,7 +49,7 @@ LandmarkAgreement landmark_agreement(const Template& t, const Landmarks& scan_la
     agreement.reasons.push_back(reason);
   };
   // Two landmarks on one point where the template has them apart.
-  const double scale = fit().scale;
+  const double scale = fit_without("").scale;
   for (size_t a = 0; a < names.size(); ++a)
     for (size_t b = a + 1; b < names.size(); ++b) {
       if (!kept[names[a]] || !kept[names[b]]) continue;
@@ -62,15 +63,6 @@ LandmarkAgreement landmark_agreement(const Template& t, const Landmarks& scan_la
     }
   // Each landmark against where the template, aligned to the others alone, puts it; the one
   // that stands out most is set aside, while four remain.
-  auto fit_without = [&](const std::string& left_out) {
-    std::vector<Eigen::Vector3d> from, to;
-    for (const auto& name : names)
-      if (kept[name] && name != left_out) {
-        from.push_back(t.mesh.vertex(t.landmark_vertices.at(name)));
-        to.push_back(scan_landmarks.at(name));
-      }
-    return weighted_procrustes(from, to, std::vector<double>(from.size(), 1.0), with_scale);
-  };
   auto residual = [&](const SimilarityTransform& alignment, const std::string& name) {
     return (alignment.apply(t.mesh.vertex(t.landmark_vertices.at(name))) - scan_landmarks.at(name)).norm();
   };
@@ -114,11 +106,11 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   result.quality.landmarks = landmark_agreement(t, given_landmarks, options.with_scale);
   Landmarks scan_landmarks = given_landmarks;
   for (const auto& name : result.quality.landmarks.set_aside) scan_landmarks.erase(name);
-  for (const auto& reason : result.quality.landmarks.reasons) result.quality.warnings.push_back("landmark set aside: " + reason);
+  for (const auto& reason : result.quality.landmarks.reasons) result.quality.review.push_back("landmark set aside: " + reason);
   for (const auto& name : result.quality.landmarks.doubtful)
-    result.quality.warnings.push_back("landmark " + name + " lies " + mm(result.quality.landmarks.residual.at(name)) +
-                                      " from where the other landmarks put it: check it (used as given)");
-  result.quality.review = result.quality.warnings;
+    result.quality.review.push_back("landmark " + name + " lies " + mm(result.quality.landmarks.residual.at(name)) +
+                                    " from where the other landmarks put it: check it (used as given)");
+  result.quality.warnings = result.quality.review;
   std::vector<Eigen::Vector3d> from, to;
   std::vector<double> weights;
   std::vector<std::pair<int, Eigen::Vector3d>> pairs;
@@ -205,16 +197,15 @@ RegistrationResult register_template(const Template& t, const Mesh& scan, const 
   q.deformation = result.nicp.quality;
   q.backoffs = result.nicp.backoffs;
   q.guarded_vertices = result.nicp.guarded_vertices;
-  std::map<Region, std::pair<int, int>> matched;  // region → matched, counted (vertices with data)
+  std::map<Region, std::pair<int, int>> matched;  // region → matched, counted (the cleft has no data)
   for (int v = 0; v < source.num_vertices(); ++v) {
-    if (problem.no_data[v] && !result.nicp.matched[v] && t.region(v) == Region::Cleft) continue;
+    if (t.region(v) == Region::Cleft || t.region(v) == Region::Outside) continue;
     auto& [hit, all] = matched[t.region(v)];
     hit += result.nicp.matched[v];
     ++all;
   }
   for (const auto& [region, counts] : matched)
-    if (region != Region::Cleft && region != Region::Outside && counts.second > 0)
-      q.region_coverage[region_name(region)] = static_cast<double>(counts.first) / counts.second;
+    q.region_coverage[region_name(region)] = static_cast<double>(counts.first) / counts.second;
   if (q.deformation.folds > 0)
     q.warnings.push_back("the registered template folds over " + std::to_string(q.deformation.folds) + " triangles");
   if (q.deformation.overstretched > 0)
