@@ -50,10 +50,9 @@ CleftMeterPoints parse_cleftmeter(const std::string& text, const Mesh& scan, con
 
   const Eigen::VectorXd mass = lumped_mass(scan);
   if (!(mass.sum() > 0)) throw InputError(source + ": the scan has no surface to tell the sides from");
-  const Eigen::Vector3d centroid = (scan.vertices.transpose() * mass) / mass.sum();
   const Eigen::Vector3d incisal = points.at("I");
   const Eigen::Vector3d middle = 0.5 * (points.at("T") + points.at("T'"));
-  const Eigen::Vector3d left = patient_left(incisal, points.at("T"), points.at("T'"), centroid);
+  const Eigen::Vector3d left = patient_left(incisal, points.at("T"), points.at("T'"), scan.vertices, mass);
   const auto is_left = [&](const Eigen::Vector3d& p) { return (p - middle).dot(left) > 0; };
 
   CleftMeterPoints out;

@@ -106,13 +106,13 @@ CleftPeaks cleft_peaks(const PeakFinder& peaks, const torch::Tensor& log_maps) {
 }
 
 /// Stage 1's peaks → coarse landmarks, the sides from the scan's geometry (patient_left, with the
-/// surface's area-weighted centroid).
-Landmarks coarse_landmarks(const Eigen::Vector3d& centroid, CleftType type, const CrestPeaks& crest,
+/// network's copy of the scan).
+Landmarks coarse_landmarks(const NetworkOperators& operators, CleftType type, const CrestPeaks& crest,
                            const CleftPeaks& cleft) {
   const Eigen::Vector3d incisal = crest.incisal, t1 = crest.tuberosity[0], t2 = crest.tuberosity[1];
   const Eigen::Vector3d c1 = crest.canine[0], c2 = crest.canine[1];
   const Eigen::Vector3d middle = 0.5 * (t1 + t2);
-  const Eigen::Vector3d left = patient_left(incisal, t1, t2, centroid);
+  const Eigen::Vector3d left = patient_left(incisal, t1, t2, operators.mesh.vertices, operators.mass);
   const auto left_of = [&](const Eigen::Vector3d& p) { return (p - middle).dot(left); };
   // The pair's member further to the patient's left, then the other.
   const auto sorted = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -352,10 +352,9 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   };
   more_peaks(2);
   const CleftPeaks cleft = cleft_peaks(peaks, maps1);
-  const Eigen::Vector3d centroid = (operators.mesh.vertices.transpose() * operators.mass) / operators.mass.sum();
   // `robust`: the best of the fits that leave one of the five crest points out, too.
   const auto fit = [&](const CrestPeaks& crest, Landmarks& coarse, double& residual, bool robust) {
-    coarse = coarse_landmarks(centroid, prediction.coarse_type, crest, cleft);
+    coarse = coarse_landmarks(operators, prediction.coarse_type, crest, cleft);
     const CleftDiagnosis diagnosis = coarse_diagnosis_of(prediction.coarse_type, coarse);
     Eigen::Matrix4d best = fit_to_template(coarse, diagnosis, &residual);
     for (int k = 0; robust && k < static_cast<int>(std::size(kCrestLandmarks)); ++k) {

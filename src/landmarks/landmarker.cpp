@@ -1,10 +1,5 @@
 #include "landmarks/landmarker.h"
 
-#include "anatomy/jaw_model.h"
-#include "landmarks/engine.h"
-#include "landmarks/training.h"
-#include "mesh/error.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -12,28 +7,62 @@
 #include <map>
 #include <mutex>
 
+#include "anatomy/jaw_model.h"
+#include "landmarks/engine.h"
+#include "landmarks/training.h"
+#include "mesh/error.h"
+
 namespace cleftplate {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
 
-const CleftDiagnosis kClasses[kDiagnosisClasses] = {
-    {CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right}, {CleftType::Bclp, Side::None},
-    {CleftType::Cp, Side::None},   {CleftType::Prs, Side::None}};
+const CleftDiagnosis kClasses[kDiagnosisClasses] = {{CleftType::Uclp, Side::Left},
+                                                    {CleftType::Uclp, Side::Right},
+                                                    {CleftType::Bclp, Side::None},
+                                                    {CleftType::Cp, Side::None},
+                                                    {CleftType::Prs, Side::None}};
 
 }  // namespace
 
 Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a,
-                             const Eigen::Vector3d& tuberosity_b, const Eigen::Vector3d& centroid) {
+                             const Eigen::Vector3d& tuberosity_b, const Eigen::MatrixXd& vertices,
+                             const Eigen::VectorXd& mass) {
   Eigen::Vector3d superior = (tuberosity_a - incisal).cross(tuberosity_b - incisal);
   if (superior.norm() < 1e-9) throw InputError("the incisal and tuberosity landmarks lie on one line: is this a jaw?");
   superior.normalize();
-  if (superior.dot(centroid - incisal) < 0) superior = -superior;
+  // The surface over the inside of the arch: the triangle of the three points, shrunk to 70%
+  // about its centre so that the crest's own slopes stay out.
+  const Eigen::Vector3d centre = (incisal + tuberosity_a + tuberosity_b) / 3;
+  const Eigen::Vector3d a = centre + 0.7 * (incisal - centre), b = centre + 0.7 * (tuberosity_a - centre),
+                        c = centre + 0.7 * (tuberosity_b - centre);
+  const Eigen::Vector3d ab = b - a, ac = c - a;
+  const double d00 = ab.dot(ab), d01 = ab.dot(ac), d11 = ac.dot(ac), denominator = d00 * d11 - d01 * d01;
+  double inside = 0, inside_height = 0, all = 0, all_height = 0;
+  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
+    const Eigen::Vector3d p = vertices.row(v).transpose();
+    const double height = superior.dot(p - incisal);
+    all += mass[v];
+    all_height += mass[v] * height;
+    const Eigen::Vector3d q = p - height * superior - a;  // in the plane, from a
+    const double d20 = q.dot(ab), d21 = q.dot(ac);
+    const double u = (d11 * d20 - d01 * d21) / denominator, w = (d00 * d21 - d01 * d20) / denominator;
+    if (u >= 0 && w >= 0 && u + w <= 1) {
+      inside += mass[v];
+      inside_height += mass[v] * height;
+    }
+  }
+  const double side = inside > 0 ? inside_height : all_height;
+  if (side < 0) superior = -superior;
   return superior.cross(incisal - 0.5 * (tuberosity_a + tuberosity_b)).normalized();
 }
 
-CleftDiagnosis diagnosis_of_class(int index) { return kClasses[index]; }
+CleftDiagnosis diagnosis_of_class(int index) {
+  return kClasses[index];
+}
 
 int class_of_diagnosis(const CleftDiagnosis& diagnosis) {
   for (int c = 0; c < kDiagnosisClasses; ++c)
@@ -106,7 +135,9 @@ LandmarkNetwork LandmarkNetwork::load(const std::string& path) {
   return network;
 }
 
-bool LandmarkNetwork::has_local_stage() const { return impl_->get().has_local_stage(); }
+bool LandmarkNetwork::has_local_stage() const {
+  return impl_->get().has_local_stage();
+}
 
 void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
                              const SurfaceLocator* scan_locator) const {
@@ -157,6 +188,8 @@ void convert_mirrored_network(const std::string& from, const std::string& to) {
   network_module().convert_mirrored(from, to);
 }
 
-TrainingSummary train_landmark_network(const TrainingOptions& options) { return network_module().train(options); }
+TrainingSummary train_landmark_network(const TrainingOptions& options) {
+  return network_module().train(options);
+}
 
 }  // namespace cleftplate

@@ -1,11 +1,13 @@
 #include "landmarks/cleftmeter.h"
 
-#include "anatomy/phantom.h"
-#include "mesh/error.h"
-
 #include <gtest/gtest.h>
 
 #include <sstream>
+
+#include "anatomy/phantom.h"
+#include "landmarks/landmarker.h"
+#include "mesh/error.h"
+#include "mesh/laplacian.h"
 
 namespace cleftplate {
 namespace {
@@ -53,6 +55,36 @@ TEST_P(CleftMeter, PointsMapOntoTheLandmarkNamesWithTheSidesFromTheScan) {
 INSTANTIATE_TEST_SUITE_P(Sides, CleftMeter, ::testing::Values(Side::Left, Side::Right),
                          [](const auto& info) { return info.param == Side::Left ? "left" : "right"; });
 
+// An intraoral scan of the second family whose surface centroid lies 0.2 mm from the plane of
+// its true incisal point and tuberosities: with tuberosities a few millimetres off, as stage 1
+// finds them, the centroid alone would put the patient's left on the right. The vault inside the
+// arch tells superior at every tilt.
+TEST(PatientLeft, TheVaultTellsSuperiorWhereTheCentroidLiesOnTheCrestPlane) {
+  PhantomOptions options;
+  options.family = PhantomFamily::Sculpted;
+  options.diagnosis = make_diagnosis(CleftType::Uclp, Side::Left);
+  options.seed = 900000016;
+  options.triangles = 20000;
+  options.random_pose = true;
+  const Phantom phantom = make_phantom(options);
+  const Landmarks& truth = phantom.landmarks;
+  const Eigen::Vector3d incisal = truth.at(landmark::kIncisal), left_t = truth.at(landmark::kTuberosityLeft),
+                        right_t = truth.at(landmark::kTuberosityRight);
+  const Eigen::Vector3d superior = phantom.pose.topLeftCorner<3, 3>() * Eigen::Vector3d::UnitZ();
+  const Eigen::VectorXd mass = lumped_mass(phantom.scan);
+  const Eigen::Vector3d centroid = (phantom.scan.vertices.transpose() * mass) / mass.sum();
+  const Eigen::Vector3d plane_normal = (left_t - incisal).cross(right_t - incisal).normalized();
+  ASSERT_LT(std::abs(plane_normal.dot(centroid - incisal)), 1.0) << "not the hard case this test is about";
+  for (const double lift_left : {-3.0, 0.0, 3.0})
+    for (const double lift_right : {-3.0, 0.0, 3.0}) {
+      const Eigen::Vector3d a = left_t + lift_left * superior, b = right_t + lift_right * superior;
+      const Eigen::Vector3d left = patient_left(incisal, a, b, phantom.scan.vertices, mass);
+      EXPECT_GT(left.dot(left_t - right_t), 0) << "tuberosities lifted " << lift_left << " and " << lift_right << " mm";
+      // Which point is passed first does not matter.
+      EXPECT_GT(patient_left(incisal, b, a, phantom.scan.vertices, mass).dot(left_t - right_t), 0);
+    }
+}
+
 TEST(CleftMeterFile, WithoutCleftPointsTheTypeIsOpenAndBadFilesAreRefused) {
   PhantomOptions options;
   options.diagnosis = make_diagnosis(CleftType::Prs, Side::None);
@@ -60,17 +92,18 @@ TEST(CleftMeterFile, WithoutCleftPointsTheTypeIsOpenAndBadFilesAreRefused) {
   options.triangles = 20000;
   const Phantom phantom = make_phantom(options);
   const Landmarks& t = phantom.landmarks;
-  const std::string points = point_line("I", t.at(landmark::kIncisal)) + point_line("T", t.at(landmark::kTuberosityLeft)) +
+  const std::string points = point_line("I", t.at(landmark::kIncisal)) +
+                             point_line("T", t.at(landmark::kTuberosityLeft)) +
                              point_line("T'", t.at(landmark::kTuberosityRight));
   const CleftMeterPoints read = parse_cleftmeter("[POINTS]\n" + points, phantom.scan);
   EXPECT_FALSE(read.has_cleft_points);
   EXPECT_EQ(read.landmarks.size(), 3u);
   EXPECT_LT((read.landmarks.at(landmark::kTuberosityLeft) - t.at(landmark::kTuberosityLeft)).norm(), 1e-6);
-  EXPECT_THROW(parse_cleftmeter(points, phantom.scan), InputError);                                 // no [POINTS]
+  EXPECT_THROW(parse_cleftmeter(points, phantom.scan), InputError);                                  // no [POINTS]
   EXPECT_THROW(parse_cleftmeter("[POINTS]\n" + points + "Q\t1\t2\t3\n", phantom.scan), InputError);  // unknown label
   EXPECT_THROW(parse_cleftmeter("[POINTS]\n" + points + "C\t1\t2\n", phantom.scan), InputError);     // two numbers
   EXPECT_THROW(parse_cleftmeter("[POINTS]\n" + points + "C\t1\t2\t3\n", phantom.scan), InputError);  // C without C'
-  EXPECT_THROW(parse_cleftmeter("[POINTS]\nI\t0\t0\t0\n", phantom.scan), InputError);               // no T, T'
+  EXPECT_THROW(parse_cleftmeter("[POINTS]\nI\t0\t0\t0\n", phantom.scan), InputError);                // no T, T'
 }
 
 }  // namespace
