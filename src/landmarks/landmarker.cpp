@@ -1,5 +1,10 @@
 #include "landmarks/landmarker.h"
 
+#include "anatomy/jaw_model.h"
+#include "landmarks/engine.h"
+#include "landmarks/training.h"
+#include "mesh/error.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -7,24 +12,15 @@
 #include <map>
 #include <mutex>
 
-#include "anatomy/jaw_model.h"
-#include "landmarks/engine.h"
-#include "landmarks/training.h"
-#include "mesh/error.h"
-
 namespace cleftplate {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-const CleftDiagnosis kClasses[kDiagnosisClasses] = {{CleftType::Uclp, Side::Left},
-                                                    {CleftType::Uclp, Side::Right},
-                                                    {CleftType::Bclp, Side::None},
-                                                    {CleftType::Cp, Side::None},
-                                                    {CleftType::Prs, Side::None}};
+const CleftDiagnosis kClasses[kDiagnosisClasses] = {
+    {CleftType::Uclp, Side::Left}, {CleftType::Uclp, Side::Right}, {CleftType::Bclp, Side::None},
+    {CleftType::Cp, Side::None},   {CleftType::Prs, Side::None}};
 
 }  // namespace
 
@@ -41,11 +37,10 @@ Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector
                         c = centre + 0.7 * (tuberosity_b - centre);
   const Eigen::Vector3d ab = b - a, ac = c - a;
   const double d00 = ab.dot(ab), d01 = ab.dot(ac), d11 = ac.dot(ac), denominator = d00 * d11 - d01 * d01;
-  double inside = 0, inside_height = 0, all = 0, all_height = 0;
+  double inside = 0, inside_height = 0, all_height = 0;
   for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
     const Eigen::Vector3d p = vertices.row(v).transpose();
     const double height = superior.dot(p - incisal);
-    all += mass[v];
     all_height += mass[v] * height;
     const Eigen::Vector3d q = p - height * superior - a;  // in the plane, from a
     const double d20 = q.dot(ab), d21 = q.dot(ac);
@@ -60,9 +55,7 @@ Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector
   return superior.cross(incisal - 0.5 * (tuberosity_a + tuberosity_b)).normalized();
 }
 
-CleftDiagnosis diagnosis_of_class(int index) {
-  return kClasses[index];
-}
+CleftDiagnosis diagnosis_of_class(int index) { return kClasses[index]; }
 
 int class_of_diagnosis(const CleftDiagnosis& diagnosis) {
   for (int c = 0; c < kDiagnosisClasses; ++c)
@@ -135,9 +128,7 @@ LandmarkNetwork LandmarkNetwork::load(const std::string& path) {
   return network;
 }
 
-bool LandmarkNetwork::has_local_stage() const {
-  return impl_->get().has_local_stage();
-}
+bool LandmarkNetwork::has_local_stage() const { return impl_->get().has_local_stage(); }
 
 void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
                              const SurfaceLocator* scan_locator) const {
@@ -188,8 +179,6 @@ void convert_mirrored_network(const std::string& from, const std::string& to) {
   network_module().convert_mirrored(from, to);
 }
 
-TrainingSummary train_landmark_network(const TrainingOptions& options) {
-  return network_module().train(options);
-}
+TrainingSummary train_landmark_network(const TrainingOptions& options) { return network_module().train(options); }
 
 }  // namespace cleftplate

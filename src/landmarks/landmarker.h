@@ -5,16 +5,16 @@
 // xyz in that frame and gives every landmark, its presence, and the type with side. A local stage
 // then looks again at the full-resolution scan around each of the diagnosis's landmarks, on a
 // copy about 4 times finer than the whole scan's, and moves the landmark to its own peak.
+#include "anatomy/cleft.h"
+#include "landmarks/cross_check.h"
+#include "landmarks/operators.h"
+#include "mesh/mesh.h"
+
 #include <array>
 #include <map>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include "anatomy/cleft.h"
-#include "landmarks/cross_check.h"
-#include "landmarks/operators.h"
-#include "mesh/mesh.h"
 
 namespace cleftplate {
 
@@ -40,26 +40,26 @@ struct StageTimings {
 };
 
 struct LandmarkPrediction {
-  Landmarks landmarks;                     // scan coordinates, on the scan surface
-  Landmarks all_landmarks;                 // every output channel's peak, for a diagnosis given by the user
-  std::map<std::string, double> presence;  // probability that each landmark exists, all names
-  CleftDiagnosis diagnosis;                // stage 2's most probable type and side
+  Landmarks landmarks;                       // scan coordinates, on the scan surface
+  Landmarks all_landmarks;                   // every output channel's peak, for a diagnosis given by the user
+  std::map<std::string, double> presence;    // probability that each landmark exists, all names
+  CleftDiagnosis diagnosis;                  // stage 2's most probable type and side
   // How sure the answer is: stage 2's probability of it (network_confidence), tempered where the
   // scan is unlike the training data: scaled down when the crest landmarks are far from a jaw's
   // shape (landmark_fit_residual over 3.5 mm, to 0.3 times at 8 mm), and at most 0.45 when the
   // geometry's own reading of the crest (ridge) contradicts the diagnosis.
   double confidence = 0;
   double network_confidence = 0;
-  RidgeCheck ridge;  // the geometric cross-check (cross_check.h)
+  RidgeCheck ridge;                          // the geometric cross-check (cross_check.h)
   std::array<double, kDiagnosisClasses> class_probabilities{};
   // The earlier stages, for inspection and for the stage tables.
-  Landmarks stage2_landmarks;  // `landmarks` before the local stage
+  Landmarks stage2_landmarks;                // `landmarks` before the local stage
   // Stage 1.
-  Landmarks coarse_landmarks;  // sides from the scan's geometry, scan coordinates
+  Landmarks coarse_landmarks;                // sides from the scan's geometry, scan coordinates
   CleftType coarse_type = CleftType::Uclp;
   double coarse_confidence = 0;
   Eigen::Matrix4d scan_to_template = Eigen::Matrix4d::Identity();  // the rigid fit between the stages
-  double fit_residual = 0;  // RMS distance of that fit, mm (of four points if one was left out)
+  double fit_residual = 0;                   // RMS distance of that fit, mm (of four points if one was left out)
   // The final crest landmarks (tuberosities, canines, incisal) rigidly onto the diagnosis's
   // template, RMS, mm: a jaw's are a few mm from the template's, a shape that is no jaw's more.
   double landmark_fit_residual = 0;
@@ -70,7 +70,7 @@ struct LandmarkPrediction {
 /// prediction is deterministic and const
 /// (safe to run from several threads only with separate instances).
 class LandmarkNetwork {
- public:
+public:
   /// Reads weights written by `cleftplate train`. Throws InputError when the file is missing or
   /// is not a landmark network.
   static LandmarkNetwork load(const std::string& path);
@@ -94,8 +94,7 @@ class LandmarkNetwork {
   /// rather than found by stage 1, so that the rest follow the user's placement where stage 1 is
   /// lost (a scan unlike the training data). The known landmarks themselves are not in the answer's
   /// stead: the caller keeps them.
-  LandmarkPrediction complete(const Mesh& scan, const Landmarks& known,
-                              const SurfaceLocator* scan_locator = nullptr) const;
+  LandmarkPrediction complete(const Mesh& scan, const Landmarks& known, const SurfaceLocator* scan_locator = nullptr) const;
   /// Whether the weights hold the local stage (files of the first format do not).
   bool has_local_stage() const;
   /// The local stage on the landmarks of `diagnosis` that `prediction` (of `scan`) has from
@@ -106,7 +105,7 @@ class LandmarkNetwork {
 
   struct Impl;
 
- private:
+private:
   explicit LandmarkNetwork(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };

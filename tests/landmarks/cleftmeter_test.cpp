@@ -1,13 +1,13 @@
 #include "landmarks/cleftmeter.h"
+#include "landmarks/landmarker.h"
+
+#include "anatomy/phantom.h"
+#include "mesh/error.h"
+#include "mesh/laplacian.h"
 
 #include <gtest/gtest.h>
 
 #include <sstream>
-
-#include "anatomy/phantom.h"
-#include "landmarks/landmarker.h"
-#include "mesh/error.h"
-#include "mesh/laplacian.h"
 
 namespace cleftplate {
 namespace {
@@ -92,18 +92,17 @@ TEST(CleftMeterFile, WithoutCleftPointsTheTypeIsOpenAndBadFilesAreRefused) {
   options.triangles = 20000;
   const Phantom phantom = make_phantom(options);
   const Landmarks& t = phantom.landmarks;
-  const std::string points = point_line("I", t.at(landmark::kIncisal)) +
-                             point_line("T", t.at(landmark::kTuberosityLeft)) +
+  const std::string points = point_line("I", t.at(landmark::kIncisal)) + point_line("T", t.at(landmark::kTuberosityLeft)) +
                              point_line("T'", t.at(landmark::kTuberosityRight));
   const CleftMeterPoints read = parse_cleftmeter("[POINTS]\n" + points, phantom.scan);
   EXPECT_FALSE(read.has_cleft_points);
   EXPECT_EQ(read.landmarks.size(), 3u);
   EXPECT_LT((read.landmarks.at(landmark::kTuberosityLeft) - t.at(landmark::kTuberosityLeft)).norm(), 1e-6);
-  EXPECT_THROW(parse_cleftmeter(points, phantom.scan), InputError);                                  // no [POINTS]
+  EXPECT_THROW(parse_cleftmeter(points, phantom.scan), InputError);                                 // no [POINTS]
   EXPECT_THROW(parse_cleftmeter("[POINTS]\n" + points + "Q\t1\t2\t3\n", phantom.scan), InputError);  // unknown label
   EXPECT_THROW(parse_cleftmeter("[POINTS]\n" + points + "C\t1\t2\n", phantom.scan), InputError);     // two numbers
   EXPECT_THROW(parse_cleftmeter("[POINTS]\n" + points + "C\t1\t2\t3\n", phantom.scan), InputError);  // C without C'
-  EXPECT_THROW(parse_cleftmeter("[POINTS]\nI\t0\t0\t0\n", phantom.scan), InputError);                // no T, T'
+  EXPECT_THROW(parse_cleftmeter("[POINTS]\nI\t0\t0\t0\n", phantom.scan), InputError);               // no T, T'
 }
 
 }  // namespace
