@@ -5,21 +5,29 @@
 //
 //   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation] [--worst MM]
 //                     [--family heightfield|sculpted] [--warp STRENGTH] [--calibration FILE.csv]
+//                     [--only I] [--dump DIR]
 //
 // --family: the jaw family of the phantoms (a network trained on one family, measured on the
 // other, shows what it learnt beyond one generator's look). --warp: every scan moved by a random
 // smooth warp of that strength (random_warp). --calibration: one line per scan (confidence,
 // whether type and side were right), for a reliability diagram.
-// --worst MM lists every scan with a stage-2 landmark error above MM.
+// --worst MM lists every scan with a stage-2 landmark error above MM. --dump DIR writes each of
+// those scans (DIR/scan-I.ply) with its truth and the predicted landmarks of every stage
+// (DIR/scan-I.json), to be looked at; --only I runs scan I alone.
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
 #include "landmarks/training.h"
+#include "mesh/io.h"
+
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 #include <vector>
@@ -60,7 +68,8 @@ int main(int argc, char** argv) {
   double worst = 0;         // list the scans with a landmark error above this (0: none)
   PhantomFamily family = PhantomFamily::Heightfield;
   double warp = 0;
-  std::string calibration;
+  std::string calibration, dump;
+  int only = -1;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
     else if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
@@ -70,6 +79,8 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--family")) family = parse_family(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--warp")) warp = std::atof(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--calibration")) calibration = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--dump")) dump = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--only")) only = std::atoi(argv[i + 1]);
     else {
       std::fprintf(stderr, "unknown option %s\n", argv[i]);
       return 2;
@@ -80,9 +91,12 @@ int main(int argc, char** argv) {
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
   Errors all1, all2, all3, seconds, local_seconds, stage1_fits, landmark_fits;
-  int right = 0, coarse_right = 0, missing = 0;
+  int right = 0, coarse_right = 0, missing = 0, ran = 0;
   std::map<std::string, std::pair<int, int>> accuracy;  // class → (right, total)
+  if (!dump.empty()) std::filesystem::create_directories(dump);
   for (int i = 0; i < scans; ++i) {
+    if (only >= 0 && i != only) continue;
+    ++ran;
     // The training mix, at the full size of a clinical scan, on seeds of their own.
     const PhantomOptions options =
         training_phantom_options(validation ? validation_seed(1, i) : held_out_seed(i), i, triangles, triangles, family);
@@ -121,17 +135,36 @@ int main(int argc, char** argv) {
                     "fit residual %.2f mm\n",
                     i, cls.c_str(), options.cast_base ? "cast" : "intraoral", options.triangles, name.c_str(), e1, e2, e3,
                     type_name(p.coarse_type), p.fit_residual);
+      char file_name[32];
+      std::snprintf(file_name, sizeof file_name, "scan-%d", i);
+      const std::string stem = (std::filesystem::path(dump) / file_name).string();
+      if (worst > 0 && e3 > worst && !dump.empty() && !std::filesystem::exists(stem + ".ply")) {
+        write_mesh(phantom.scan, stem + ".ply");
+        const auto points = [](const Landmarks& l) {
+          nlohmann::json j = nlohmann::json::object();
+          for (const auto& [n, q] : l) j[n] = {q.x(), q.y(), q.z()};
+          return j;
+        };
+        std::ofstream(stem + ".json") << nlohmann::json{{"class", cls},
+                                                        {"predicted", class_name(class_of_diagnosis(p.diagnosis))},
+                                                        {"truth", points(phantom.landmarks)},
+                                                        {"stage1", points(p.coarse_landmarks)},
+                                                        {"stage2", points(p.stage2_landmarks)},
+                                                        {"landmarks", points(p.landmarks)}}
+                                             .dump(1)
+                                      << "\n";
+      }
       by_class1[cls].add(e1), by_class2[cls].add(e2), by_class3[cls].add(e3);
       by_landmark1[name].add(e1), by_landmark2[name].add(e2), by_landmark3[name].add(e3);
       all1.add(e1), all2.add(e2), all3.add(e3);
     }
   }
   if (calibration_file) std::fclose(calibration_file);
-  std::printf("\n%d held-out phantoms of the %s family, %d triangles%s; network %s\n", scans, family_name(family), triangles,
+  std::printf("\n%d held-out phantoms of the %s family, %d triangles%s; network %s\n", ran, family_name(family), triangles,
               warp > 0 ? ", warped" : "", network_path.c_str());
   std::printf("type+side accuracy (stage 2): %.1f%% (%d/%d); type accuracy (stage 1): %.1f%%; landmarks missing "
               "because of a wrong type: %d\n",
-              100.0 * right / scans, right, scans, 100.0 * coarse_right / scans, missing);
+              100.0 * right / std::max(1, ran), right, ran, 100.0 * coarse_right / std::max(1, ran), missing);
   for (const auto& [cls, ra] : accuracy) std::printf("  %-10s %d/%d\n", cls.c_str(), ra.first, ra.second);
   std::printf("inference: mean %.2f s, max %.2f s per scan (the local stage: mean %.2f s, max %.2f s)\n", seconds.mean(),
               seconds.max(), local_seconds.mean(), local_seconds.max());
