@@ -353,8 +353,7 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   more_peaks(2);
   const CleftPeaks cleft = cleft_peaks(peaks, maps1);
   // `robust`: the best of the fits that leave one of the five crest points out, too.
-  const auto fit = [&](const CrestPeaks& crest, Landmarks& coarse, double& residual, bool robust) {
-    coarse = coarse_landmarks(operators, prediction.coarse_type, crest, cleft);
+  const auto fit_labelled = [&](const Landmarks& coarse, double& residual, bool robust) {
     const CleftDiagnosis diagnosis = coarse_diagnosis_of(prediction.coarse_type, coarse);
     Eigen::Matrix4d best = fit_to_template(coarse, diagnosis, &residual);
     for (int k = 0; robust && k < static_cast<int>(std::size(kCrestLandmarks)); ++k) {
@@ -363,6 +362,33 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
       if (without < residual) residual = without, best = m;
     }
     return best;
+  };
+  // A frame is upright when, in it, the scan's vault lies over the template's arch. The sides of
+  // the coarse landmarks come from three points alone (patient_left), and one wrong tuberosity can
+  // turn them over; the frame fitted to all five crest points is then upside down (a rotation
+  // about the anterior axis fits a mirrored arch about as well), and the other labelling is taken.
+  const auto upright = [&](const Eigen::Matrix4d& frame, const Landmarks& coarse) {
+    const Landmarks& reference = reference_landmarks(coarse_diagnosis_of(prediction.coarse_type, coarse));
+    const Eigen::Vector3d incisal = reference.at(landmark::kIncisal), a = reference.at(landmark::kTuberosityLeft),
+                          b = reference.at(landmark::kTuberosityRight);
+    Eigen::Vector3d up = (a - incisal).cross(b - incisal).normalized();
+    if (up.z() < 0) up = -up;
+    const Eigen::MatrixXd in_template = (operators.mesh.vertices * frame.topLeftCorner<3, 3>().transpose()).rowwise() +
+                                        frame.topRightCorner<3, 1>().transpose();
+    return vault_side(incisal, a, b, up, in_template, operators.mass) >= 0;
+  };
+  const auto fit = [&](const CrestPeaks& crest, Landmarks& coarse, double& residual, bool robust) {
+    coarse = coarse_landmarks(operators, prediction.coarse_type, crest, cleft);
+    Eigen::Matrix4d best = fit_labelled(coarse, residual, robust);
+    if (upright(best, coarse)) return best;
+    Landmarks swapped;
+    for (const auto& [name, p] : coarse) swapped[mirrored_landmark_name(name)] = p;
+    double swapped_residual = 0;
+    const Eigen::Matrix4d other = fit_labelled(swapped, swapped_residual, robust);
+    if (!upright(other, swapped)) return best;
+    coarse = swapped;
+    residual = swapped_residual;
+    return other;
   };
   Landmarks coarse;
   const CrestPeaks strongest{incisals[0], {tuberosities[0], tuberosities[1]}, {canines[0], canines[1]}};

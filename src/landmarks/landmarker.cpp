@@ -24,14 +24,8 @@ const CleftDiagnosis kClasses[kDiagnosisClasses] = {
 
 }  // namespace
 
-Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a,
-                             const Eigen::Vector3d& tuberosity_b, const Eigen::MatrixXd& vertices,
-                             const Eigen::VectorXd& mass) {
-  Eigen::Vector3d superior = (tuberosity_a - incisal).cross(tuberosity_b - incisal);
-  if (superior.norm() < 1e-9) throw InputError("the incisal and tuberosity landmarks lie on one line: is this a jaw?");
-  superior.normalize();
-  // The surface over the inside of the arch: the triangle of the three points, shrunk to 70%
-  // about its centre so that the crest's own slopes stay out.
+double vault_side(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a, const Eigen::Vector3d& tuberosity_b,
+                  const Eigen::Vector3d& up, const Eigen::MatrixXd& vertices, const Eigen::VectorXd& mass) {
   const Eigen::Vector3d centre = (incisal + tuberosity_a + tuberosity_b) / 3;
   const Eigen::Vector3d a = centre + 0.7 * (incisal - centre), b = centre + 0.7 * (tuberosity_a - centre),
                         c = centre + 0.7 * (tuberosity_b - centre);
@@ -40,9 +34,9 @@ Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector
   double inside = 0, inside_height = 0, all_height = 0;
   for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
     const Eigen::Vector3d p = vertices.row(v).transpose();
-    const double height = superior.dot(p - incisal);
+    const double height = up.dot(p - incisal);
     all_height += mass[v] * height;
-    const Eigen::Vector3d q = p - height * superior - a;  // in the plane, from a
+    const Eigen::Vector3d q = p - height * up - a;  // along `up` onto the plane, from a
     const double d20 = q.dot(ab), d21 = q.dot(ac);
     const double u = (d11 * d20 - d01 * d21) / denominator, w = (d00 * d21 - d01 * d20) / denominator;
     if (u >= 0 && w >= 0 && u + w <= 1) {
@@ -50,8 +44,16 @@ Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector
       inside_height += mass[v] * height;
     }
   }
-  const double side = inside > 0 ? inside_height : all_height;
-  if (side < 0) superior = -superior;
+  return inside > 0 ? inside_height : all_height;
+}
+
+Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a,
+                             const Eigen::Vector3d& tuberosity_b, const Eigen::MatrixXd& vertices,
+                             const Eigen::VectorXd& mass) {
+  Eigen::Vector3d superior = (tuberosity_a - incisal).cross(tuberosity_b - incisal);
+  if (superior.norm() < 1e-9) throw InputError("the incisal and tuberosity landmarks lie on one line: is this a jaw?");
+  superior.normalize();
+  if (vault_side(incisal, tuberosity_a, tuberosity_b, superior, vertices, mass) < 0) superior = -superior;
   return superior.cross(incisal - 0.5 * (tuberosity_a + tuberosity_b)).normalized();
 }
 

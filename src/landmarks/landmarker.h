@@ -110,12 +110,20 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+/// Which side of the plane of the incisal point and two tuberosities the surface lies on, along
+/// `up` (unit, normal to that plane): the mass-weighted sum of the heights of the vertices over
+/// the inside of the arch (the triangle, shrunk to 70% about its centre so that the crest's own
+/// slopes stay out), or of every vertex where none lies over it. Positive when `up` points to
+/// the vault, which on any upper jaw is superior.
+double vault_side(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a, const Eigen::Vector3d& tuberosity_b,
+                  const Eigen::Vector3d& up, const Eigen::MatrixXd& vertices, const Eigen::VectorXd& mass);
+
 /// The patient's left (unit) from three crest landmarks in any pose: the vault lies superior to
 /// the plane of the incisal point and the tuberosities, which fixes superior; anterior points to
 /// the incisal point; left = superior × anterior (DESIGN.md §2's right-handed frame, in any pose).
-/// Superior is the side where the surface over the inside of the arch lies (`vertices` weighted
-/// by `mass`), or the whole surface where none lies over it. The whole surface's centroid alone
-/// is not enough: on a low cast or an intraoral scan it can lie within a millimetre of the plane.
+/// Superior is the side where the surface over the inside of the arch lies (vault_side). The
+/// whole surface's centroid alone is not enough: on a low cast or an intraoral scan it can lie
+/// within a millimetre of the plane.
 /// Throws InputError when the three points are collinear.
 Eigen::Vector3d patient_left(const Eigen::Vector3d& incisal, const Eigen::Vector3d& tuberosity_a,
                              const Eigen::Vector3d& tuberosity_b, const Eigen::MatrixXd& vertices,

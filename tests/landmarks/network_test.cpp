@@ -266,7 +266,7 @@ TEST_P(ShippedNetwork, FindsTheDiagnosisAndTheLandmarksOfAHeldOutPhantom) {
     EXPECT_LT(error, 4.0) << name;  // mm
     sum += error;
   }
-  // mm: the held-out mean is 0.44 mm (bench/landmark_accuracy); one scan's mean varies around it.
+  // mm: the held-out mean is 0.51 mm (bench/landmark_accuracy); one scan's mean varies around it.
   EXPECT_LT(sum / phantom.landmarks.size(), 2.0);
   EXPECT_GT(p.presence.at(landmark::kIncisal), 0.5);
 }
@@ -277,6 +277,23 @@ INSTANTIATE_TEST_SUITE_P(Diagnoses, ShippedNetwork, ::testing::Range(0, kDiagnos
                            std::replace(name.begin(), name.end(), '-', '_');
                            return name;
                          }(); });
+
+// A low cast of the second family on which one tuberosity peak of stage 1 is 17 mm off: the three
+// points that tell the sides then point the wrong way, and without the upright test of the fitted
+// frame the canines and tuberosities came out 15-27 mm off, left for right.
+TEST(ShippedNetwork, ReadsALowCastOfTheSecondFamilyTheRightWayUp) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  const PhantomOptions options = training_phantom_options(held_out_seed(0), 0, 60000, 60000, PhantomFamily::Sculpted);
+  ASSERT_TRUE(options.cast_base);
+  const Phantom phantom = make_phantom(options);
+  const LandmarkPrediction p = network.predict(phantom.scan);
+  EXPECT_EQ(class_name(class_of_diagnosis(p.diagnosis)), "uclp-left");
+  for (const char* name : kCrestLandmarks) {
+    ASSERT_TRUE(p.landmarks.count(name)) << name;
+    EXPECT_LT((p.landmarks.at(name) - phantom.landmarks.at(name)).norm(), 5.0) << name;  // mm
+  }
+}
 
 // The local stage earns its place: on held-out phantoms of every diagnosis its landmarks are
 // closer to the truth than stage 2's, on the whole and for most landmarks.
