@@ -123,6 +123,10 @@ int main(int argc, char** argv) {
     coarse_right += p.coarse_type == phantom.diagnosis.type;
     accuracy[cls].first += ok;
     ++accuracy[cls].second;
+    // Where --dump writes this scan, once, at its first landmark over `worst`.
+    char file_name[32];
+    std::snprintf(file_name, sizeof file_name, "scan-%d", i);
+    const std::string stem = dump.empty() ? std::string() : (std::filesystem::path(dump) / file_name).string();
     for (const auto& [name, truth] : phantom.landmarks) {
       const auto it1 = p.coarse_landmarks.find(name), it2 = p.stage2_landmarks.find(name), it3 = p.landmarks.find(name);
       if (it3 == p.landmarks.end() || it2 == p.stage2_landmarks.end() || it1 == p.coarse_landmarks.end()) {
@@ -135,10 +139,7 @@ int main(int argc, char** argv) {
                     "fit residual %.2f mm\n",
                     i, cls.c_str(), options.cast_base ? "cast" : "intraoral", options.triangles, name.c_str(), e1, e2, e3,
                     type_name(p.coarse_type), p.fit_residual);
-      char file_name[32];
-      std::snprintf(file_name, sizeof file_name, "scan-%d", i);
-      const std::string stem = (std::filesystem::path(dump) / file_name).string();
-      if (worst > 0 && e3 > worst && !dump.empty() && !std::filesystem::exists(stem + ".ply")) {
+      if (!stem.empty() && worst > 0 && e3 > worst && !std::filesystem::exists(stem + ".ply")) {
         write_mesh(phantom.scan, stem + ".ply");
         const auto points = [](const Landmarks& l) {
           nlohmann::json j = nlohmann::json::object();
