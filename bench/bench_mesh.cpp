@@ -56,6 +56,28 @@ void CheckPrintability400k(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(check_printability(mesh).self_intersections);
 }
 BENCHMARK(CheckPrintability400k)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+
+/// Closest points on a 150k-triangle surface for 4,000 queries 0.3 mm off it, one thread: from
+/// the root, from the answer of a query 0.1 mm away (as NICP's iterations search), and bounded at 4 mm.
+void ClosestPoints150k(benchmark::State& state) {
+  const Mesh mesh = wavy_surface(274);  // 150,152 triangles
+  const SurfaceLocator locator(mesh);
+  std::vector<Eigen::Vector3d> queries;
+  for (int i = 0; i < mesh.num_vertices(); i += mesh.num_vertices() / 4000)
+    queries.push_back(mesh.vertex(i) + Eigen::Vector3d(0.05, -0.04, 0.3));
+  std::vector<SurfacePoint> hints;
+  for (const auto& q : queries) hints.push_back(locator.closest(q + Eigen::Vector3d(0.1, 0, 0)));
+  const int mode = static_cast<int>(state.range(0));
+  for (auto _ : state)
+    for (size_t k = 0; k < queries.size(); ++k) {
+      if (mode == 0) benchmark::DoNotOptimize(locator.closest(queries[k]).distance);
+      if (mode == 1) benchmark::DoNotOptimize(locator.closest(queries[k], hints[k]).distance);
+      if (mode == 2) benchmark::DoNotOptimize(locator.closest_within(queries[k], 4.0, &hints[k]));
+    }
+  state.counters["us_per_query"] = benchmark::Counter(static_cast<double>(queries.size()), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(ClosestPoints150k)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -32,6 +32,8 @@ void register_150k(benchmark::State& state, bool indexed) {
     total.assembly += r.nicp.timings.assembly;
     total.factorization += r.nicp.timings.factorization;
     total.solve += r.nicp.timings.solve;
+    total.setup += r.nicp.timings.setup;
+    total.guard += r.nicp.timings.guard;
     solves += r.nicp.iterations;
     factorizations += r.nicp.factorizations;
     ++runs;
@@ -42,6 +44,8 @@ void register_150k(benchmark::State& state, bool indexed) {
   state.counters["asm_ms_per_it"] = total.assembly * per;
   state.counters["fact_ms_per_it"] = total.factorization * per;
   state.counters["solve_ms_per_it"] = total.solve * per;
+  state.counters["setup_ms"] = 1000.0 * total.setup / runs;
+  state.counters["guard_ms"] = 1000.0 * total.guard / runs;
   state.counters["factorizations"] = static_cast<double>(factorizations) / runs;
 }
 void Nicp150k(benchmark::State& state) { register_150k(state, false); }

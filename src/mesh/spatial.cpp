@@ -67,26 +67,128 @@ SurfaceLocator::SurfaceLocator(SurfaceLocator&&) noexcept = default;
 SurfaceLocator& SurfaceLocator::operator=(SurfaceLocator&&) noexcept = default;
 
 namespace {
-template <class Answer>
-SurfacePoint surface_point(const Answer& answer, const std::vector<Triangle>& triangles, const Eigen::Vector3d& query) {
-  const auto& [point, primitive] = answer;
+/// The point of triangle abc closest to p (Ericson, Real-Time Collision Detection, §5.1.5): by
+/// the Voronoi region of the triangle's corners, edges and face that p lies in.
+Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                    const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double denominator = va + vb + vc;
+  if (!(std::abs(denominator) > 0)) return a;  // a degenerate triangle: its corners were tried above
+  return a + (vb / denominator) * ab + (vc / denominator) * ac;
+}
+
+/// CGAL's tree walked with a cheaper closest-point test, to the same answer as the tree's own
+/// search. That search builds a sphere for every box it meets and a plane and a projection for
+/// every triangle. Here a box is tested by its squared distance, and a triangle first by the
+/// distance to its closest point found by its Voronoi regions: only a triangle that may come as
+/// close as the best so far is projected, with CGAL's own projection and acceptance rule (not
+/// farther, and another point), so that the answer is the tree's to the last bit.
+class ClosestPointSearch {
+public:
+  ClosestPointSearch(const Eigen::Vector3d& query, const Eigen::Vector3d& start, Iterator start_triangle)
+      : query_(query), at_(to_point(query)), best_(to_point(start)), best_triangle_(start_triangle),
+        best_squared_(squared_distance(at_, best_)), best_distance_(std::sqrt(best_squared_)) {}
+
+  bool go_further() const { return true; }
+  void intersection(const Point&, const Primitive& primitive) {
+    const Triangle& t = *primitive.id();
+    // Round-off apart (far under a nanometre), the projection below lies as far as this: a
+    // triangle clearly farther than the best cannot replace it.
+    const double rough = (closest_on_triangle(query_, to_eigen(t[0]), to_eigen(t[1]), to_eigen(t[2])) - query_).norm();
+    if (rough > best_distance_ + kRoundOff) return;
+    const Point candidate = Kernel().construct_projected_point_3_object()(t, at_);
+    const double squared = squared_distance(at_, candidate);
+    if (squared <= best_squared_ && candidate != best_) {
+      best_squared_ = squared;
+      best_distance_ = std::sqrt(squared);
+      best_ = candidate;
+      best_triangle_ = primitive.id();
+    }
+  }
+  // As CGAL's sphere and box test: a box is searched when its squared distance is at most the
+  // best one.
+  template <class Node>
+  bool do_intersect(const Point&, const Node& node) const {
+    const CGAL::Bbox_3& box = node.bbox();
+    double squared = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double c = query_[k];
+      if (c < box.min(k)) squared += (box.min(k) - c) * (box.min(k) - c);
+      else if (c > box.max(k)) squared += (c - box.max(k)) * (c - box.max(k));
+    }
+    return squared <= best_squared_;
+  }
+
+  Eigen::Vector3d point() const { return to_eigen(best_); }
+  Iterator triangle() const { return best_triangle_; }
+
+private:
+  static double squared_distance(const Point& a, const Point& b) {
+    return CGAL::square(a.x() - b.x()) + CGAL::square(a.y() - b.y()) + CGAL::square(a.z() - b.z());
+  }
+  Eigen::Vector3d query_;
+  Point at_, best_;
+  Iterator best_triangle_;
+  double best_squared_, best_distance_;
+  static constexpr double kRoundOff = 1e-9;  // mm
+};
+
+/// The surface point of a search's answer.
+SurfacePoint surface_point(const Eigen::Vector3d& point, Iterator triangle, const std::vector<Triangle>& triangles,
+                           const Eigen::Vector3d& query) {
   SurfacePoint result;
-  result.point = to_eigen(point);
-  result.triangle = static_cast<int>(primitive - triangles.cbegin());
-  result.barycentric = barycentric(*primitive, result.point);
+  result.point = point;
+  result.triangle = static_cast<int>(triangle - triangles.cbegin());
+  result.barycentric = barycentric(*triangle, result.point);
   result.distance = (result.point - query).norm();
   return result;
 }
 }  // namespace
 
 SurfacePoint SurfaceLocator::closest(const Eigen::Vector3d& query) const {
-  return surface_point(impl_->tree.closest_point_and_primitive(to_point(query)), impl_->triangles, query);
+  if (impl_->triangles.empty()) throw std::logic_error("SurfaceLocator::closest on an empty surface");
+  // From the tree's own first guess, as its own search starts.
+  const auto [point, triangle] = impl_->tree.best_hint(to_point(query));
+  ClosestPointSearch search(query, to_eigen(point), triangle);
+  impl_->tree.traversal(to_point(query), search);
+  return surface_point(search.point(), search.triangle(), impl_->triangles, query);
 }
 
 SurfacePoint SurfaceLocator::closest(const Eigen::Vector3d& query, const SurfacePoint& hint) const {
   if (hint.triangle < 0 || hint.triangle >= static_cast<int>(impl_->triangles.size())) return closest(query);
-  const Tree::Point_and_primitive_id start(to_point(hint.point), impl_->triangles.cbegin() + hint.triangle);
-  return surface_point(impl_->tree.closest_point_and_primitive(to_point(query), start), impl_->triangles, query);
+  ClosestPointSearch search(query, hint.point, impl_->triangles.cbegin() + hint.triangle);
+  impl_->tree.traversal(to_point(query), search);
+  return surface_point(search.point(), search.triangle(), impl_->triangles, query);
+}
+
+std::optional<SurfacePoint> SurfaceLocator::closest_within(const Eigen::Vector3d& query, double radius,
+                                                           const SurfacePoint* hint) const {
+  if (impl_->triangles.empty()) return std::nullopt;
+  // The search starts from the hint when it lies within the radius, else from a made-up point at
+  // the radius: every box beyond it is pruned, and only a strictly closer point replaces it.
+  const bool hinted = hint && hint->triangle >= 0 && hint->triangle < static_cast<int>(impl_->triangles.size()) &&
+                      (hint->point - query).norm() < radius;
+  const Eigen::Vector3d start = hinted ? hint->point : Eigen::Vector3d(query + Eigen::Vector3d(radius, 0, 0));
+  ClosestPointSearch search(query, start, impl_->triangles.cbegin() + (hinted ? hint->triangle : 0));
+  impl_->tree.traversal(to_point(query), search);
+  if (!hinted && search.point() == start) return std::nullopt;
+  SurfacePoint result = surface_point(search.point(), search.triangle(), impl_->triangles, query);
+  if (result.distance > radius) return std::nullopt;
+  return result;
 }
 
 std::optional<SurfacePoint> SurfaceLocator::first_hit(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,

@@ -37,6 +37,10 @@ public:
   /// to a nearby query, say): the search then prunes from the start, which makes it faster.
   SurfacePoint closest(const Eigen::Vector3d& query, const SurfacePoint& hint) const;
 
+  /// The closest surface point to `query` if one lies within `radius`, else nullopt; `hint` as
+  /// above, or null. The search never looks beyond `radius`, which makes a far query cheap.
+  std::optional<SurfacePoint> closest_within(const Eigen::Vector3d& query, double radius, const SurfacePoint* hint = nullptr) const;
+
   /// The first surface point hit by the ray origin + t·direction, t > min_t, ignoring the
   /// triangle `skip` (the one the ray starts on), or nullopt.
   std::optional<SurfacePoint> first_hit(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,

@@ -118,6 +118,7 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   const std::vector<char>* watched = problem.guarded_faces.empty() ? nullptr : &problem.guarded_faces;
   const auto source_neighbours = options.guard ? vertex_neighbours(source) : std::vector<std::vector<int>>{};
 
+  const auto setup_start = Clock::now();
   std::optional<SurfaceLocator> own_locator;
   const SurfaceLocator& locator = problem.target_locator ? *problem.target_locator : own_locator.emplace(target);
   Vertices target_normals = vertex_normals(target, NormalWeighting::Area);
@@ -134,6 +135,7 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   auto landmark_weight = [&](size_t k) { return problem.landmark_weights.empty() ? 1.0 : problem.landmark_weights[k]; };
 
   NicpResult result;
+  result.timings.setup = seconds_since(setup_start);
   SparseCholesky cholesky;
   std::vector<Match> matches(n);
   std::vector<SurfacePoint> hits(n);
@@ -154,13 +156,24 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
         const Vertices source_normals = vertex_normals(deformed, NormalWeighting::Area);
         tbb::parallel_for(0, n, [&](int i) {
           Match m;
+          // Without a data term, or beyond max_distance, a match would get weight 0: what it
+          // is does not matter, and the search for it stops at max_distance.
+          if (no_data[i]) {
+            matches[i] = m;
+            return;
+          }
           const Eigen::Vector3d v = current.row(i).transpose();
           // The last iteration's match is near: the search starts from it.
-          const SurfacePoint hit = hits[i].triangle < 0 ? locator.closest(v) : locator.closest(v, hits[i]);
-          hits[i] = hit;
+          const std::optional<SurfacePoint> found =
+              locator.closest_within(v, options.max_distance, hits[i].triangle < 0 ? nullptr : &hits[i]);
+          hits[i] = found.value_or(SurfacePoint{});
+          if (!found) {
+            matches[i] = m;
+            return;
+          }
+          const SurfacePoint& hit = *found;
           m.point = hit.point;
-          if (no_data[i] || hit.distance > options.max_distance ||
-              (options.exclude_boundary && on_target_boundary(boundary, target, hit))) {
+          if (options.exclude_boundary && on_target_boundary(boundary, target, hit)) {
             matches[i] = m;
             return;
           }
@@ -288,8 +301,10 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
         if (moved < options.convergence) break;
       }
       if (!options.guard) break;
+      const auto guard_start = Clock::now();
       std::vector<char> bad;
       const DeformationQuality quality = deformation_quality(source, current, options.max_stretch, &bad, watched);
+      result.timings.guard += seconds_since(guard_start);
       if (quality.folds == 0) break;
       if (attempt >= options.max_backoffs) break;
       // Again from the step's start, stiffer around what folded and the edges then overstretched.

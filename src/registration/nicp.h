@@ -64,7 +64,9 @@ DeformationQuality deformation_quality(const Mesh& start, const Vertices& deform
                                        std::vector<char>* folded_vertices = nullptr, const std::vector<char>* faces = nullptr);
 
 struct NicpTimings {
-  double correspondences = 0, assembly = 0, factorization = 0, solve = 0;  // seconds, summed
+  double setup = 0;  // seconds: the target's normals and boundary, the template's edges
+  double correspondences = 0, assembly = 0, factorization = 0, solve = 0;  // seconds, summed over the solves
+  double guard = 0;  // seconds: the fold checks after each step
 };
 
 struct NicpResult {

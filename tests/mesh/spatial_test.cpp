@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 namespace cleftplate {
@@ -25,6 +26,52 @@ TEST(SurfaceLocator, ClosestPointOnSphereIsRadial) {
     Eigen::Vector3d from_barycentric = Eigen::Vector3d::Zero();
     for (int k = 0; k < 3; ++k) from_barycentric += hit.barycentric[k] * sphere.vertex(sphere.triangles(hit.triangle, k));
     EXPECT_LT((from_barycentric - hit.point).norm(), 1e-9);
+  }
+}
+
+TEST(SurfaceLocator, EverySearchFindsTheClosestOfAllTriangles) {
+  // A bumpy sphere, queried inside, near and far; the answer is checked against every triangle
+  // (the distance to a triangle as the minimum over a fine sampling of it, which only overestimates).
+  Mesh bumpy = testing::icosphere(8.0, 3);
+  for (int v = 0; v < bumpy.num_vertices(); ++v) {
+    const Eigen::Vector3d p = bumpy.vertex(v);
+    bumpy.vertices.row(v) *= 1 + 0.15 * std::sin(3 * p.x()) * std::cos(2 * p.y());
+  }
+  const SurfaceLocator locator(bumpy);
+  auto brute_force = [&](const Eigen::Vector3d& q) {
+    double best = 1e300;
+    for (int f = 0; f < bumpy.num_triangles(); ++f) {
+      const Eigen::Vector3d a = bumpy.vertex(bumpy.triangles(f, 0)), b = bumpy.vertex(bumpy.triangles(f, 1)),
+                            c = bumpy.vertex(bumpy.triangles(f, 2));
+      constexpr int k = 24;
+      for (int i = 0; i <= k; ++i)
+        for (int j = 0; i + j <= k; ++j) best = std::min(best, (a + (b - a) * i / k + (c - a) * j / k - q).norm());
+    }
+    return best;
+  };
+  std::mt19937 rng(11);
+  std::normal_distribution<double> gauss;
+  SurfacePoint previous = locator.closest(Eigen::Vector3d(20, 0, 0));
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector3d direction = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
+    const Eigen::Vector3d q = (2.0 + 14.0 * i / 60.0) * direction;  // from deep inside to 8 mm out
+    const SurfacePoint hit = locator.closest(q);
+    const double truth = brute_force(q);
+    // Within the sampling's overestimate (a 24th of an edge of about 1.5 mm), never below it.
+    EXPECT_LE(hit.distance, truth + 1e-9) << i;
+    EXPECT_GT(hit.distance, truth - 0.07) << i;
+    EXPECT_NEAR((hit.point - q).norm(), hit.distance, 1e-12);
+    // From a hint far away (the last query's answer), the same point.
+    const SurfacePoint hinted = locator.closest(q, previous);
+    EXPECT_EQ(hinted.point, hit.point) << i;
+    // Bounded: the same point within the radius, none beyond it, with or without a hint.
+    for (const SurfacePoint* hint : {static_cast<const SurfacePoint*>(nullptr), static_cast<const SurfacePoint*>(&previous)}) {
+      const auto near = locator.closest_within(q, hit.distance * 1.01 + 1e-9, hint);
+      ASSERT_TRUE(near) << i;
+      EXPECT_EQ(near->point, hit.point) << i;
+      EXPECT_FALSE(locator.closest_within(q, hit.distance * 0.99, hint)) << i;
+    }
+    previous = hit;
   }
 }
 
