@@ -229,3 +229,40 @@ TEST(PlateFromABadStart, ASecondFamilyCastWhoseShellFoldsIsMadeAsAVolume) {
 
 }  // namespace
 }  // namespace cleftplate
+
+namespace cleftplate {
+namespace {
+
+/// The largest distance between corresponding vertices of two meshes of one topology (mm).
+double largest_move(const Mesh& a, const Mesh& b) {
+  EXPECT_EQ(a.num_vertices(), b.num_vertices());
+  EXPECT_EQ(a.triangles, b.triangles);
+  if (a.num_vertices() != b.num_vertices()) return 1e9;
+  return (a.vertices - b.vertices).rowwise().norm().maxCoeff();
+}
+
+TEST(Plate, ARoundOffChangeOfTheRegistrationMovesThePlateByRoundOff) {
+  // The plate stage must be a continuous function of the registered template: a change of the
+  // registration at the level of round-off (another machine, another order of sums) may move the
+  // plate by as much, not by hundredths of a millimetre. The lifting of the intaglio off the
+  // tissue once took, for a scan point closest to a corner of the intaglio, whichever triangle
+  // there the closest-point search returned, and so turned on round-off.
+  for (const auto& [diagnosis, seed] : {std::pair{CleftDiagnosis{CleftType::Uclp, Side::Left}, 7},
+                                        std::pair{CleftDiagnosis{CleftType::Bclp, Side::None}, 3}}) {
+    PhantomOptions options;
+    options.diagnosis = diagnosis;
+    options.seed = static_cast<std::uint64_t>(seed);
+    options.cast_base = true;
+    options.noise = 0.03;
+    options.triangles = 150000;
+    const testing::RegisteredPhantom c = testing::register_phantom(options);
+    const Plate plate = make_plate(c.t, c.registration.registered, c.phantom.scan);
+    Mesh nudged = c.registration.registered;
+    for (int v = 0; v < nudged.num_vertices(); ++v) nudged.vertices(v, v % 3) += v % 2 ? 1e-9 : -1e-9;
+    const Plate again = make_plate(c.t, nudged, c.phantom.scan);
+    EXPECT_LT(largest_move(plate.solid, again.solid), 1e-5) << testing::diagnosis_label(diagnosis);
+  }
+}
+
+}  // namespace
+}  // namespace cleftplate
