@@ -222,6 +222,17 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   const DesignTimings& tm = result.timings;
   report["timings_s"] = {{"load", load_s}, {"landmarks", tm.landmarks}, {"registration", tm.registration}, {"plate", tm.plate},
                          {"checks", tm.checks}, {"total", seconds_since(start)}};
+  // Within the stages: where the time of the landmarks and of the registration went.
+  nlohmann::json split = {{"scan_index", tm.scan_index}};
+  if (result.prediction) {
+    const StageTimings& network = result.prediction->timings;
+    split["network"] = {{"operators", network.operators}, {"stage1", network.stage1}, {"stage2", network.stage2}, {"local", network.local}};
+  }
+  if (tm.nicp)
+    split["nicp"] = {{"setup", tm.nicp->setup}, {"correspondences", tm.nicp->correspondences}, {"assembly", tm.nicp->assembly},
+                     {"factorization", tm.nicp->factorization}, {"solve", tm.nicp->solve}, {"guard", tm.nicp->guard},
+                     {"solves", tm.nicp_solves}, {"factorizations", tm.nicp_factorizations}};
+  report["timings_within_s"] = split;
   report["warnings"] = result.warnings;
 
   Mesh solid = plate.solid;

@@ -139,6 +139,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   r.scan_index = options.scan_index ? options.scan_index : std::make_shared<const ScanIndex>(scan);
   if (&r.scan_index->scan() != &scan) throw std::logic_error("design_plate: the scan index is of another scan");
   const ScanIndex& scan_index = *r.scan_index;
+  r.timings.scan_index = seconds_since(stage);
   const auto load_network = [&] {
     // Opened in the background: the scan's operators are computed meanwhile.
     return LandmarkNetwork::open(options.network_path.empty() ? default_network_path() : options.network_path);
@@ -289,6 +290,9 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
         register_template(r.templ, scan, r.landmarks, options.registration, &scan_index.locator());
     r.registered = registered.registered;
     r.registration_quality = registered.quality;
+    r.timings.nicp = registered.nicp.timings;
+    r.timings.nicp_solves = registered.nicp.iterations;
+    r.timings.nicp_factorizations = registered.nicp.factorizations;
     // Folds and stretch are in the registration's report; what the plate made of them, in the
     // plate's. The landmarks it set aside or doubts need a look.
     for (const auto& warning : registered.quality.review) r.warnings.push_back(warning);

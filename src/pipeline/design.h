@@ -52,6 +52,10 @@ struct DesignOptions {
 
 struct DesignTimings {
   double landmarks = 0, registration = 0, plate = 0, checks = 0, total = 0;  // seconds
+  // Within them: the scan's search structures (in landmarks), and NICP's own split (in registration).
+  double scan_index = 0;
+  std::optional<NicpTimings> nicp;
+  int nicp_solves = 0, nicp_factorizations = 0;
 };
 
 struct DesignResult {
