@@ -13,6 +13,8 @@
 #include "pipeline/design.h"
 #include "registration/register.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -255,9 +257,11 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   meshes.scan_display = &scan_display;
   const SurfaceLocator& locator = result.scan_index->locator();
   meshes.distance_to_scan = [&](const Eigen::Vector3d& p) { return locator.closest(p * to_mm).distance / to_mm; };
-  const std::string view = view_json(report, meshes);
+  // The view data and the page's pictures at once: each takes about as long.
+  std::string view, pictures;
+  tbb::parallel_invoke([&] { view = view_json(report, meshes); }, [&] { pictures = report_pictures(meshes); });
   if (with_view) write_file_atomically(output + "/view.json", view);
-  write_file_atomically(output + "/report.html", report_html(report, meshes, view));
+  write_file_atomically(output + "/report.html", report_html(report, view, pictures));
   return report;
 }
 

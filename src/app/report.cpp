@@ -5,6 +5,9 @@
 #include "mesh/geometry.h"
 #include "mesh/spatial.h"
 
+#include <tbb/parallel_for.h>
+
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -216,12 +219,12 @@ std::vector<double> vertex_thickness(const Mesh& solid) {
   const SurfaceLocator locator(solid);
   const Vertices normals = vertex_normals(solid, NormalWeighting::Area);
   std::vector<double> thickness(solid.num_vertices(), 0.0);
-  for (int v = 0; v < solid.num_vertices(); ++v) {
+  tbb::parallel_for(0, solid.num_vertices(), [&](int v) {
     const Eigen::Vector3d n = normals.row(v).transpose();
-    if (!(n.norm() > 0.5)) continue;
+    if (!(n.norm() > 0.5)) return;
     const auto hit = locator.first_hit(solid.vertex(v) - 1e-4 * n, -n.normalized(), -1, 1e-3);
     if (hit) thickness[v] = (hit->point - solid.vertex(v)).norm();
-  }
+  });
   return thickness;
 }
 
@@ -229,8 +232,9 @@ std::vector<double> distance_to(const Mesh& mesh, const ReportMeshes& meshes) {
   std::optional<SurfaceLocator> locator;
   if (!meshes.distance_to_scan) locator.emplace(*meshes.scan);
   std::vector<double> distance(mesh.num_vertices());
-  for (int v = 0; v < mesh.num_vertices(); ++v)
+  tbb::parallel_for(0, mesh.num_vertices(), [&](int v) {
     distance[v] = locator ? locator->closest(mesh.vertex(v)).distance : meshes.distance_to_scan(mesh.vertex(v));
+  });
   return distance;
 }
 
@@ -268,7 +272,31 @@ std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) 
   return data;
 }
 
+std::string report_pictures(const ReportMeshes& meshes) {
+  // The pictures assume the canonical frame: the meshes are turned into it first.
+  Mesh scan_view = meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), plate_view = *meshes.plate;
+  Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
+  turn.topLeftCorner<3, 3>() = meshes.scan_to_canonical;
+  transform(scan_view, turn);
+  transform(plate_view, turn);
+  const std::array<View, 2> views = {View::Below, View::Side};
+  std::array<std::string, 2> pictures;
+  tbb::parallel_for(0, 2, [&](int k) {
+    RenderOptions options;
+    options.view = views[k];
+    options.width = options.height = 700;
+    const Image image = render_overlay({&scan_view, &plate_view}, {{215, 195, 180}, {90, 140, 220}}, options);
+    pictures[k] = std::string("<img alt=\"plate on scan, ") + (views[k] == View::Below ? "from below" : "from the side") +
+                  "\" src=\"data:image/png;base64," + base64(encode_png(image)) + "\">";
+  });
+  return "<h2>The plate on the scan</h2><div class=\"pictures\">" + pictures[0] + pictures[1] + "</div>";
+}
+
 std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes, const std::string& view) {
+  return report_html(report, view, report_pictures(meshes));
+}
+
+std::string report_html(const nlohmann::json& report, const std::string& view, const std::string& pictures) {
   const auto& plate = report["plate"];
   const auto& cleft = report["cleft"];
   const double thickness_wanted = report["parameters"]["thickness_mm"].get<double>();
@@ -327,23 +355,7 @@ std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes
   html += "<script type=\"application/json\" id=\"report-data\">" + view + "</script>";
   html += "<script>" + three_js() + "</script><script>" + kViewer + "</script>";
 
-  // Still pictures for print.
-  html += "<h2>The plate on the scan</h2><div class=\"pictures\">";
-  // The pictures assume the canonical frame: the meshes are turned into it first.
-  Mesh scan_view = meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), plate_view = *meshes.plate;
-  Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
-  turn.topLeftCorner<3, 3>() = meshes.scan_to_canonical;
-  transform(scan_view, turn);
-  transform(plate_view, turn);
-  for (View view : {View::Below, View::Side}) {
-    RenderOptions options;
-    options.view = view;
-    options.width = options.height = 700;
-    const Image image = render_overlay({&scan_view, &plate_view}, {{215, 195, 180}, {90, 140, 220}}, options);
-    html += std::string("<img alt=\"plate on scan, ") + (view == View::Below ? "from below" : "from the side") +
-            "\" src=\"data:image/png;base64," + base64(encode_png(image)) + "\">";
-  }
-  html += "</div>";
+  html += pictures;
 
   // Parameters, landmarks, timings.
   html += "<div class=\"columns\"><div><h2>Parameters</h2><table>";

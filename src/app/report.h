@@ -43,6 +43,11 @@ std::string scan_view_json(const Mesh& scan);
 /// needs three.js from the web front end's packages (web/node_modules, installed by
 /// scripts/install-deps.sh); without it the page says so and keeps everything else.
 std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes, const std::string& view);
+/// The same with its still pictures made already (report_pictures), so that they can be made
+/// while the view data are.
+std::string report_html(const nlohmann::json& report, const std::string& view, const std::string& pictures);
+/// The page's still pictures of the plate on the scan, from below and from the side (both at once).
+std::string report_pictures(const ReportMeshes& meshes);
 
 /// Per-vertex wall thickness of a closed, outward-oriented mesh: the distance along the inward
 /// normal to the opposite side (0 where the ray finds nothing).

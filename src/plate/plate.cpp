@@ -27,22 +27,25 @@ struct ScanIndex::Parts {
   SurfaceLocator locator;
   Vertices normals;
   PointIndex points;
-  Parts(const Mesh& s, SurfaceLocator l, Vertices n, PointIndex p)
-      : scan(s), locator(std::move(l)), normals(std::move(n)), points(std::move(p)) {}
+  std::vector<char> edge;  // per vertex: on the scan's boundary (its border, a hole's edge)
+  Parts(const Mesh& s, SurfaceLocator l, Vertices n, PointIndex p, std::vector<char> e)
+      : scan(s), locator(std::move(l)), normals(std::move(n)), points(std::move(p)), edge(std::move(e)) {}
 };
 
 namespace {
-/// The three structures are independent: built side by side.
+/// The structures are independent: built side by side.
 std::unique_ptr<ScanIndex::Parts> build_parts(const Mesh& scan) {
   std::optional<SurfaceLocator> locator;
   std::optional<PointIndex> points;
   Vertices normals;
+  std::vector<char> edge;
   tbb::parallel_invoke([&] { locator.emplace(scan); },
                        [&] {
                          normals = vertex_normals(scan, NormalWeighting::Area);
                          points.emplace(scan.vertices);
+                         edge = boundary_vertices(scan);
                        });
-  return std::make_unique<ScanIndex::Parts>(scan, std::move(*locator), std::move(normals), std::move(*points));
+  return std::make_unique<ScanIndex::Parts>(scan, std::move(*locator), std::move(normals), std::move(*points), std::move(edge));
 }
 }  // namespace
 
@@ -660,7 +663,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   // follows its stiffness) are cut away rather than made.
   {
     const auto* region = surface.property("region");
-    const std::vector<char> scan_edge = boundary_vertices(scan);
+    const std::vector<char>& scan_edge = index->parts().edge;
     std::vector<char> spike(surface.num_vertices(), 0);
     tbb::parallel_for(0, surface.num_vertices(), [&](int v) {
       if (region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) return;
@@ -969,7 +972,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
     // Out of the tissue: behind the scan as its normals face, where its closest point is no
     // point of its edge (beyond a ragged border or over a hole the side is not known).
-    const std::vector<char> scan_edge = boundary_vertices(scan);
+    const std::vector<char>& scan_edge = index->parts().edge;
     auto inside_tissue = [&](const Eigen::Vector3d& p) {
       const SurfacePoint hit = tissue.locator.closest(p);
       for (int c = 0; c < 3; ++c)
@@ -1035,19 +1038,22 @@ PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, con
   assert(&index->parts().scan == &scan);
   Tissue tissue(index->parts());
   const Vertices plate_normals = vertex_normals(intaglio, NormalWeighting::Area);
-  std::vector<SurfacePoint> hits;
+  const int count = static_cast<int>(vertices.size());
+  std::vector<SurfacePoint> hits(count);
+  tbb::parallel_for(0, count, [&](int k) { hits[k] = tissue.locator.closest(intaglio.vertex(vertices[k])); });
   int agree = 0;
-  for (int v : vertices) {
-    hits.push_back(tissue.locator.closest(intaglio.vertex(v)));
-    agree += interpolated_normal(scan, tissue.normals, hits.back()).dot(plate_normals.row(v).transpose()) >= 0 ? 1 : -1;
-  }
+  for (int k = 0; k < count; ++k)
+    agree += interpolated_normal(scan, tissue.normals, hits[k]).dot(plate_normals.row(vertices[k]).transpose()) >= 0 ? 1 : -1;
   // The scan may face either way round: its facing is decided once, by the majority.
   tissue.facing = agree >= 0 ? 1.0 : -1.0;
   // Over a hole or beyond the scan's edge there is no tissue to fit: the closest point lies on
   // the edge of the scan, off the vertex.
-  const auto scan_edge = boundary_vertices(scan);
+  const std::vector<char>& scan_edge = index->parts().edge;
+  // Inside the tissue: behind the scan surface as seen from the oral side.
+  std::vector<double> depth(count);
+  tbb::parallel_for(0, count, [&](int k) { depth[k] = -tissue.oral_distance(intaglio.vertex(vertices[k])); });
   std::vector<double> distances;
-  for (size_t k = 0; k < vertices.size(); ++k) {
+  for (int k = 0; k < count; ++k) {
     bool on_edge = false;
     for (int c = 0; c < 3; ++c) on_edge = on_edge || scan_edge[scan.triangles(hits[k].triangle, c)];
     if (on_edge && hits[k].distance > kOnSurface) {
@@ -1055,8 +1061,7 @@ PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, con
       continue;
     }
     distances.push_back(hits[k].distance);
-    // Inside the tissue: behind the scan surface as seen from the oral side.
-    fit.max_penetration = std::max(fit.max_penetration, -tissue.oral_distance(intaglio.vertex(vertices[k])));
+    fit.max_penetration = std::max(fit.max_penetration, depth[k]);
   }
   if (distances.empty()) return fit;
   std::sort(distances.begin(), distances.end());
