@@ -145,68 +145,87 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
   // A small pull towards the identity keeps the system definite where nothing constrains it.
   constexpr double kTikhonov = 1e-6;
 
+  // Each template vertex's match on the scan, where it is now.
+  auto find_matches = [&] {
+    Mesh deformed = source;
+    deformed.vertices = current;
+    const Vertices source_normals = vertex_normals(deformed, NormalWeighting::Area);
+    tbb::parallel_for(0, n, [&](int i) {
+      Match m;
+      // Without a data term, or beyond max_distance, a match would get weight 0: what it
+      // is does not matter, and the search for it stops at max_distance.
+      if (no_data[i]) {
+        matches[i] = m;
+        return;
+      }
+      const Eigen::Vector3d v = current.row(i).transpose();
+      // The last iteration's match is near: the search starts from it.
+      const std::optional<SurfacePoint> found =
+          locator.closest_within(v, options.max_distance, hits[i].triangle < 0 ? nullptr : &hits[i]);
+      hits[i] = found.value_or(SurfacePoint{});
+      if (!found) {
+        matches[i] = m;
+        return;
+      }
+      const SurfacePoint& hit = *found;
+      m.point = hit.point;
+      if (options.exclude_boundary && on_target_boundary(boundary, target, hit)) {
+        matches[i] = m;
+        return;
+      }
+      const Eigen::Vector3d normal = interpolated_normal(target, target_normals, hit);
+      const double agreement = normal.dot(source_normals.row(i).transpose());
+      m.agreement = agreement;
+      // Until the scan's facing is known, both facings count.
+      if ((orientation_decided ? agreement : std::abs(agreement)) < options.normal_threshold) {
+        matches[i] = m;
+        return;
+      }
+      const Eigen::Vector3d c = hit.point - v;
+      if (options.angle_filter && c.norm() >= options.on_surface &&
+          std::abs(c.normalized().dot(normal)) < options.angle_threshold) {
+        m.angle_rejected = true;
+        matches[i] = m;
+        return;
+      }
+      m.weight = 1;
+      matches[i] = m;
+    });
+  };
+
   for (size_t step = 0; step < options.stiffness.size(); ++step) {
     const double alpha = options.stiffness[step], beta = options.landmark_weight[step];
     const Vertices step_start = current;
+    // The matches at the step's start: a step taken again starts from the same template.
+    std::vector<Match> start_matches;
+    std::vector<SurfacePoint> start_hits;
     for (int attempt = 0;; ++attempt) {
+      bool first_pass = true;
       for (int iteration = 0; iteration < options.max_iterations_per_step; ++iteration) {
         auto start = Clock::now();
-        Mesh deformed = source;
-        deformed.vertices = current;
-        const Vertices source_normals = vertex_normals(deformed, NormalWeighting::Area);
-        tbb::parallel_for(0, n, [&](int i) {
-          Match m;
-          // Without a data term, or beyond max_distance, a match would get weight 0: what it
-          // is does not matter, and the search for it stops at max_distance.
-          if (no_data[i]) {
-            matches[i] = m;
-            return;
+        if (first_pass && attempt > 0) {
+          matches = start_matches;
+          hits = start_hits;
+        } else {
+          find_matches();
+          if (!orientation_decided) {
+            // The scan's triangles may face the other way round: decide by the majority.
+            int agree = 0, disagree = 0;
+            for (const Match& m : matches)
+              if (m.weight > 0) (m.agreement >= 0 ? agree : disagree)++;
+            if (disagree > agree) {
+              target_normals = -target_normals;
+              result.target_flipped = true;
+            }
+            orientation_decided = true;
+            continue;  // redo the matches with the facing known
           }
-          const Eigen::Vector3d v = current.row(i).transpose();
-          // The last iteration's match is near: the search starts from it.
-          const std::optional<SurfacePoint> found =
-              locator.closest_within(v, options.max_distance, hits[i].triangle < 0 ? nullptr : &hits[i]);
-          hits[i] = found.value_or(SurfacePoint{});
-          if (!found) {
-            matches[i] = m;
-            return;
+          if (first_pass) {
+            start_matches = matches;
+            start_hits = hits;
           }
-          const SurfacePoint& hit = *found;
-          m.point = hit.point;
-          if (options.exclude_boundary && on_target_boundary(boundary, target, hit)) {
-            matches[i] = m;
-            return;
-          }
-          const Eigen::Vector3d normal = interpolated_normal(target, target_normals, hit);
-          const double agreement = normal.dot(source_normals.row(i).transpose());
-          m.agreement = agreement;
-          // Until the scan's facing is known, both facings count.
-          if ((orientation_decided ? agreement : std::abs(agreement)) < options.normal_threshold) {
-            matches[i] = m;
-            return;
-          }
-          const Eigen::Vector3d c = hit.point - v;
-          if (options.angle_filter && c.norm() >= options.on_surface &&
-              std::abs(c.normalized().dot(normal)) < options.angle_threshold) {
-            m.angle_rejected = true;
-            matches[i] = m;
-            return;
-          }
-          m.weight = 1;
-          matches[i] = m;
-        });
-        if (!orientation_decided) {
-          // The scan's triangles may face the other way round: decide by the majority.
-          int agree = 0, disagree = 0;
-          for (const Match& m : matches)
-            if (m.weight > 0) (m.agreement >= 0 ? agree : disagree)++;
-          if (disagree > agree) {
-            target_normals = -target_normals;
-            result.target_flipped = true;
-          }
-          orientation_decided = true;
-          continue;  // redo the matches with the facing known
         }
+        first_pass = false;
         result.timings.correspondences += seconds_since(start);
 
         // Normal equations AᵀA X = AᵀB of E = E_d + α² E_s + β² E_l, assembled directly. The matrix
