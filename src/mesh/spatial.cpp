@@ -179,7 +179,8 @@ std::optional<SurfacePoint> SurfaceLocator::closest_within(const Eigen::Vector3d
                                                            const SurfacePoint* hint) const {
   if (impl_->triangles.empty()) return std::nullopt;
   // The search starts from the hint when it lies within the radius, else from a made-up point at
-  // the radius: every box beyond it is pruned, and only a strictly closer point replaces it.
+  // the radius: every box beyond it is pruned, and only a surface point at most as far replaces
+  // it (so that the answer, when there is one, lies within the radius).
   const bool hinted = hint && hint->triangle >= 0 && hint->triangle < static_cast<int>(impl_->triangles.size()) &&
                       (hint->point - query).norm() < radius;
   const Eigen::Vector3d start = hinted ? hint->point : Eigen::Vector3d(query + Eigen::Vector3d(radius, 0, 0));
