@@ -330,25 +330,6 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
                                    const Counts& counts) {
   const SurfaceLocator on_plate(current);
   const Vertices oral = triangle_normals(current);
-  const std::vector<std::vector<int>> around = vertex_triangles(current);
-  // A closest point on a corner or an edge is as close on every triangle there, and which one
-  // the search returns turns on round-off. A plate lifted onto the tissue has many scan points
-  // right over its corners: taking the one returned moved the plate by hundredths of a
-  // millimetre for a change of 1e-12 mm. The first of them by number is taken instead. (Taking
-  // every one of them, or the deepest, pushes the bridge of a bclp cast with its premaxilla at
-  // more places, and its pushes then leave it 0.13-0.16 mm in the tissue: the test case.)
-  constexpr double kOnEdge = 1e-9;
-  auto first_there = [&](const SurfacePoint& hit) {
-    std::vector<int> corners;  // of the corner, the edge or the triangle the point lies on
-    for (int c = 0; c < 3; ++c)
-      if (hit.barycentric[c] >= kOnEdge) corners.push_back(current.triangles(hit.triangle, c));
-    if (corners.size() == 3 || corners.empty()) return hit.triangle;
-    int first = hit.triangle;
-    for (int f : around[corners[0]])
-      if (corners.size() == 1 || std::find(around[corners[1]].begin(), around[corners[1]].end(), f) != around[corners[1]].end())
-        first = std::min(first, f);
-    return first;
-  };
   // The closest points in parallel (the locator's queries are thread-safe), then the maxima in
   // order: the same result on any number of threads.
   const int m = static_cast<int>(near.size());
@@ -356,12 +337,10 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
   tbb::parallel_for(0, m, [&](int k) {
     const Eigen::Vector3d p = tissue.scan.vertex(near[k]);
     const SurfacePoint hit = on_plate.closest(p);
-    if (hit.distance > reach) return;
-    const int f = first_there(hit);
-    if (!counts(f)) return;
-    const double d = (p - hit.point).dot(oral.row(f).transpose());
+    if (hit.distance > reach || !counts(hit.triangle)) return;
+    const double d = (p - hit.point).dot(oral.row(hit.triangle).transpose());
     if (d <= 0 || d < 0.8 * hit.distance) return;
-    through[k] = {f, d};
+    through[k] = {hit.triangle, d};
   });
   std::vector<double> depth(current.num_vertices(), 0.0);
   for (const auto& [triangle, d] : through)
