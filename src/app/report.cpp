@@ -292,10 +292,6 @@ std::string report_pictures(const ReportMeshes& meshes) {
   return "<h2>The plate on the scan</h2><div class=\"pictures\">" + pictures[0] + pictures[1] + "</div>";
 }
 
-std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes, const std::string& view) {
-  return report_html(report, view, report_pictures(meshes));
-}
-
 std::string report_html(const nlohmann::json& report, const std::string& view, const std::string& pictures) {
   const auto& plate = report["plate"];
   const auto& cleft = report["cleft"];

@@ -39,12 +39,10 @@ nlohmann::json oral_view(const Eigen::Matrix3d& scan_to_canonical);
 
 std::string scan_view_json(const Mesh& scan);
 
-/// The page for a design's report.json with the view data of `view_json`. The interactive view
+/// The page for a design's report.json with the view data of `view_json` and the still pictures
+/// of `report_pictures` (two calls apart, so that both can be made at once). The interactive view
 /// needs three.js from the web front end's packages (web/node_modules, installed by
 /// scripts/install-deps.sh); without it the page says so and keeps everything else.
-std::string report_html(const nlohmann::json& report, const ReportMeshes& meshes, const std::string& view);
-/// The same with its still pictures made already (report_pictures), so that they can be made
-/// while the view data are.
 std::string report_html(const nlohmann::json& report, const std::string& view, const std::string& pictures);
 /// The page's still pictures of the plate on the scan, from below and from the side (both at once).
 std::string report_pictures(const ReportMeshes& meshes);
