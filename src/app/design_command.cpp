@@ -178,6 +178,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   if (result.prediction) {
     const LandmarkPrediction& p = *result.prediction;
     report["cleft"]["predicted"] = class_name(class_of_diagnosis(p.diagnosis));
+    report["cleft"]["predicted_from"] = p.ridge_diagnosis ? "crest" : "network";
     report["cleft"]["network_confidence"] = p.network_confidence;
     report["cleft"]["cross_check"] = ridge_json(p.ridge, to_mm);
     for (int c = 0; c < kDiagnosisClasses; ++c) report["cleft"]["probabilities"][class_name(c)] = p.class_probabilities[c];

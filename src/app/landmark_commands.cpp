@@ -38,7 +38,8 @@ nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_p
   nlohmann::json j;
   j["landmarks"] = nlohmann::json::object();
   for (const auto& [name, point] : p.landmarks) j["landmarks"][name] = point_json(point / millimetres_per_unit);
-  j["cleft"] = {{"type", type_name(p.diagnosis.type)}, {"side", side_name(p.diagnosis.side)}};
+  j["cleft"] = {{"type", type_name(p.diagnosis.type)}, {"side", side_name(p.diagnosis.side)},
+                {"from", p.ridge_diagnosis ? "crest" : "network"}};
   j["confidence"] = p.confidence;
   j["network_confidence"] = p.network_confidence;
   j["cross_check"] = ridge_json(p.ridge, millimetres_per_unit);
@@ -48,6 +49,7 @@ nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_p
   j["stage1"]["confidence"] = p.coarse_confidence;
   for (const auto& [name, point] : p.coarse_landmarks) j["stage1"]["landmarks"][name] = point_json(point / millimetres_per_unit);
   for (const auto& [name, point] : p.stage2_landmarks) j["stage2"]["landmarks"][name] = point_json(point / millimetres_per_unit);
+  j["stage2"]["replaced"] = p.replaced_points;
   for (const auto& [name, point] : p.all_landmarks) j["all_landmarks"][name] = point_json(point / millimetres_per_unit);
   j["timings_s"] = {{"operators", p.timings.operators}, {"stage1", p.timings.stage1}, {"stage2", p.timings.stage2},
                     {"local", p.timings.local},         {"total", p.timings.total}};

@@ -16,6 +16,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
+#include <map>
 #include <mutex>
 #include <numeric>
 #include <optional>
@@ -148,6 +150,86 @@ CleftDiagnosis coarse_diagnosis_of(CleftType type, const Landmarks& coarse) {
 
 Eigen::Vector3d on_scan(const SurfaceLocator* locator, const Eigen::Vector3d& p) {
   return locator ? locator->closest(p).point : p;
+}
+
+// A crest point lies on the alveolar crest, the jaw's lowest tissue along the occlusal axis: a
+// point that stands this far above the lowest tissue within kCrestColumn of it (across the axis)
+// is not on the crest. Stage 2 puts a tuberosity of a cast now and then on the base's back wall,
+// 18–21 mm above the crest; a tuberosity at the crest's end stands 0–2 mm above what is beside it.
+constexpr double kAboveCrest = 5.0;   // mm
+constexpr double kCrestColumn = 4.0;  // mm
+constexpr int kCandidatePeaks = 3;  // peaks of a stage-2 map (the first is stage 2's point)
+
+/// How far `point` stands above the lowest of `vertices` within kCrestColumn of it, along the
+/// template frame's z (scan → template: `to_template`), mm.
+double height_above_crest(const Eigen::Vector3d& point, const Eigen::MatrixXd& vertices, const Eigen::Matrix4d& to_template) {
+  const Eigen::Matrix3d rotation = to_template.topLeftCorner<3, 3>();
+  const Eigen::Vector3d p = rotation * point;
+  double lowest = p.z();
+  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
+    const Eigen::Vector3d q = rotation * vertices.row(v).transpose();
+    if ((q - p).head<2>().squaredNorm() < kCrestColumn * kCrestColumn) lowest = std::min(lowest, q.z());
+  }
+  return p.z() - lowest;
+}
+
+/// Stage 2's crest points that stand off the crest (height_above_crest over kAboveCrest) are
+/// replaced by the candidate on the crest nearest the template's point: stage 1's point, or one of
+/// the map's next peaks. Returns the names of those replaced.
+std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, const CleftDiagnosis& diagnosis,
+                                                        const Eigen::Matrix4d& scan_to_template, const Eigen::MatrixXd& vertices,
+                                                        const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
+  const Landmarks& reference = reference_landmarks(diagnosis);
+  std::vector<std::string> moved;
+  for (int k = 0; k < static_cast<int>(std::size(kCrestLandmarks)); ++k) {
+    Eigen::Vector3d& point = landmarks.at(kCrestLandmarks[k]);
+    if (height_above_crest(point, vertices, scan_to_template) <= kAboveCrest) continue;
+    const Eigen::Vector3d* best = nullptr;
+    double best_distance = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3d& c : candidates.at(kCrestLandmarks[k])) {
+      if (height_above_crest(c, vertices, scan_to_template) > kAboveCrest) continue;
+      const Eigen::Vector3d in_template = scan_to_template.topLeftCorner<3, 3>() * c + scan_to_template.topRightCorner<3, 1>();
+      if (const double d = (in_template - reference.at(kCrestLandmarks[k])).norm(); d < best_distance) best = &c, best_distance = d;
+    }
+    if (!best) continue;
+    point = *best;
+    moved.push_back(kCrestLandmarks[k]);
+  }
+  return moved;
+}
+
+/// The order of the arch at a cleft of the ridge: its lateral point lies on the lateral segment,
+/// nearer that side's canine than the incisal point, and its medial point nearer the incisal
+/// point than the canine. Stage 2 now and then puts a bilateral cleft's lateral point on the
+/// premaxilla (beside the incisal point, 18–22 mm from its place). A point that is twice as near
+/// the wrong neighbour is replaced by its first candidate in order (stage 1's point, the map's
+/// next peaks) that is nearer the right one. Returns the names of those replaced.
+std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks, const std::vector<std::string>& names,
+                                                    const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
+  std::vector<std::string> moved;
+  const Eigen::Vector3d incisal = landmarks.at(landmark::kIncisal);
+  for (const bool left : {true, false}) {
+    const Eigen::Vector3d canine = landmarks.at(left ? landmark::kCanineLeft : landmark::kCanineRight);
+    for (const bool lateral : {true, false}) {
+      const std::string name = left ? (lateral ? landmark::kCleftLeftLateral : landmark::kCleftLeftMedial)
+                                    : (lateral ? landmark::kCleftRightLateral : landmark::kCleftRightMedial);
+      if (std::find(names.begin(), names.end(), name) == names.end()) continue;
+      const Eigen::Vector3d& own = lateral ? canine : incisal;
+      const Eigen::Vector3d& other = lateral ? incisal : canine;
+      const auto out_of_order = [&](const Eigen::Vector3d& p, double margin) {
+        return margin * (p - other).norm() < (p - own).norm();
+      };
+      Eigen::Vector3d& point = landmarks.at(name);
+      if (!out_of_order(point, 2.0)) continue;
+      for (const Eigen::Vector3d& c : candidates.at(name))
+        if (!out_of_order(c, 1.0)) {
+          point = c;
+          moved.push_back(name);
+          break;
+        }
+    }
+  }
+  return moved;
 }
 
 }  // namespace
@@ -459,6 +541,25 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   for (int c = 0; c < kLandmarkCount; ++c) prediction.presence[names[c]] = presence[c].item<double>();
   for (int c = 0; c < kLandmarkCount; ++c)
     prediction.all_landmarks[names[c]] = on_scan(locator, peaks.find(column(maps2, c), {}, 0));
+  {
+    // The candidates of the crest and ridge-cleft points: stage 1's point of that name, then the
+    // map's next peaks.
+    std::map<std::string, std::vector<Eigen::Vector3d>> candidates;
+    for (const char* name : {landmark::kTuberosityLeft, landmark::kTuberosityRight, landmark::kCanineLeft, landmark::kCanineRight,
+                             landmark::kIncisal, landmark::kCleftLeftMedial, landmark::kCleftLeftLateral,
+                             landmark::kCleftRightMedial, landmark::kCleftRightLateral}) {
+      const int c = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
+      const Eigen::VectorXd map = column(maps2, c);
+      std::vector<Eigen::Vector3d> found{peaks.find(map, {}, 0)}, & on = candidates[name];
+      while (static_cast<int>(found.size()) < kCandidatePeaks) found.push_back(peaks.find(map, found, 10.0));
+      if (prediction.coarse_landmarks.count(name)) on.push_back(prediction.coarse_landmarks.at(name));
+      for (size_t k = 1; k < found.size(); ++k) on.push_back(on_scan(locator, found[k]));
+    }
+    prediction.replaced_points = keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.diagnosis,
+                                                                prediction.scan_to_template, operators.mesh.vertices, candidates);
+    for (const std::string& name : keep_cleft_points_in_order(prediction.all_landmarks, names, candidates))
+      prediction.replaced_points.push_back(name);
+  }
   for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);
   prediction.stage2_landmarks = prediction.landmarks;
   prediction.timings.stage2 = seconds_since(start2);

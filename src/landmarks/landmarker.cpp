@@ -139,25 +139,61 @@ void LandmarkNetwork::refine(const Mesh& scan, const CleftDiagnosis& diagnosis, 
 
 namespace {
 
-/// The confidence of LandmarkPrediction: stage 2's, tempered by the shape of the landmarks and by
-/// the geometric cross-check of the crest.
-void temper_confidence(LandmarkPrediction& p, const Mesh* scan) {
+// A diagnosis that the crest's geometry overrides is held no surer than this: the gaps are read
+// from the geometry alone, while the network found the rest of the landmarks.
+constexpr double kRidgeDiagnosisConfidence = 0.7;
+
+/// The confidence of LandmarkPrediction: stage 2's, tempered by the shape of the landmarks.
+void temper_confidence(LandmarkPrediction& p) {
   p.network_confidence = p.confidence;
   // On held-out phantoms of the family trained on, the crest landmarks fit the template within
   // 3.4 mm; on scans unlike the training data they reach 12 mm and more.
   const double residual = p.landmark_fit_residual;
   if (residual > 3.5) p.confidence *= std::max(0.3, 1.0 - 0.7 * (residual - 3.5) / 4.5);
-  if (scan) {
-    p.ridge = check_ridge(*scan, p.scan_to_template, p.diagnosis, p.landmarks);
-    if (p.ridge.contradicts) p.confidence = std::min(p.confidence, 0.45);
-  }
 }
 
 }  // namespace
 
+void LandmarkNetwork::cross_check(const Mesh& scan, LandmarkPrediction& p, const SurfaceLocator* scan_locator) const {
+  p.ridge = check_ridge(scan, p.scan_to_template, p.diagnosis, p.landmarks);
+  if (!p.ridge.contradicts) return;
+  // The crest has a gap where the diagnosis has no cleft of the ridge. The network's most probable
+  // class among those with a cleft at every gap is taken instead, when it has any probability at
+  // all: the network often reads an unfamiliar jaw's shallow notch as no cleft (cp, prs), or
+  // misses one side of a bilateral cleft.
+  int best = -1;
+  double consistent = 0;
+  for (int c = 0; c < kDiagnosisClasses; ++c) {
+    if (gaps_contradict(p.ridge.gaps, diagnosis_of_class(c))) continue;
+    consistent += p.class_probabilities[c];
+    if (best < 0 || p.class_probabilities[c] > p.class_probabilities[best]) best = c;
+  }
+  if (best < 0 || p.class_probabilities[best] < kMinClassProbability) {
+    p.confidence = std::min(p.confidence, 0.45);
+    return;
+  }
+  const CleftDiagnosis network = p.diagnosis;
+  p.diagnosis = diagnosis_of_class(best);
+  p.ridge_diagnosis = true;
+  // The landmarks of the new diagnosis: those it shares with the old one as they are, the others
+  // from stage 2 through the local stage.
+  Landmarks kept;
+  for (const auto& name : landmark_names(p.diagnosis))
+    if (p.landmarks.count(name)) kept[name] = p.landmarks.at(name);
+  p.landmarks = kept;
+  refine(scan, p.diagnosis, p, scan_locator);
+  for (const auto& name : landmark_names(p.diagnosis))
+    if (!p.landmarks.count(name)) p.landmarks[name] = p.all_landmarks.at(name);
+  p.confidence = std::min(kRidgeDiagnosisConfidence, p.class_probabilities[best] / consistent);
+  p.ridge = check_ridge(scan, p.scan_to_template, p.diagnosis, p.landmarks);
+  p.ridge.summary += ": the diagnosis is " + class_name(best) + " from the crest, not the network's " +
+                     class_name(class_of_diagnosis(network));
+}
+
 LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, const Mesh* scan) const {
   LandmarkPrediction prediction = impl_->get().run(operators, scan, nullptr, nullptr);
-  temper_confidence(prediction, scan);
+  temper_confidence(prediction);
+  if (scan) cross_check(*scan, prediction, nullptr);
   return prediction;
 }
 
@@ -167,7 +203,8 @@ LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& 
   const NetworkOperators operators = compute_network_operators(scan);
   const double operator_seconds = seconds_since(start);
   LandmarkPrediction prediction = impl_->get().run(operators, &scan, &known, scan_locator);
-  temper_confidence(prediction, &scan);
+  temper_confidence(prediction);
+  cross_check(scan, prediction, scan_locator);
   prediction.timings.operators = operator_seconds;
   prediction.timings.total = seconds_since(start);
   return prediction;

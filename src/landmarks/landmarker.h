@@ -51,9 +51,15 @@ struct LandmarkPrediction {
   double confidence = 0;
   double network_confidence = 0;
   RidgeCheck ridge;                          // the geometric cross-check (cross_check.h)
+  // Whether `diagnosis` is the cross-check's, not stage 2's: the crest had a gap where stage 2's
+  // diagnosis has no cleft of the ridge (LandmarkNetwork::cross_check).
+  bool ridge_diagnosis = false;
   std::array<double, kDiagnosisClasses> class_probabilities{};
   // The earlier stages, for inspection and for the stage tables.
   Landmarks stage2_landmarks;                // `landmarks` before the local stage
+  // Stage 2's points taken from another candidate: crest points that stood off the crest, cleft
+  // points out of the arch's order (engine.cpp).
+  std::vector<std::string> replaced_points;
   // Stage 1.
   Landmarks coarse_landmarks;                // sides from the scan's geometry, scan coordinates
   CleftType coarse_type = CleftType::Uclp;
@@ -102,6 +108,15 @@ public:
   /// `prediction.all_landmarks`. Once per prediction; nothing happens without a local stage.
   void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
               const SurfaceLocator* scan_locator = nullptr) const;
+
+  /// The geometric cross-check of `prediction` (of `scan`), which predict() and complete() run:
+  /// `ridge` read from the crest. Where the crest has a gap at which the diagnosis has no cleft of
+  /// the ridge, the diagnosis becomes the most probable class (of stage 2's) with a cleft at every
+  /// gap, its landmarks those of that class (through the local stage), and the confidence at most
+  /// 0.7; where no class has a probability of kMinClassProbability, the diagnosis stays and the
+  /// confidence is at most 0.45.
+  void cross_check(const Mesh& scan, LandmarkPrediction& prediction, const SurfaceLocator* scan_locator = nullptr) const;
+  static constexpr double kMinClassProbability = 1e-3;
 
   struct Impl;
 

@@ -61,6 +61,9 @@ NetworkVerdict judge_network_reading(const LandmarkPrediction& p, const JawShape
     verdict.warnings.push_back("the network's landmarks do not have a jaw's shape (" + why +
                                "): the plate follows them as they are; review them (cleftplate serve) or give --landmarks");
   }
+  if (p.ridge_diagnosis)
+    verdict.warnings.push_back("the cleft type comes from the crest's own geometry, not from the network: " + p.ridge.summary +
+                               "; review it, or give --type/--side");
   if (p.ridge.contradicts)
     verdict.warnings.push_back("the crest's own geometry disagrees with the network's diagnosis " + diagnosis_text(p.diagnosis) +
                                ": " + p.ridge.summary);

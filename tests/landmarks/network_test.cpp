@@ -295,6 +295,83 @@ TEST(ShippedNetwork, ReadsALowCastOfTheSecondFamilyTheRightWayUp) {
   }
 }
 
+// Held-out casts and scans of the second family on which stage 2 put a point off its place while
+// stage 1 had it: a cast's tuberosity on the base's back wall 18-21 mm above the crest (scans 7
+// and 17 of bench/landmark_accuracy --family sculpted), and a bilateral cleft's lateral point on
+// the premaxilla, 18 mm off (scan 57, intraoral). The checks of the arch put them back.
+TEST(ShippedNetwork, KeepsCrestPointsOnTheCrestAndCleftPointsInTheArchsOrder) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  const std::pair<int, const char*> cases[] = {
+      {7, landmark::kTuberosityRight}, {17, landmark::kTuberosityRight}, {57, landmark::kCleftLeftLateral}};
+  for (const auto& [index, name] : cases) {
+    SCOPED_TRACE("scan " + std::to_string(index) + ": " + name);
+    const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(index), index, 60000, 60000, PhantomFamily::Sculpted));
+    const LandmarkPrediction p = network.predict(phantom.scan);
+    ASSERT_EQ(class_name(class_of_diagnosis(p.diagnosis)), "bclp");
+    EXPECT_NE(std::find(p.replaced_points.begin(), p.replaced_points.end(), name), p.replaced_points.end());
+    EXPECT_LT((p.landmarks.at(name) - phantom.landmarks.at(name)).norm(), 5.0);  // mm
+  }
+}
+
+// The crest's gaps overrule a diagnosis that has no cleft where a gap is. A second-family uclp
+// cast, read (in this made-up prediction) as an isolated cleft palate with the true crest
+// landmarks, becomes uclp-left: the class of the network's with a cleft at the gap, its cleft
+// landmarks through the local stage, its confidence that class's share of the consistent ones.
+// Where the network gives no consistent class any probability, the diagnosis stays, unsure.
+TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  PhantomOptions options;
+  options.family = PhantomFamily::Sculpted;
+  options.diagnosis = make_diagnosis(CleftType::Uclp, Side::Left);
+  options.seed = 21;
+  options.cast_base = true;
+  options.triangles = 60000;
+  const Phantom phantom = make_phantom(options);
+  LandmarkPrediction read_as_cp;
+  read_as_cp.diagnosis = make_diagnosis(CleftType::Cp, Side::None);
+  read_as_cp.scan_to_template = phantom.pose.inverse();
+  read_as_cp.class_probabilities = {0.04, 0.01, 0.02, 0.9, 0.03};  // uclp-left, uclp-right, bclp, cp, prs
+  read_as_cp.confidence = 0.9;
+  read_as_cp.all_landmarks = phantom.landmarks;
+  read_as_cp.all_landmarks[landmark::kCleftApex] = phantom.landmarks.at(landmark::kIncisal);
+  for (const auto& name : landmark_names(read_as_cp.diagnosis)) read_as_cp.landmarks[name] = read_as_cp.all_landmarks.at(name);
+  for (const auto& name : {landmark::kCleftLeftMedial, landmark::kCleftLeftLateral})  // for the local stage to find
+    read_as_cp.all_landmarks[name] += Eigen::Vector3d(0.8, -0.5, 0.3);
+
+  LandmarkPrediction p = read_as_cp;
+  network.cross_check(phantom.scan, p);
+  SCOPED_TRACE(p.ridge.summary);
+  EXPECT_TRUE(p.ridge_diagnosis);
+  EXPECT_EQ(class_name(class_of_diagnosis(p.diagnosis)), "uclp-left");
+  EXPECT_FALSE(p.ridge.contradicts);
+  EXPECT_NEAR(p.confidence, 0.04 / (0.04 + 0.02), 1e-9);
+  EXPECT_FALSE(p.landmarks.count(landmark::kCleftApex));
+  for (const auto& name : landmark_names(p.diagnosis)) {
+    ASSERT_TRUE(p.landmarks.count(name)) << name;
+    EXPECT_LT((p.landmarks.at(name) - phantom.landmarks.at(name)).norm(), 2.5) << name;  // mm
+  }
+  EXPECT_NE(p.landmarks.at(landmark::kCleftLeftMedial), read_as_cp.all_landmarks.at(landmark::kCleftLeftMedial));
+
+  LandmarkPrediction sure = read_as_cp;
+  sure.class_probabilities = {1e-4, 1e-4, 1e-4, 0.9997, 1e-4};
+  network.cross_check(phantom.scan, sure);
+  EXPECT_FALSE(sure.ridge_diagnosis);
+  EXPECT_EQ(class_name(class_of_diagnosis(sure.diagnosis)), "cp");
+  EXPECT_TRUE(sure.ridge.contradicts);
+  EXPECT_LE(sure.confidence, 0.45);
+
+  LandmarkPrediction right = read_as_cp;
+  right.diagnosis = options.diagnosis;
+  right.landmarks.clear();
+  for (const auto& name : landmark_names(right.diagnosis)) right.landmarks[name] = phantom.landmarks.at(name);
+  network.cross_check(phantom.scan, right);
+  EXPECT_FALSE(right.ridge_diagnosis);
+  EXPECT_FALSE(right.ridge.contradicts);
+  EXPECT_EQ(right.confidence, 0.9);
+}
+
 // The local stage earns its place: on held-out phantoms of every diagnosis its landmarks are
 // closer to the truth than stage 2's, on the whole and for most landmarks.
 TEST(ShippedNetwork, LocalStageMovesTheLandmarksCloserThanStage2) {
