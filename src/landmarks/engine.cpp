@@ -152,12 +152,15 @@ Eigen::Vector3d on_scan(const SurfaceLocator* locator, const Eigen::Vector3d& p)
   return locator ? locator->closest(p).point : p;
 }
 
-// A crest point lies on the alveolar crest, the jaw's lowest tissue along the occlusal axis: a
-// point that stands this far above the lowest tissue within kCrestColumn of it (across the axis)
-// is not on the crest. Stage 2 puts a tuberosity of a cast now and then on the base's back wall,
-// 18–21 mm above the crest; a tuberosity at the crest's end stands 0–2 mm above what is beside it.
+// A tuberosity lies on the alveolar crest, the jaw's lowest tissue along the occlusal axis: one
+// that stands this far above the lowest tissue within kCrestColumn of it (across the axis) is not
+// on the crest. Stage 2 puts a tuberosity of a cast now and then on the base's back wall, 18–21 mm
+// above the crest; a tuberosity at the crest's end stands 0–2 mm above what is beside it.
 constexpr double kAboveCrest = 5.0;   // mm
 constexpr double kCrestColumn = 4.0;  // mm
+// Two crest points this close are one point in two roles (the nearest pair of a jaw's, a canine
+// and a tuberosity, lie 12 mm apart and more).
+constexpr double kSameCrestPoint = 6.0;  // mm
 constexpr int kCandidatePeaks = 3;  // peaks of a stage-2 map (the first is stage 2's point)
 
 /// How far `point` stands above the lowest of `vertices` within kCrestColumn of it, along the
@@ -173,28 +176,35 @@ double height_above_crest(const Eigen::Vector3d& point, const Eigen::MatrixXd& v
   return p.z() - lowest;
 }
 
-/// Stage 2's crest points that stand off the crest (height_above_crest over kAboveCrest) are
-/// replaced by the candidate on the crest nearest the template's point: stage 1's point, or one of
-/// the map's next peaks. Returns the names of those replaced.
-std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, const CleftDiagnosis& diagnosis,
-                                                        const Eigen::Matrix4d& scan_to_template, const Eigen::MatrixXd& vertices,
+/// Stage 2's crest points that lie on another crest point (within kSameCrestPoint: both
+/// tuberosity maps at the back of the vault, say), and tuberosities that stand off the crest
+/// (height_above_crest over kAboveCrest), are replaced by their first candidate in order (stage 1's
+/// point, the map's next peaks) that is clear of the other crest points and, for a tuberosity, on
+/// the crest. Returns the names of those replaced. The incisal point and the canines may stand
+/// above the crest beside them: at a cleft's edge, over a segment that sits lower.
+std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, const Eigen::Matrix4d& scan_to_template,
+                                                        const Eigen::MatrixXd& vertices,
                                                         const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
-  const Landmarks& reference = reference_landmarks(diagnosis);
+  const auto clear_of_the_others = [&](const char* name, const Eigen::Vector3d& p) {
+    for (const char* other : kCrestLandmarks)
+      if (other != name && (landmarks.at(other) - p).norm() < kSameCrestPoint) return false;
+    return true;
+  };
+  const auto in_place = [&](const char* name, const Eigen::Vector3d& p) {
+    const bool tuberosity = name == landmark::kTuberosityLeft || name == landmark::kTuberosityRight;
+    return clear_of_the_others(name, p) && (!tuberosity || height_above_crest(p, vertices, scan_to_template) <= kAboveCrest);
+  };
+  std::vector<const char*> doubtful;
+  for (const char* name : kCrestLandmarks)
+    if (!in_place(name, landmarks.at(name))) doubtful.push_back(name);
   std::vector<std::string> moved;
-  for (int k = 0; k < static_cast<int>(std::size(kCrestLandmarks)); ++k) {
-    Eigen::Vector3d& point = landmarks.at(kCrestLandmarks[k]);
-    if (height_above_crest(point, vertices, scan_to_template) <= kAboveCrest) continue;
-    const Eigen::Vector3d* best = nullptr;
-    double best_distance = std::numeric_limits<double>::infinity();
-    for (const Eigen::Vector3d& c : candidates.at(kCrestLandmarks[k])) {
-      if (height_above_crest(c, vertices, scan_to_template) > kAboveCrest) continue;
-      const Eigen::Vector3d in_template = scan_to_template.topLeftCorner<3, 3>() * c + scan_to_template.topRightCorner<3, 1>();
-      if (const double d = (in_template - reference.at(kCrestLandmarks[k])).norm(); d < best_distance) best = &c, best_distance = d;
-    }
-    if (!best) continue;
-    point = *best;
-    moved.push_back(kCrestLandmarks[k]);
-  }
+  for (const char* name : doubtful)
+    for (const Eigen::Vector3d& c : candidates.at(name))
+      if (in_place(name, c)) {
+        landmarks.at(name) = c;
+        moved.push_back(name);
+        break;
+      }
   return moved;
 }
 
@@ -555,8 +565,8 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
       if (prediction.coarse_landmarks.count(name)) on.push_back(prediction.coarse_landmarks.at(name));
       for (size_t k = 1; k < found.size(); ++k) on.push_back(on_scan(locator, found[k]));
     }
-    prediction.replaced_points = keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.diagnosis,
-                                                                prediction.scan_to_template, operators.mesh.vertices, candidates);
+    prediction.replaced_points =
+        keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.scan_to_template, operators.mesh.vertices, candidates);
     for (const std::string& name : keep_cleft_points_in_order(prediction.all_landmarks, names, candidates))
       prediction.replaced_points.push_back(name);
   }

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <tuple>
 
 namespace cleftplate {
 namespace {
@@ -296,19 +297,23 @@ TEST(ShippedNetwork, ReadsALowCastOfTheSecondFamilyTheRightWayUp) {
 }
 
 // Held-out casts and scans of the second family on which stage 2 put a point off its place while
-// stage 1 had it: a cast's tuberosity on the base's back wall 18-21 mm above the crest (scans 7
-// and 17 of bench/landmark_accuracy --family sculpted), and a bilateral cleft's lateral point on
-// the premaxilla, 18 mm off (scan 57, intraoral). The checks of the arch put them back.
+// stage 1 had it (scans of bench/landmark_accuracy --family sculpted): a bilateral cast's
+// tuberosity on the base's back wall 18-21 mm above the crest (scans 7 and 17); both tuberosities
+// of a unilateral cast on one point at the back of the vault, 18 mm off (scan 56); a bilateral
+// cleft's lateral point on the premaxilla, 18 mm off (scan 57, intraoral). The checks of the arch
+// put them back.
 TEST(ShippedNetwork, KeepsCrestPointsOnTheCrestAndCleftPointsInTheArchsOrder) {
   set_single_threaded_kernels();
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
-  const std::pair<int, const char*> cases[] = {
-      {7, landmark::kTuberosityRight}, {17, landmark::kTuberosityRight}, {57, landmark::kCleftLeftLateral}};
-  for (const auto& [index, name] : cases) {
+  const std::tuple<int, const char*, const char*> cases[] = {{7, "bclp", landmark::kTuberosityRight},
+                                                             {17, "bclp", landmark::kTuberosityRight},
+                                                             {56, "uclp-right", landmark::kTuberosityRight},
+                                                             {57, "bclp", landmark::kCleftLeftLateral}};
+  for (const auto& [index, diagnosis, name] : cases) {
     SCOPED_TRACE("scan " + std::to_string(index) + ": " + name);
     const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(index), index, 60000, 60000, PhantomFamily::Sculpted));
     const LandmarkPrediction p = network.predict(phantom.scan);
-    ASSERT_EQ(class_name(class_of_diagnosis(p.diagnosis)), "bclp");
+    ASSERT_EQ(class_name(class_of_diagnosis(p.diagnosis)), diagnosis);
     EXPECT_NE(std::find(p.replaced_points.begin(), p.replaced_points.end(), name), p.replaced_points.end());
     EXPECT_LT((p.landmarks.at(name) - phantom.landmarks.at(name)).norm(), 5.0);  // mm
   }
