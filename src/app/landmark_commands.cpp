@@ -38,8 +38,8 @@ nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_p
   nlohmann::json j;
   j["landmarks"] = nlohmann::json::object();
   for (const auto& [name, point] : p.landmarks) j["landmarks"][name] = point_json(point / millimetres_per_unit);
-  j["cleft"] = {{"type", type_name(p.diagnosis.type)}, {"side", side_name(p.diagnosis.side)},
-                {"from", p.ridge_diagnosis ? "crest" : "network"}};
+  j["cleft"] = {{"type", type_name(p.diagnosis.type)}, {"side", side_name(p.diagnosis.side)}};
+  j["cleft_from"] = p.ridge_diagnosis ? "crest" : "network";  // the crest's gaps overruled the network (cross_check)
   j["confidence"] = p.confidence;
   j["network_confidence"] = p.network_confidence;
   j["cross_check"] = ridge_json(p.ridge, millimetres_per_unit);

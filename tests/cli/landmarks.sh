@@ -17,6 +17,8 @@ import json, math, sys
 truth = json.load(open(sys.argv[1]))["landmarks"]
 pred = json.load(open(sys.argv[2]))
 assert pred["cleft"] == {"type": "uclp", "side": "right"}, pred["cleft"]
+assert pred["cleft_from"] == "network" and not pred["cross_check"]["contradicts_diagnosis"], pred["cross_check"]
+assert isinstance(pred["stage2"]["replaced"], list)
 assert set(pred["landmarks"]) == set(truth), (sorted(pred["landmarks"]), sorted(truth))
 assert set(pred["stage2"]["landmarks"]) == set(truth), "stage 2's landmarks are kept beside the answer"
 errors = [math.dist(truth[k], pred["landmarks"][k]) for k in truth]
