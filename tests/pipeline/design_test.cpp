@@ -157,6 +157,16 @@ TEST(AutomaticDesignInput, AJawTheNetworkCannotReadIsDesignedWithTheTypeGiven) {
   EXPECT_FALSE(contradicted.refuse);
   ASSERT_EQ(contradicted.warnings.size(), 1u);
   EXPECT_NE(contradicted.warnings[0].find("gap in the alveolar crest"), std::string::npos);
+  // A diagnosis that the crest's gaps chose over the network's is designed (its confidence is
+  // 0.7 at most, over the bar), with a warning that says where it came from.
+  LandmarkPrediction from_crest = confident;
+  from_crest.ridge.contradicts = false;
+  from_crest.ridge_diagnosis = true;
+  from_crest.confidence = 0.66;
+  const NetworkVerdict overruled = judge_network_reading(from_crest, jaw, false);
+  EXPECT_FALSE(overruled.refuse);
+  ASSERT_EQ(overruled.warnings.size(), 1u);
+  EXPECT_NE(overruled.warnings[0].find("comes from the crest's own geometry"), std::string::npos);
 }
 
 TEST(AutomaticDesignInput, ASphereIsNotAJaw) {
