@@ -29,6 +29,13 @@ bool gaps_contradict(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& di
   return false;
 }
 
+bool gaps_overrule(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diagnosis) {
+  std::vector<RidgeGap> wide;
+  for (const RidgeGap& gap : gaps)
+    if (gap.width >= kMinOverrulingWidth) wide.push_back(gap);
+  return gaps_contradict(wide, diagnosis);
+}
+
 RidgeCheck check_ridge(const Mesh& scan, const Eigen::Matrix4d& scan_to_template, const CleftDiagnosis& diagnosis,
                        const Landmarks& landmarks) {
   RidgeCheck check;

@@ -39,4 +39,11 @@ RidgeCheck check_ridge(const Mesh& scan, const Eigen::Matrix4d& scan_to_template
 /// The contradiction test alone, for gaps already found.
 bool gaps_contradict(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diagnosis);
 
+/// Whether the gaps are evidence enough to overrule the diagnosis (LandmarkNetwork::cross_check):
+/// gaps of kMinOverrulingWidth or wider contradict it. An alveolar cleft's notch is that wide
+/// where it is over a millimetre deep (held-out sculpted jaws: 1.6-6.9 mm); a bubble or a lobe's
+/// edge in the crest is narrower (0.5 mm on a Pierre Robin cast that was read as uclp).
+inline constexpr double kMinOverrulingWidth = 1.0;  // mm
+bool gaps_overrule(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diagnosis);
+
 }  // namespace cleftplate

@@ -214,7 +214,7 @@ std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, co
 /// premaxilla (beside the incisal point, 18–22 mm from its place). A point that is twice as near
 /// the wrong neighbour is replaced by its first candidate in order (stage 1's point, the map's
 /// next peaks) that is nearer the right one. Returns the names of those replaced.
-std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks, const std::vector<std::string>& names,
+std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks,
                                                     const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
   std::vector<std::string> moved;
   const Eigen::Vector3d incisal = landmarks.at(landmark::kIncisal);
@@ -223,7 +223,6 @@ std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks, const 
     for (const bool lateral : {true, false}) {
       const std::string name = left ? (lateral ? landmark::kCleftLeftLateral : landmark::kCleftLeftMedial)
                                     : (lateral ? landmark::kCleftRightLateral : landmark::kCleftRightMedial);
-      if (std::find(names.begin(), names.end(), name) == names.end()) continue;
       const Eigen::Vector3d& own = lateral ? canine : incisal;
       const Eigen::Vector3d& other = lateral ? incisal : canine;
       const auto out_of_order = [&](const Eigen::Vector3d& p, double margin) {
@@ -549,27 +548,23 @@ LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkO
   std::copy(class_p.begin(), class_p.end(), prediction.class_probabilities.begin());
   const auto& names = all_landmark_names();
   for (int c = 0; c < kLandmarkCount; ++c) prediction.presence[names[c]] = presence[c].item<double>();
-  for (int c = 0; c < kLandmarkCount; ++c)
-    prediction.all_landmarks[names[c]] = on_scan(locator, peaks.find(column(maps2, c), {}, 0));
-  {
-    // The candidates of the crest and ridge-cleft points: stage 1's point of that name, then the
-    // map's next peaks.
-    std::map<std::string, std::vector<Eigen::Vector3d>> candidates;
-    for (const char* name : {landmark::kTuberosityLeft, landmark::kTuberosityRight, landmark::kCanineLeft, landmark::kCanineRight,
-                             landmark::kIncisal, landmark::kCleftLeftMedial, landmark::kCleftLeftLateral,
-                             landmark::kCleftRightMedial, landmark::kCleftRightLateral}) {
-      const int c = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
-      const Eigen::VectorXd map = column(maps2, c);
-      std::vector<Eigen::Vector3d> found{peaks.find(map, {}, 0)}, & on = candidates[name];
-      while (static_cast<int>(found.size()) < kCandidatePeaks) found.push_back(peaks.find(map, found, 10.0));
-      if (prediction.coarse_landmarks.count(name)) on.push_back(prediction.coarse_landmarks.at(name));
-      for (size_t k = 1; k < found.size(); ++k) on.push_back(on_scan(locator, found[k]));
-    }
-    prediction.replaced_points =
-        keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.scan_to_template, operators.mesh.vertices, candidates);
-    for (const std::string& name : keep_cleft_points_in_order(prediction.all_landmarks, names, candidates))
-      prediction.replaced_points.push_back(name);
+  // Each map's peak; for the crest and ridge-cleft points, candidates besides it for the checks of
+  // the arch: stage 1's point of that name, then the map's next peaks.
+  std::map<std::string, std::vector<Eigen::Vector3d>> candidates;
+  for (int c = 0; c < kLandmarkCount; ++c) {
+    const Eigen::VectorXd map = column(maps2, c);
+    std::vector<Eigen::Vector3d> found{peaks.find(map, {}, 0)};
+    prediction.all_landmarks[names[c]] = on_scan(locator, found[0]);
+    if (names[c] == landmark::kCleftApex) continue;
+    while (static_cast<int>(found.size()) < kCandidatePeaks) found.push_back(peaks.find(map, found, 10.0));
+    std::vector<Eigen::Vector3d>& others = candidates[names[c]];
+    if (prediction.coarse_landmarks.count(names[c])) others.push_back(prediction.coarse_landmarks.at(names[c]));
+    for (size_t k = 1; k < found.size(); ++k) others.push_back(on_scan(locator, found[k]));
   }
+  prediction.replaced_points =
+      keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.scan_to_template, operators.mesh.vertices, candidates);
+  for (const std::string& name : keep_cleft_points_in_order(prediction.all_landmarks, candidates))
+    prediction.replaced_points.push_back(name);
   for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);
   prediction.stage2_landmarks = prediction.landmarks;
   prediction.timings.stage2 = seconds_since(start2);

@@ -157,10 +157,14 @@ void temper_confidence(LandmarkPrediction& p) {
 void LandmarkNetwork::cross_check(const Mesh& scan, LandmarkPrediction& p, const SurfaceLocator* scan_locator) const {
   p.ridge = check_ridge(scan, p.scan_to_template, p.diagnosis, p.landmarks);
   if (!p.ridge.contradicts) return;
-  // The crest has a gap where the diagnosis has no cleft of the ridge. The network's most probable
-  // class among those with a cleft at every gap is taken instead, when it has any probability at
-  // all: the network often reads an unfamiliar jaw's shallow notch as no cleft (cp, prs), or
-  // misses one side of a bilateral cleft.
+  // The crest has a gap where the diagnosis has no cleft of the ridge. If it is a notch's width
+  // (gaps_overrule), the network's most probable class among those with a cleft at every gap is
+  // taken instead, when it has any probability at all: the network often reads an unfamiliar
+  // jaw's shallow notch as no cleft (cp, prs), or misses one side of a bilateral cleft.
+  if (!gaps_overrule(p.ridge.gaps, p.diagnosis)) {
+    p.confidence = std::min(p.confidence, 0.45);
+    return;
+  }
   int best = -1;
   double consistent = 0;
   for (int c = 0; c < kDiagnosisClasses; ++c) {

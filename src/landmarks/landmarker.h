@@ -46,8 +46,8 @@ struct LandmarkPrediction {
   CleftDiagnosis diagnosis;                  // stage 2's most probable type and side
   // How sure the answer is: stage 2's probability of it (network_confidence), tempered where the
   // scan is unlike the training data: scaled down when the crest landmarks are far from a jaw's
-  // shape (landmark_fit_residual over 3.5 mm, to 0.3 times at 8 mm), and at most 0.45 when the
-  // geometry's own reading of the crest (ridge) contradicts the diagnosis.
+  // shape (landmark_fit_residual over 3.5 mm, to 0.3 times at 8 mm); at most 0.7 when the crest's
+  // gaps chose the diagnosis, and 0.45 when they contradict it still (LandmarkNetwork::cross_check).
   double confidence = 0;
   double network_confidence = 0;
   RidgeCheck ridge;                          // the geometric cross-check (cross_check.h)
@@ -111,10 +111,11 @@ public:
 
   /// The geometric cross-check of `prediction` (of `scan`), which predict() and complete() run:
   /// `ridge` read from the crest. Where the crest has a gap at which the diagnosis has no cleft of
-  /// the ridge, the diagnosis becomes the most probable class (of stage 2's) with a cleft at every
-  /// gap, its landmarks those of that class (through the local stage), and the confidence at most
-  /// 0.7; where no class has a probability of kMinClassProbability, the diagnosis stays and the
-  /// confidence is at most 0.45.
+  /// the ridge, and it is a notch's width (gaps_overrule), the diagnosis becomes the most probable
+  /// class (of stage 2's) with a cleft at every gap, its landmarks those of that class (through the
+  /// local stage), and the confidence at most 0.7; where the gaps are narrower, or no such class
+  /// has a probability of kMinClassProbability, the diagnosis stays and the confidence is at most
+  /// 0.45.
   void cross_check(const Mesh& scan, LandmarkPrediction& prediction, const SurfaceLocator* scan_locator = nullptr) const;
   static constexpr double kMinClassProbability = 1e-3;
 

@@ -58,6 +58,12 @@ TEST(RidgeCheck, ContradictionRules) {
   EXPECT_TRUE(gaps_contradict({right}, {CleftType::Uclp, Side::Left}));
   EXPECT_FALSE(gaps_contradict({left}, {CleftType::Uclp, Side::Left}));
   EXPECT_FALSE(gaps_contradict({}, {CleftType::Uclp, Side::Left}));  // bridged or shallow: no proof
+  // A notch's width overrules; a bubble's does not.
+  const RidgeGap narrow{Eigen::Vector3d::Zero(), Side::Left, 1.3, 0.5};
+  EXPECT_TRUE(gaps_contradict({narrow}, {CleftType::Prs, Side::None}));
+  EXPECT_FALSE(gaps_overrule({narrow}, {CleftType::Prs, Side::None}));
+  EXPECT_TRUE(gaps_overrule({narrow, right}, {CleftType::Prs, Side::None}));
+  EXPECT_FALSE(gaps_overrule({narrow, right}, {CleftType::Uclp, Side::Right}));
   EXPECT_FALSE(gaps_contradict({left, right}, {CleftType::Bclp, Side::None}));
   EXPECT_TRUE(gaps_contradict({left, right}, {CleftType::Uclp, Side::Right}));
 }
