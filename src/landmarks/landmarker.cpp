@@ -142,6 +142,8 @@ namespace {
 // A diagnosis that the crest's geometry overrides is held no surer than this: the gaps are read
 // from the geometry alone, while the network found the rest of the landmarks.
 constexpr double kRidgeDiagnosisConfidence = 0.7;
+// A diagnosis that the crest contradicts and cannot overrule is held no surer than this.
+constexpr double kContradictedConfidence = 0.45;
 
 /// The confidence of LandmarkPrediction: stage 2's, tempered by the shape of the landmarks.
 void temper_confidence(LandmarkPrediction& p) {
@@ -161,19 +163,16 @@ void LandmarkNetwork::cross_check(const Mesh& scan, LandmarkPrediction& p, const
   // (gaps_overrule), the network's most probable class among those with a cleft at every gap is
   // taken instead, when it has any probability at all: the network often reads an unfamiliar
   // jaw's shallow notch as no cleft (cp, prs), or misses one side of a bilateral cleft.
-  if (!gaps_overrule(p.ridge.gaps, p.diagnosis)) {
-    p.confidence = std::min(p.confidence, 0.45);
-    return;
-  }
   int best = -1;
   double consistent = 0;
-  for (int c = 0; c < kDiagnosisClasses; ++c) {
-    if (gaps_contradict(p.ridge.gaps, diagnosis_of_class(c))) continue;
-    consistent += p.class_probabilities[c];
-    if (best < 0 || p.class_probabilities[c] > p.class_probabilities[best]) best = c;
-  }
+  if (gaps_overrule(p.ridge.gaps, p.diagnosis))
+    for (int c = 0; c < kDiagnosisClasses; ++c) {
+      if (gaps_contradict(p.ridge.gaps, diagnosis_of_class(c))) continue;
+      consistent += p.class_probabilities[c];
+      if (best < 0 || p.class_probabilities[c] > p.class_probabilities[best]) best = c;
+    }
   if (best < 0 || p.class_probabilities[best] < kMinClassProbability) {
-    p.confidence = std::min(p.confidence, 0.45);
+    p.confidence = std::min(p.confidence, kContradictedConfidence);
     return;
   }
   const CleftDiagnosis network = p.diagnosis;
