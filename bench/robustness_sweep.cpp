@@ -15,11 +15,18 @@
 //   stretch: the largest edge length ratio of the registered template;
 // - thickness_within: the share of the tissue side's area whose ray straight into the plate
 //   (as `check` casts them) meets the other side within 2 mm ± 10%;
+// - thickness_attainable: the same share for the plate whose oral side lies exactly 2 mm from
+//   its tissue side everywhere (the points at that distance from the intaglio, not a mesh): where
+//   the tissue side is concave more tightly than the thickness (a groove, a dimple, a fold of the
+//   vault), that plate too is thicker along the ray. Any plate on this tissue side whose oral side
+//   is nowhere nearer than 2 mm to it is at least as thick along every ray;
 // - ridge_median: the ridge intaglio's median distance to the scan (measure_fit);
 // - penetration_p99: over the plate's vertices within 0.5 mm of the scan (off its edges), the
 //   99th percentile of how deep they lie inside the tissue;
-// - spike: the farthest tissue-side vertex from the scan, off the bridge and the outline, where
-//   the scan has surface;
+// - spike: the farthest tissue-side vertex from the scan, off the outline and off the
+//   template's cleft region, where the scan has surface; spike_off_bridge: the same off the
+//   plate's own bridge (the cleft region and where the plate's repairs widened it), and
+//   bridge_widened_mm2: the area of that widening;
 // - crest_coverage: the share of the ridge's scan points beneath the intaglio;
 // - landmark_residual, set_aside: the landmark agreement check (register.h); cut_away_mm2.
 #include "anatomy/template.h"
@@ -31,6 +38,8 @@
 #include "plate/plate.h"
 #include "registration/register.h"
 #include "support/cases.h"
+
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <chrono>
@@ -59,7 +68,8 @@ struct Row {
   int folds = 0;
   double stretch = 0;
   double thickness_within = 0;
-  double ridge_median = 0, penetration_p99 = 0, spike = 0, coverage = 0;
+  double thickness_attainable = 0;
+  double ridge_median = 0, penetration_p99 = 0, spike = 0, spike_off_bridge = 0, bridge_widened = 0, coverage = 0;
   double seconds = 0;
   double landmark_residual = 0;
   std::string set_aside;
@@ -157,6 +167,24 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
       if (hit && std::abs(hit->distance - 2.0) <= 0.2) within += areas[f];
     }
     row.thickness_within = total > 0 ? within / total : 0;
+
+    // The plate 2 mm from its tissue side everywhere: along each ray, the first point that far
+    // from the intaglio (the distance grows by at most the step, so each step is the shortfall).
+    const SurfaceLocator on_intaglio(plate.intaglio);
+    std::vector<double> attained(plate.intaglio.num_triangles(), 0.0);
+    tbb::parallel_for(0, plate.intaglio.num_triangles(), [&](int f) {
+      const Eigen::Vector3d c = (plate.intaglio.vertex(plate.intaglio.triangles(f, 0)) + plate.intaglio.vertex(plate.intaglio.triangles(f, 1)) +
+                                 plate.intaglio.vertex(plate.intaglio.triangles(f, 2))) / 3.0;
+      const Eigen::Vector3d n = normals.row(f).transpose();
+      double s = 0;
+      for (int step = 0; step < 400 && s <= 2.2; ++step) {
+        const double d = on_intaglio.closest(c + s * n).distance;
+        if (d >= 2.0 - 1e-6) break;
+        s += std::max(2.0 - d, 1e-3);
+      }
+      if (std::abs(s - 2.0) <= 0.2) attained[f] = areas[f];
+    });
+    row.thickness_attainable = total > 0 ? std::accumulate(attained.begin(), attained.end(), 0.0) / total : 0;
   }
 
   // Fit, depth, spikes.
@@ -166,6 +194,9 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   for (int v = 0; v < n; ++v)
     if (region && region_of(v) == Region::Ridge) ridge.push_back(v);
   row.ridge_median = measure_fit(plate.intaglio, ridge, phantom.scan, &index).median;
+  const PlateStandOff stand_off = measure_stand_off(plate.intaglio, phantom.scan, &index);
+  row.spike_off_bridge = stand_off.max_mm;
+  row.bridge_widened = stand_off.bridge_widened_mm2;
   const auto outline = boundary_vertices(plate.intaglio);
   const auto scan_edge = boundary_vertices(phantom.scan);
   for (int v = 0; v < n; ++v) {
@@ -215,7 +246,8 @@ int main(int argc, char** argv) {
   }
   FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
   std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
-                    "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside,volume,cut_away_mm2\n");
+                    "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside,volume,cut_away_mm2,thickness_attainable,"
+                    "spike_off_bridge,bridge_widened_mm2\n");
   std::vector<Row> rows;
   int k = 0;
   for (const PhantomFamily family : {PhantomFamily::Sculpted, PhantomFamily::Heightfield}) {
@@ -227,9 +259,10 @@ int main(int argc, char** argv) {
           if (single >= 0 && seed != single) continue;
           const Row r = run(family, diagnosis, style, seed, triangles, dump);
           rows.push_back(r);
-          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f\n", r.family.c_str(), r.type.c_str(),
-                       r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
-                       r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str(), r.volume, r.cut_away);
+          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f\n", r.family.c_str(),
+                       r.type.c_str(), r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
+                       r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str(),
+                       r.volume, r.cut_away, r.thickness_attainable, r.spike_off_bridge, r.bridge_widened);
           std::fflush(csv);
         }
   }

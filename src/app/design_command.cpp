@@ -220,6 +220,8 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
                      {"problems", plate.checks.problems}};
   report["plate"]["construction"] = plate.from_volume ? "volume" : "shell";
   report["plate"]["cut_away_mm2"] = plate.cut_away_mm2;
+  report["plate"]["stand_off_mm"] = {{"max", result.stand_off.max_mm}, {"area_over_1mm_mm2", result.stand_off.area_over_1mm_mm2}};
+  report["plate"]["bridge"] = {{"area_mm2", result.stand_off.bridge_mm2}, {"widened_mm2", result.stand_off.bridge_widened_mm2}};
   if (plate.from_volume) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;
   if (result.registration_quality) report["registration"] = registration_json(*result.registration_quality);
   const DesignTimings& tm = result.timings;

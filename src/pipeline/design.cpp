@@ -20,6 +20,9 @@ std::string diagnosis_text(const CleftDiagnosis& d) { return class_name(class_of
 // phantoms they reach 2.7 and 3.4 mm; on spheres of radius 12–30 mm, 5.2–6.9 and 10.9–15.7 mm.
 constexpr double kMaxFitResidual = 6.0;
 constexpr double kMinConfidence = 0.5;   // of the type and side
+// mm: a tissue side standing farther than this off the scan, off the bridge, is a spike (the
+// bound that the plate's own spike cut applies to the registered template).
+constexpr double kStandOffToReview = 3.0;
 
 }  // namespace
 
@@ -319,6 +322,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     for (int v = 0; v < r.plate.intaglio.num_vertices(); ++v)
       if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
   r.fit = measure_fit(r.plate.intaglio, ridge, scan, &scan_index);
+  r.stand_off = measure_stand_off(r.plate.intaglio, scan, &scan_index);
   r.timings.checks = seconds_since(stage);
   std::snprintf(line, sizeof line, "[4/4] plate %s; ridge fit median %.2f mm, p95 %.2f mm", r.plate.checks.printable ? "printable" : "NOT printable",
                 r.fit.median, r.fit.p95);
@@ -326,6 +330,13 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   if (r.plate.cut_away_mm2 > 0) {
     std::snprintf(line, sizeof line, "%.0f mm² of the registered template stood more than 3 mm off the scan and was cut away: review the plate's outline there",
                   r.plate.cut_away_mm2);
+    r.warnings.push_back(line);
+  }
+  if (r.stand_off.max_mm > kStandOffToReview) {
+    std::snprintf(line, sizeof line,
+                  "the plate's tissue side stands up to %.1f mm off the scan outside the cleft's bridge (%.0f mm² of it more than 1 mm "
+                  "off): review the fit there",
+                  r.stand_off.max_mm, r.stand_off.area_over_1mm_mm2);
     r.warnings.push_back(line);
   }
   if (r.plate.from_volume)

@@ -69,6 +69,7 @@ struct DesignResult {
   std::optional<RegistrationQuality> registration_quality;  // when registered here (not reused)
   Plate plate;
   PlateFit fit;                      // ridge intaglio to scan
+  PlateStandOff stand_off;           // the tissue side off the tissue, off the bridge
   std::vector<Side> nasal_stents;    // the sides that got a stent
   double stent_volume_mm3 = 0;       // volume the stents added to the plate
   SimilarityTransform scan_to_canonical;  // rigid, from the landmarks: orients views and pictures

@@ -591,6 +591,12 @@ void untangle_on_tissue(Vertices& positions, const std::vector<char>& fold, cons
   }
 }
 
+/// The plate's own bridge (the faired vertices: the registered cleft and where repairs widened
+/// it) as the vertex property "bridge" (1 on it, 0 off it).
+void mark_bridge(Mesh& surface, const std::vector<char>& faired) {
+  surface.set_property("bridge", PropertyType::UInt8, std::vector<double>(faired.begin(), faired.end()));
+}
+
 /// The scan points within `reach` of the triangles with a corner among `marked`.
 std::vector<int> points_near_marked(const Mesh& surface, const Vertices& positions, const std::vector<char>& marked,
                                     const Tissue& tissue, double reach) {
@@ -924,8 +930,23 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     // The shell could not be freed of its self-intersections: the plate is made as a volume
     // about the same mid-surface instead, which cannot intersect itself.
     plate.direct_self_intersections = static_cast<int>(solid_intersections->pairs.size());
+    mark_bridge(surface, faired);
     Mesh source = surface;
     source.vertices = intaglio;
+    // The vertices relaxed off the tissue to untangle the shell's folds need not stay off it: the
+    // volume cannot fold. Those off the bridge come back onto the tissue's closest point, where
+    // the scan has surface there (over a hole or beyond its edge the template's shape stands).
+    {
+      const std::vector<char>& scan_edge = index->parts().edge;
+      tbb::parallel_for(0, n, [&](int v) {
+        if (!relaxed[v] || faired[v]) return;
+        const SurfacePoint hit = tissue.locator.closest(source.vertex(v));
+        if (hit.distance > kSpike) return;
+        for (int c = 0; c < 3; ++c)
+          if (scan_edge[scan.triangles(hit.triangle, c)]) return;
+        source.vertices.row(v) = hit.point.transpose() + options.relief * directions.row(v);
+      });
+    }
     // Folded parts of the surface would give the volume a second sheet, and the plate a double
     // thickness: the triangles turned far from the offset directions, and a ring around them, are
     // left out. The volume closes over gaps narrower than its thickness.
@@ -1003,10 +1024,47 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     return plate;
   }
   plate.solid = solid;
+  mark_bridge(surface, faired);
   plate.intaglio = surface;
   plate.intaglio.vertices = intaglio;
   plate.checks = check_printability(solid, {}, &*solid_intersections);
   return plate;
+}
+
+PlateStandOff measure_stand_off(const Mesh& intaglio, const Mesh& scan, const ScanIndex* index) {
+  PlateStandOff result;
+  std::optional<ScanIndex> own_index;
+  if (!index) index = &own_index.emplace(scan);
+  assert(&index->parts().scan == &scan);
+  const int n = intaglio.num_vertices();
+  const auto* bridge = intaglio.property("bridge");
+  const auto* region = intaglio.property("region");
+  auto on_bridge = [&](int v) { return bridge && bridge->values[v] != 0; };
+  const std::vector<char>& scan_edge = index->parts().edge;
+  const auto outline = boundary_vertices(intaglio);
+  std::vector<double> off(n, 0.0);  // 0 where not measured
+  tbb::parallel_for(0, n, [&](int v) {
+    if (on_bridge(v) || outline[v]) return;
+    const SurfacePoint hit = index->locator().closest(intaglio.vertex(v));
+    for (int c = 0; c < 3; ++c)
+      if (scan_edge[scan.triangles(hit.triangle, c)] && hit.distance > kOnSurface) return;
+    off[v] = hit.distance;
+  });
+  result.max_mm = n > 0 ? *std::max_element(off.begin(), off.end()) : 0.0;
+  const Eigen::VectorXd areas = triangle_areas(intaglio);
+  for (int f = 0; f < intaglio.num_triangles(); ++f) {
+    bool stands_off = true, bridged = true, cleft = true;
+    for (int c = 0; c < 3; ++c) {
+      const int v = intaglio.triangles(f, c);
+      stands_off = stands_off && off[v] > 1.0;
+      bridged = bridged && on_bridge(v);
+      cleft = cleft && region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft;
+    }
+    if (stands_off) result.area_over_1mm_mm2 += areas[f];
+    if (bridged) result.bridge_mm2 += areas[f];
+    if (bridged && !cleft) result.bridge_widened_mm2 += areas[f];
+  }
+  return result;
 }
 
 PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan, const ScanIndex* index) {

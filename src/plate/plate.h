@@ -53,7 +53,7 @@ struct PlateOptions {
 
 struct Plate {
   Mesh solid;               // closed shell, outward oriented, the scan's coordinates
-  Mesh intaglio;            // the tissue side (faces the tissue)
+  Mesh intaglio;            // the tissue side (faces the tissue); vertex property "bridge": 1 where it spans the cleft
   PrintabilityReport checks;
   int repaired_vertices = 0;  // polished-side vertices smoothed to remove self-intersections
   double cut_away_mm2 = 0;    // registered surface cut away as spikes (more than 3 mm off the scan)
@@ -77,5 +77,16 @@ struct PlateFit {
 };
 PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, const Mesh& scan,
                      const ScanIndex* index = nullptr);
+
+/// How far the tissue side stands off the tissue where it should rest on it: off the plate's
+/// bridge (the intaglio's "bridge" property) and its outline, where the scan has surface (not
+/// over a hole or beyond its edge).
+struct PlateStandOff {
+  double max_mm = 0;            // the farthest such intaglio vertex from the scan
+  double area_over_1mm_mm2 = 0;  // the tissue side's area whose corners all stand more than 1 mm off
+  double bridge_mm2 = 0;         // the bridge's area
+  double bridge_widened_mm2 = 0;  // of it, what the plate's repairs added to the template's cleft region
+};
+PlateStandOff measure_stand_off(const Mesh& intaglio, const Mesh& scan, const ScanIndex* index = nullptr);
 
 }  // namespace cleftplate

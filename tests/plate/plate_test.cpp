@@ -5,6 +5,7 @@
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
 #include "support/cases.h"
+#include "support/shapes.h"
 
 #include <gtest/gtest.h>
 
@@ -187,6 +188,41 @@ double farthest_off_the_scan(const Plate& plate, const Mesh& scan) {
     if (!over_gap) farthest = std::max(farthest, hit.distance);
   }
   return farthest;
+}
+
+TEST(PlateStandOff, MeasuresTheTissueSideOffTheScanOffTheBridgeTheOutlineAndTheScansEdge) {
+  // A flat 20 mm square of tissue, and a flat tissue side 16 mm square on it that reaches 4 mm
+  // beyond the scan's edge (x > 20), with a bridge strip along its far side (rows 14–15): the
+  // template's cleft region is the strip's first seven cells, the rest of the strip a widening.
+  const Mesh scan = testing::grid(20, 1.0);
+  Mesh intaglio = testing::grid(16, 1.0);
+  intaglio.vertices.col(0).array() += 8.0;
+  intaglio.vertices.col(1).array() += 2.0;
+  auto at = [](int i, int j) { return j * 17 + i; };
+  std::vector<double> bridge(intaglio.num_vertices(), 0), region(intaglio.num_vertices(), static_cast<double>(Region::Palate));
+  for (int j = 14; j <= 15; ++j)
+    for (int i = 0; i <= 16; ++i) {
+      bridge[at(i, j)] = 1;
+      if (i <= 7) region[at(i, j)] = static_cast<double>(Region::Cleft);
+    }
+  intaglio.set_property("bridge", PropertyType::UInt8, bridge);
+  intaglio.set_property("region", PropertyType::UInt8, region);
+  intaglio.vertices(at(4, 4), 2) = 2.5;   // off the tissue: measured
+  for (int i : {8, 9})
+    for (int j : {8, 9}) intaglio.vertices(at(i, j), 2) = 1.5;  // one cell more than 1 mm off
+  intaglio.vertices(at(15, 8), 2) = 6.0;  // beyond the scan's edge
+  intaglio.vertices(at(0, 8), 2) = 7.0;   // on the outline
+  const PlateStandOff off = measure_stand_off(intaglio, scan);
+  EXPECT_NEAR(off.max_mm, 2.5, 1e-9);
+  EXPECT_NEAR(off.area_over_1mm_mm2, 1.0, 1e-9);
+  EXPECT_NEAR(off.bridge_mm2, 16.0, 1e-9);
+  EXPECT_NEAR(off.bridge_widened_mm2, 9.0, 1e-9);
+  // A bridge standing off the tissue is no stand-off; the same point off the bridge is.
+  intaglio.vertices(at(4, 14), 2) = 5.0;
+  EXPECT_NEAR(measure_stand_off(intaglio, scan).max_mm, 2.5, 1e-9);
+  bridge[at(4, 14)] = 0;
+  intaglio.set_property("bridge", PropertyType::UInt8, bridge);
+  EXPECT_NEAR(measure_stand_off(intaglio, scan).max_mm, 5.0, 1e-9);
 }
 
 TEST(PlateFromABadStart, AWrongLandmarkIsFlaggedAndThePlateIsStillPrintableWithoutSpikes) {
