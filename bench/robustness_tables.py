@@ -31,8 +31,16 @@ def summary(rows):
         "within_95": sum(num(r, "thickness_within") >= 0.95 for r in rows),
         "ridge_worst": max(num(r, "ridge_median") for r in rows),
         "depth_worst": max(num(r, "penetration_p99") for r in rows),
+        "attainable_median": statistics.median(num(r, "thickness_attainable") for r in rows),
+        "attainable_worst": min(num(r, "thickness_attainable") for r in rows),
+        "attainable_95": sum(num(r, "thickness_attainable") >= 0.95 for r in rows),
+        "shortfall_median": statistics.median(num(r, "thickness_attainable") - num(r, "thickness_within") for r in rows),
+        "shortfall_worst": max(num(r, "thickness_attainable") - num(r, "thickness_within") for r in rows),
         "spike_worst": max(num(r, "spike") for r in rows),
         "spikes_over_3": sum(num(r, "spike") > 3.0 for r in rows),
+        "off_worst": max(num(r, "spike_off_bridge") for r in rows),
+        "off_over_3": sum(num(r, "spike_off_bridge") > 3.0 for r in rows),
+        "widened": sum(num(r, "bridge_widened_mm2") > 0 for r in rows),
         "covered_worst": min(num(r, "crest_coverage") for r in rows),
         "seconds_median": statistics.median(num(r, "seconds") for r in rows),
     }
@@ -40,13 +48,18 @@ def summary(rows):
 
 def line(label, s):
     return (f"| {label} | {s['scans']} | {s['printable']} | {s['volume']} | {100 * s['within_median']:.1f}% "
-            f"({100 * s['within_worst']:.1f}%) | {s['within_95']} | {s['ridge_worst']:.3f} | {s['depth_worst']:.3f} | "
-            f"{s['spike_worst']:.2f} ({s['spikes_over_3']}) | {100 * s['covered_worst']:.1f}% | {s['seconds_median']:.1f} |")
+            f"({100 * s['within_worst']:.1f}%) | {s['within_95']} | {100 * s['attainable_median']:.1f}% ({100 * s['attainable_worst']:.1f}%) | "
+            f"{s['attainable_95']} | {100 * s['shortfall_median']:.1f} ({100 * s['shortfall_worst']:.1f}) | "
+            f"{s['ridge_worst']:.3f} | {s['depth_worst']:.3f} | "
+            f"{s['spike_worst']:.2f} ({s['spikes_over_3']}) | {s['off_worst']:.2f} ({s['off_over_3']}) | {s['widened']} | "
+            f"{100 * s['covered_worst']:.1f}% | {s['seconds_median']:.1f} |")
 
 
 HEADER = ("| {} | scans | printable | made as a volume | thickness within ±10%: median (worst) | scans ≥ 95% | "
-          "ridge fit median, worst (mm) | p99 depth in tissue, worst (mm) | spike, worst (mm) (scans over 3 mm) | "
-          "ridge covered, worst | seconds, median |\n|---|---|---|---|---|---|---|---|---|---|---|")
+          "attainable: median (worst) | scans attainable ≥ 95% | short of attainable, points: median (worst) | "
+          "ridge fit median, worst (mm) | p99 depth in tissue, worst (mm) | spike off the template's cleft, worst (mm) (scans over 3 mm) | "
+          "stand-off off the plate's bridge, worst (mm) (scans over 3 mm) | scans with a widened bridge | "
+          "ridge covered, worst | seconds, median |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main(paths):
@@ -63,7 +76,9 @@ def main(paths):
             print(line(f"{key[0]}, {key[1]}", summary([r for r in mine if (r["type"], r["style"]) == key])))
     print("\n### Worst scans\n")
     print("| measure | family | type | style | seed | value |\n|---|---|---|---|---|---|")
-    for measure, key, worst_first in (("thickness within ±10%", "thickness_within", False), ("spike (mm)", "spike", True),
+    for measure, key, worst_first in (("thickness within ±10%", "thickness_within", False),
+                                      ("attainable thickness within ±10%", "thickness_attainable", False),
+                                      ("spike (mm)", "spike", True), ("stand-off off the bridge (mm)", "spike_off_bridge", True),
                                       ("p99 depth (mm)", "penetration_p99", True), ("ridge fit median (mm)", "ridge_median", True),
                                       ("ridge covered", "crest_coverage", False)):
         for r in sorted(rows, key=lambda r: num(r, key), reverse=worst_first)[:3]:
