@@ -52,6 +52,8 @@ nlohmann::json point_json(const Eigen::Vector3d& p);
 nlohmann::json prediction_json(const LandmarkPrediction& prediction, double millimetres_per_unit);
 /// The geometric cross-check of the crest (cross_check.h) as JSON, points in the scan's units.
 nlohmann::json ridge_json(const RidgeCheck& ridge, double millimetres_per_unit);
+/// The palatal cleft's planform (LandmarkPrediction::palatal_cleft) for the landmark file and report.json.
+nlohmann::json palatal_cleft_json(const PalatalCleftShape& shape);
 /// The registration's quality report (register.h) as JSON, in millimetres.
 nlohmann::json registration_json(const RegistrationQuality& quality);
 

@@ -178,9 +178,10 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   if (result.prediction) {
     const LandmarkPrediction& p = *result.prediction;
     report["cleft"]["predicted"] = class_name(class_of_diagnosis(p.diagnosis));
-    report["cleft"]["predicted_from"] = p.ridge_diagnosis ? "crest" : "network";
+    report["cleft"]["predicted_from"] = p.diagnosis_source();
     report["cleft"]["network_confidence"] = p.network_confidence;
     report["cleft"]["cross_check"] = ridge_json(p.ridge, to_mm);
+    if (p.palatal_cleft.measured || !p.palatal_cleft.summary.empty()) report["cleft"]["palatal_cleft"] = palatal_cleft_json(p.palatal_cleft);
     for (int c = 0; c < kDiagnosisClasses; ++c) report["cleft"]["probabilities"][class_name(c)] = p.class_probabilities[c];
     for (const auto& [name, presence] : p.presence) report["landmark_presence"][name] = presence;
   } else if (!earlier.is_null()) {

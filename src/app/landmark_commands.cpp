@@ -34,15 +34,22 @@ nlohmann::json ridge_json(const RidgeCheck& ridge, double millimetres_per_unit) 
   return {{"measured", ridge.measured}, {"contradicts_diagnosis", ridge.contradicts}, {"summary", ridge.summary}, {"gaps", gaps}};
 }
 
+nlohmann::json palatal_cleft_json(const PalatalCleftShape& shape) {
+  return {{"measured", shape.measured},         {"front_width_mm", shape.front_width}, {"back_width_mm", shape.back_width},
+          {"length_mm", shape.length},          {"ratio", shape.ratio},                {"contradicts_diagnosis", shape.contradicts},
+          {"summary", shape.summary}};
+}
+
 nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_per_unit) {
   nlohmann::json j;
   j["landmarks"] = nlohmann::json::object();
   for (const auto& [name, point] : p.landmarks) j["landmarks"][name] = point_json(point / millimetres_per_unit);
   j["cleft"] = {{"type", type_name(p.diagnosis.type)}, {"side", side_name(p.diagnosis.side)}};
-  j["cleft_from"] = p.ridge_diagnosis ? "crest" : "network";  // the crest's gaps overruled the network (cross_check)
+  j["cleft_from"] = p.diagnosis_source();  // the crest's gaps or the cleft's shape overruled the network (cross_check)
   j["confidence"] = p.confidence;
   j["network_confidence"] = p.network_confidence;
   j["cross_check"] = ridge_json(p.ridge, millimetres_per_unit);
+  if (p.palatal_cleft.measured || !p.palatal_cleft.summary.empty()) j["palatal_cleft"] = palatal_cleft_json(p.palatal_cleft);
   for (int c = 0; c < kDiagnosisClasses; ++c) j["class_probabilities"][class_name(c)] = p.class_probabilities[c];
   for (const auto& [name, presence] : p.presence) j["presence"][name] = presence;
   j["stage1"]["type"] = type_name(p.coarse_type);

@@ -170,4 +170,131 @@ RidgeCheck check_ridge(const Mesh& scan, const Eigen::Matrix4d& scan_to_template
   return check;
 }
 
+PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d& scan_to_template, const Landmarks& landmarks) {
+  PalatalCleftShape shape;
+  const auto apex_it = landmarks.find(landmark::kCleftApex);
+  const auto right_it = landmarks.find(landmark::kTuberosityRight), left_it = landmarks.find(landmark::kTuberosityLeft);
+  if (apex_it == landmarks.end() || right_it == landmarks.end() || left_it == landmarks.end()) {
+    shape.summary = "the palatal cleft's shape was not read (no apex or tuberosities)";
+    return shape;
+  }
+  const Eigen::Matrix3d rotation = scan_to_template.topLeftCorner<3, 3>();
+  const Eigen::Vector3d translation = scan_to_template.topRightCorner<3, 1>();
+  auto to_template = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d { return rotation * p + translation; };
+  const Eigen::Vector3d apex = to_template(apex_it->second);
+  const Eigen::Vector3d middle = 0.5 * (to_template(right_it->second) + to_template(left_it->second));
+  Eigen::Vector2d back = (middle - apex).head<2>();
+  if (back.norm() < 5) {
+    shape.summary = "the palatal cleft's shape was not read (its apex lies between the tuberosities)";
+    return shape;
+  }
+  back.normalize();
+  const Eigen::Vector2d across(-back.y(), back.x());
+  // Rows 1 mm apart behind the apex, columns 0.5 mm apart across the axis: in each cell the lowest
+  // tissue, which is what the plate rests on (the cleft rises out of the vault into the nose).
+  constexpr double kRow = 1.0, kColumn = 0.5, kHalfSpan = 12.0, kReachBack = 40.0;
+  const int rows = static_cast<int>(kReachBack / kRow), columns = static_cast<int>(2 * kHalfSpan / kColumn);
+  std::vector<double> low(static_cast<size_t>(rows * columns), std::numeric_limits<double>::infinity());
+  std::vector<double> along;  // how far behind the apex the palate's tissue lies
+  for (int v = 0; v < scan.num_vertices(); ++v) {
+    const Eigen::Vector3d q = to_template(scan.vertex(v));
+    if (q.z() < -10 || q.z() > 20) continue;
+    const Eigen::Vector2d d = (q - apex).head<2>();
+    const double s = d.dot(back), l = d.dot(across);
+    if (s < 0 || s >= kReachBack || std::abs(l) >= kHalfSpan) continue;
+    if (std::abs(l) < 6) along.push_back(s);
+    double& cell = low[static_cast<size_t>(static_cast<int>(s / kRow) * columns + static_cast<int>((l + kHalfSpan) / kColumn))];
+    cell = std::min(cell, q.z());
+  }
+  if (along.size() < 50) {
+    shape.summary = "the palatal cleft's shape was not read (little tissue behind its apex)";
+    return shape;
+  }
+  // The palate ends where 97% of its tissue near the axis lies in front.
+  std::sort(along.begin(), along.end());
+  shape.length = along[along.size() * 97 / 100];
+  if (shape.length < 8) {
+    shape.summary = "the palatal cleft's shape was not read (the palate behind its apex is under 8 mm long)";
+    return shape;
+  }
+  // Each row's width: between the cleft's walls, the first places on either side of the axis
+  // where the tissue falls by kWall or more over 1 mm going outwards (a wall at 39° or steeper;
+  // the vault beside the cleft slopes less), each at the steepest millimetre there. A hole counts
+  // as the inside of the cleft (an intraoral scan often sees nothing in it).
+  constexpr double kWall = 0.8;  // mm per mm
+  auto width_of_row = [&](int row) -> double {
+    const int centre = columns / 2, per_mm = static_cast<int>(std::lround(1.0 / kColumn));
+    // A hole on the axis is the cleft's inside, seen through; a hole beside it (the scan missed a
+    // patch of vault) is bridged by a straight line.
+    std::vector<double> h(low.begin() + row * columns, low.begin() + (row + 1) * columns);
+    for (int c = 0; c < columns;) {
+      if (std::isfinite(h[c])) {
+        ++c;
+        continue;
+      }
+      int end = c;
+      while (end < columns && !std::isfinite(h[end])) ++end;
+      const bool on_axis = c <= centre + 3 && end > centre - 3;
+      const double a = c > 0 ? h[c - 1] : (end < columns ? h[end] : 0.0), b = end < columns ? h[end] : a;
+      for (int k = c; k < end; ++k) h[k] = on_axis ? 1e3 : a + (b - a) * (k - c + 1) / (end - c + 1);
+      c = end;
+    }
+    auto height = [&](int c) { return h[c]; };
+    double edges[2];
+    for (int side = 0; side < 2; ++side) {
+      const int step = side == 0 ? -1 : 1;
+      auto drop = [&](int c) { return std::min(5.0, height(c) - height(c + per_mm * step)); };
+      auto inside = [&](int c) { return c >= 0 && c < columns; };
+      int found = -1;
+      for (int c = centre; inside(c + per_mm * step); c += step) {
+        if (drop(c) < kWall) continue;
+        found = c;
+        for (int k = 1; k <= per_mm && inside(c + (k + per_mm) * step); ++k)
+          if (drop(c + k * step) > drop(found)) found = c + k * step;
+        // Beside a vomer hanging into the cleft the tissue rises again within 3 mm: the cleft's
+        // wall lies farther out.
+        const double below = height(found + per_mm * step);
+        double beyond = below;
+        for (int k = 1; k <= 3 * per_mm && inside(found + (per_mm + k) * step); ++k) beyond = std::max(beyond, height(found + (per_mm + k) * step));
+        if (beyond - below < 1.0) break;
+        c = found + per_mm * step;
+        found = -1;
+      }
+      if (found < 0) return std::numeric_limits<double>::quiet_NaN();
+      edges[side] = (found + 0.5 + 0.5 * per_mm * step) * kColumn - kHalfSpan;
+    }
+    return edges[1] - edges[0];
+  };
+  auto median_width = [&](double from, double to) {
+    std::vector<double> widths;
+    for (int row = static_cast<int>(from * shape.length / kRow); row <= static_cast<int>(to * shape.length / kRow) && row < rows; ++row)
+      if (const double w = width_of_row(row); !std::isnan(w)) widths.push_back(w);
+    if (widths.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+    std::nth_element(widths.begin(), widths.begin() + widths.size() / 2, widths.end());
+    return widths[widths.size() / 2];
+  };
+  shape.front_width = median_width(0.3, 0.5);
+  shape.back_width = median_width(0.75, 0.9);
+  char text[200];
+  if (std::isnan(shape.front_width) || std::isnan(shape.back_width) || shape.back_width < 1.0) {
+    shape.summary = "the palatal cleft's shape was not read (no cleft rising out of the vault behind its apex)";
+    shape.front_width = shape.back_width = 0;
+    return shape;
+  }
+  shape.measured = true;
+  shape.ratio = shape.front_width / shape.back_width;
+  const auto reading = palatal_cleft_reading(shape);
+  std::snprintf(text, sizeof text, "the palatal cleft is %.1f mm wide half way back and %.1f mm near the back (%s)", shape.front_width,
+                shape.back_width, !reading ? "neither U- nor V-shaped" : *reading == CleftType::Prs ? "U-shaped, as in Pierre Robin" : "V-shaped, as an isolated cleft palate");
+  shape.summary = text;
+  return shape;
+}
+
+std::optional<CleftType> palatal_cleft_reading(const PalatalCleftShape& shape) {
+  if (!shape.measured) return std::nullopt;
+  if (shape.ratio < kVShapedBelow) return CleftType::Cp;
+  if (shape.ratio > kUShapedAbove) return CleftType::Prs;
+  return std::nullopt;
+}
+
 }  // namespace cleftplate

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,5 +46,30 @@ bool gaps_contradict(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& di
 /// edge in the crest is narrower (0.5 mm on a Pierre Robin cast that was read as uclp).
 inline constexpr double kMinOverrulingWidth = 1.0;  // mm
 bool gaps_overrule(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diagnosis);
+
+/// The planform of a cleft of the palate alone (cp, prs), read from the geometry: its width along
+/// its axis, from the apex (the cleft_apex landmark) back to the end of the palate. A Pierre Robin
+/// cleft is U-shaped: round at its apex and about as wide half way back as at the back. An
+/// isolated cleft palate is V-shaped: it widens all the way back, about half as wide half way.
+struct PalatalCleftShape {
+  bool measured = false;
+  double front_width = 0;  // mm, the median width 30–50% of the way back from the apex
+  double back_width = 0;   // mm, the median width 75–90% of the way back
+  double length = 0;       // mm, from the apex to the end of the palate along the axis
+  double ratio = 0;        // front_width / back_width
+  bool contradicts = false;  // it reads the other of cp and prs than the diagnosis (LandmarkNetwork::cross_check)
+  std::string summary;     // one line for reports
+};
+
+/// Reads it from `scan` in the frame `scan_to_template` (as check_ridge), with the axis from the
+/// cleft_apex landmark towards the midpoint of the tuberosities. Not measured without those
+/// landmarks, or where the palate behind the apex is too short or its cleft cannot be seen.
+PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d& scan_to_template, const Landmarks& landmarks);
+
+/// The shape's reading: U (prs), V (cp), or none when the ratio lies between kVShapedBelow and
+/// kUShapedAbove.
+inline constexpr double kVShapedBelow = 0.62;
+inline constexpr double kUShapedAbove = 0.78;
+std::optional<CleftType> palatal_cleft_reading(const PalatalCleftShape& shape);
 
 }  // namespace cleftplate

@@ -157,6 +157,36 @@ void temper_confidence(LandmarkPrediction& p) {
 }  // namespace
 
 void LandmarkNetwork::cross_check(const Mesh& scan, LandmarkPrediction& p, const SurfaceLocator* scan_locator) const {
+  check_crest(scan, p, scan_locator);
+  check_palatal_cleft(scan, p);
+}
+
+void LandmarkNetwork::check_palatal_cleft(const Mesh& scan, LandmarkPrediction& p) const {
+  if (p.diagnosis.type != CleftType::Cp && p.diagnosis.type != CleftType::Prs) return;
+  p.palatal_cleft = measure_palatal_cleft(scan, p.scan_to_template, p.landmarks);
+  const auto reading = palatal_cleft_reading(p.palatal_cleft);
+  if (!reading || *reading == p.diagnosis.type) return;
+  p.palatal_cleft.contradicts = true;
+  // The shape is evidence for the class read, kShapeLikelihoodRatio to 1: the network's
+  // probabilities weighed by it, over every class.
+  const int now = class_of_diagnosis(p.diagnosis), read = class_of_diagnosis({*reading, Side::None});
+  const double weighed_read = kShapeLikelihoodRatio * p.class_probabilities[read];
+  double total = weighed_read;
+  for (int c = 0; c < kDiagnosisClasses; ++c)
+    if (c != read) total += p.class_probabilities[c];
+  if (weighed_read <= p.class_probabilities[now] || p.class_probabilities[read] < kMinClassProbability) {
+    p.confidence = std::min(p.confidence, p.class_probabilities[now] / total);
+    p.palatal_cleft.summary += ": not what " + class_name(now) + " has";
+    return;
+  }
+  p.diagnosis = {*reading, Side::None};
+  p.palatal_shape_diagnosis = true;
+  p.palatal_cleft.contradicts = false;
+  p.confidence = std::min(kRidgeDiagnosisConfidence, weighed_read / total);
+  p.palatal_cleft.summary += ": the diagnosis is " + class_name(read) + " from the cleft's shape, not the network's " + class_name(now);
+}
+
+void LandmarkNetwork::check_crest(const Mesh& scan, LandmarkPrediction& p, const SurfaceLocator* scan_locator) const {
   p.ridge = check_ridge(scan, p.scan_to_template, p.diagnosis, p.landmarks);
   if (!p.ridge.contradicts) return;
   // The crest has a gap where the diagnosis has no cleft of the ridge. If it is a notch's width

@@ -47,13 +47,20 @@ struct LandmarkPrediction {
   // How sure the answer is: stage 2's probability of it (network_confidence), tempered where the
   // scan is unlike the training data: scaled down when the crest landmarks are far from a jaw's
   // shape (landmark_fit_residual over 3.5 mm, to 0.3 times at 8 mm); at most 0.7 when the crest's
-  // gaps chose the diagnosis, and 0.45 when they contradict it still (LandmarkNetwork::cross_check).
+  // gaps chose the diagnosis, and 0.45 when they contradict it still; between cp and prs, weighed
+  // by the palatal cleft's shape (LandmarkNetwork::cross_check).
   double confidence = 0;
   double network_confidence = 0;
   RidgeCheck ridge;                          // the geometric cross-check (cross_check.h)
   // Whether `diagnosis` is the cross-check's, not stage 2's: the crest had a gap where stage 2's
   // diagnosis has no cleft of the ridge (LandmarkNetwork::cross_check).
   bool ridge_diagnosis = false;
+  // A cleft of the palate alone (cp, prs): its planform (cross_check.h), and whether its shape
+  // turned stage 2's cp into prs or the other way round (LandmarkNetwork::cross_check).
+  PalatalCleftShape palatal_cleft;
+  bool palatal_shape_diagnosis = false;
+  /// Where the diagnosis comes from: "network", "crest" (its gaps) or "cleft_shape".
+  const char* diagnosis_source() const { return ridge_diagnosis ? "crest" : palatal_shape_diagnosis ? "cleft_shape" : "network"; }
   std::array<double, kDiagnosisClasses> class_probabilities{};
   // The earlier stages, for inspection and for the stage tables.
   Landmarks stage2_landmarks;                // `landmarks` before the local stage
@@ -116,13 +123,26 @@ public:
   /// local stage), and the confidence at most 0.7; where the gaps are narrower, or no such class
   /// has a probability of kMinClassProbability, the diagnosis stays and the confidence is at most
   /// 0.45.
+  ///
+  /// Then, for a diagnosis of a cleft of the palate alone, its planform (measure_palatal_cleft).
+  /// Where it reads U or V (palatal_cleft_reading), stage 2's probabilities of prs and cp are
+  /// weighed by it: the class read counts kShapeLikelihoodRatio times the other. When that turns
+  /// the diagnosis, the confidence is the new class's share, at most 0.7; when it does not, the
+  /// confidence is at most the old class's share.
   void cross_check(const Mesh& scan, LandmarkPrediction& prediction, const SurfaceLocator* scan_locator = nullptr) const;
   static constexpr double kMinClassProbability = 1e-3;
+  // On phantoms of both families in their own frames and with their truth landmarks (120 scans,
+  // bench/palatal_cleft_shape, seeds 5000–5009 and 6000–6019), the reading was right on 84% and
+  // wrong on 4%: a likelihood ratio of about 20, taken at half.
+  static constexpr double kShapeLikelihoodRatio = 10.0;
 
   struct Impl;
 
 private:
   explicit LandmarkNetwork(std::unique_ptr<Impl> impl);
+  // The two parts of cross_check.
+  void check_crest(const Mesh& scan, LandmarkPrediction& prediction, const SurfaceLocator* scan_locator) const;
+  void check_palatal_cleft(const Mesh& scan, LandmarkPrediction& prediction) const;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -5,6 +5,11 @@
 #include "anatomy/phantom.h"
 
 #include "support/cases.h"
+#include "support/shapes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
 
 #include <gtest/gtest.h>
 
@@ -66,6 +71,63 @@ TEST(RidgeCheck, ContradictionRules) {
   EXPECT_FALSE(gaps_overrule({narrow, right}, {CleftType::Uclp, Side::Right}));
   EXPECT_FALSE(gaps_contradict({left, right}, {CleftType::Bclp, Side::None}));
   EXPECT_TRUE(gaps_contradict({left, right}, {CleftType::Uclp, Side::Right}));
+}
+
+}  // namespace
+}  // namespace cleftplate
+
+namespace cleftplate {
+namespace {
+
+/// A flat palate 30 mm square from y = 0 (its back), the tuberosities at (±15, 0), with a cleft
+/// carved 3 mm up out of it behind an apex at (0, 20): walls at 70°, its half-width `half(s)` at s
+/// mm behind the apex.
+Mesh carved_palate(const std::function<double(double)>& half) {
+  Mesh mesh = testing::grid(120, 0.25);
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    const double x = mesh.vertices(v, 0) -= 15, s = 20 - mesh.vertices(v, 1);
+    mesh.vertices(v, 2) = s < 0 ? 0.0 : std::clamp((half(s) - std::abs(x)) * std::tan(70 * M_PI / 180), 0.0, 3.0);
+  }
+  return mesh;
+}
+
+TEST(PalatalCleftShape, ReadsAVAsAnIsolatedCleftPalateAndAUAsPierreRobin) {
+  const Landmarks landmarks = {{landmark::kCleftApex, {0, 20, 0}}, {landmark::kTuberosityRight, {15, 0, 0}},
+                               {landmark::kTuberosityLeft, {-15, 0, 0}}};
+  // V: 12 mm wide at the back, widening all the way; U: round within 5 mm of its apex, then 10 mm.
+  const PalatalCleftShape v = measure_palatal_cleft(carved_palate([](double s) { return 6.0 * s / 20; }), Eigen::Matrix4d::Identity(), landmarks);
+  const PalatalCleftShape u = measure_palatal_cleft(
+      carved_palate([](double s) { return s >= 5 ? 5.0 : 5.0 * std::sqrt(1 - (1 - s / 5) * (1 - s / 5)); }), Eigen::Matrix4d::Identity(),
+      landmarks);
+  SCOPED_TRACE(v.summary + " / " + u.summary);
+  ASSERT_TRUE(v.measured);
+  ASSERT_TRUE(u.measured);
+  EXPECT_NEAR(v.length, 20.0, 1.0);
+  // The walls are read at their steepest millimetre: half way up, 0.55 mm inside the carving's
+  // edge. So the V reads about 2 (0.3 s − 0.55) mm wide: 3.5 mm 30–50% of the way back (s ≈ 7.8),
+  // 8.5 mm 75–90% (s ≈ 16); the U 8.9 mm.
+  EXPECT_NEAR(v.front_width, 3.5, 1.0);
+  EXPECT_NEAR(v.back_width, 8.5, 1.0);
+  EXPECT_NEAR(u.front_width, 8.9, 1.0);
+  EXPECT_NEAR(u.back_width, 8.9, 1.0);
+  EXPECT_EQ(palatal_cleft_reading(v), CleftType::Cp);
+  EXPECT_EQ(palatal_cleft_reading(u), CleftType::Prs);
+  // An intraoral scan that saw nothing in the cleft above half its walls: the hole on the axis is
+  // the cleft's inside, seen through.
+  Mesh holed = carved_palate([](double s) { return s >= 5 ? 5.0 : 5.0 * std::sqrt(1 - (1 - s / 5) * (1 - s / 5)); });
+  std::vector<int> kept;
+  for (int f = 0; f < holed.num_triangles(); ++f) {
+    const Eigen::Vector3d c = (holed.vertex(holed.triangles(f, 0)) + holed.vertex(holed.triangles(f, 1)) + holed.vertex(holed.triangles(f, 2))) / 3;
+    if (c.z() < 1.5) kept.push_back(f);
+  }
+  holed = submesh_by_triangles(holed, kept);
+  const PalatalCleftShape seen_through = measure_palatal_cleft(holed, Eigen::Matrix4d::Identity(), landmarks);
+  EXPECT_EQ(palatal_cleft_reading(seen_through), CleftType::Prs) << seen_through.summary;
+  EXPECT_NEAR(seen_through.back_width, 8.9, 1.0);
+  // No apex, no reading.
+  Landmarks no_apex = landmarks;
+  no_apex.erase(landmark::kCleftApex);
+  EXPECT_FALSE(measure_palatal_cleft(carved_palate([](double) { return 5.0; }), Eigen::Matrix4d::Identity(), no_apex).measured);
 }
 
 }  // namespace

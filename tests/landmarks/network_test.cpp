@@ -4,6 +4,7 @@
 #include "anatomy/phantom.h"
 #include "mesh/error.h"
 #include "mesh/spatial.h"
+#include "support/cases.h"
 
 #include <gtest/gtest.h>
 
@@ -375,6 +376,63 @@ TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
   EXPECT_FALSE(right.ridge_diagnosis);
   EXPECT_FALSE(right.ridge.contradicts);
   EXPECT_EQ(right.confidence, 0.9);
+}
+
+// The palatal cleft's own shape weighs in between cp and prs: a U-shaped cleft (a sculpted Pierre
+// Robin cast) turns an unsure cp into prs, and a V-shaped one (a sculpted intraoral scan of an
+// isolated cleft palate) an unsure prs into cp; a sure reading stays, its confidence cut.
+TEST(ShippedNetwork, ThePalatalCleftsShapeWeighsBetweenCpAndPrs) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  auto phantom_of = [](CleftType type, std::uint64_t seed, bool cast) {
+    PhantomOptions options = testing::noisy_cast({type, Side::None}, seed, 60000);
+    options.family = PhantomFamily::Sculpted;
+    options.cast_base = cast;
+    options.holes = !cast;
+    return make_phantom(options);
+  };
+  auto given = [](const Phantom& phantom, CleftType type, std::array<double, kDiagnosisClasses> probabilities) {
+    LandmarkPrediction p;
+    p.diagnosis = make_diagnosis(type, Side::None);
+    p.scan_to_template = phantom.pose.inverse();
+    p.class_probabilities = probabilities;  // uclp-left, uclp-right, bclp, cp, prs
+    p.confidence = probabilities[class_of_diagnosis(p.diagnosis)];
+    p.landmarks = phantom.landmarks;
+    return p;
+  };
+  const Phantom u = phantom_of(CleftType::Prs, 5000, true), v = phantom_of(CleftType::Cp, 5007, false);
+
+  LandmarkPrediction unsure = given(u, CleftType::Cp, {0.01, 0.01, 0.02, 0.5, 0.46});
+  network.cross_check(u.scan, unsure);
+  SCOPED_TRACE(unsure.palatal_cleft.summary);
+  ASSERT_TRUE(unsure.palatal_cleft.measured);
+  EXPECT_EQ(palatal_cleft_reading(unsure.palatal_cleft), CleftType::Prs);
+  EXPECT_TRUE(unsure.palatal_shape_diagnosis);
+  EXPECT_STREQ(unsure.diagnosis_source(), "cleft_shape");
+  EXPECT_EQ(unsure.diagnosis.type, CleftType::Prs);
+  EXPECT_FALSE(unsure.palatal_cleft.contradicts);
+  EXPECT_NEAR(unsure.confidence, 0.7, 1e-12);  // 4.6 / 5.14, capped
+
+  LandmarkPrediction sure = given(u, CleftType::Cp, {0.01, 0.01, 0.02, 0.9, 0.06});
+  network.cross_check(u.scan, sure);
+  EXPECT_EQ(sure.diagnosis.type, CleftType::Cp);
+  EXPECT_FALSE(sure.palatal_shape_diagnosis);
+  EXPECT_TRUE(sure.palatal_cleft.contradicts);
+  EXPECT_NEAR(sure.confidence, 0.9 / (0.6 + 0.04 + 0.9), 1e-12);
+
+  LandmarkPrediction as_prs = given(v, CleftType::Prs, {0.0, 0.0, 0.0, 0.3, 0.7});
+  network.cross_check(v.scan, as_prs);
+  SCOPED_TRACE(as_prs.palatal_cleft.summary);
+  EXPECT_EQ(as_prs.diagnosis.type, CleftType::Cp);
+  EXPECT_TRUE(as_prs.palatal_shape_diagnosis);
+  EXPECT_NEAR(as_prs.confidence, 0.7, 1e-12);  // 3 / 3.7, capped
+
+  LandmarkPrediction right = given(u, CleftType::Prs, {0.01, 0.01, 0.02, 0.3, 0.66});
+  network.cross_check(u.scan, right);
+  EXPECT_EQ(right.diagnosis.type, CleftType::Prs);
+  EXPECT_FALSE(right.palatal_shape_diagnosis);
+  EXPECT_FALSE(right.palatal_cleft.contradicts);
+  EXPECT_EQ(right.confidence, 0.66);
 }
 
 // The local stage earns its place: on held-out phantoms of every diagnosis its landmarks are
