@@ -285,7 +285,7 @@ PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d&
   shape.ratio = shape.front_width / shape.back_width;
   const auto reading = palatal_cleft_reading(shape);
   std::snprintf(text, sizeof text, "the palatal cleft is %.1f mm wide half way back and %.1f mm near the back (%s)", shape.front_width,
-                shape.back_width, !reading ? "neither U- nor V-shaped" : *reading == CleftType::Prs ? "U-shaped, as in Pierre Robin" : "V-shaped, as an isolated cleft palate");
+                shape.back_width, !reading ? (shape.ratio >= kUShapedBelow ? "narrowing towards the back: not read" : "neither U- nor V-shaped") : *reading == CleftType::Prs ? "U-shaped, as in Pierre Robin" : "V-shaped, as an isolated cleft palate");
   shape.summary = text;
   return shape;
 }
@@ -293,7 +293,7 @@ PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d&
 std::optional<CleftType> palatal_cleft_reading(const PalatalCleftShape& shape) {
   if (!shape.measured) return std::nullopt;
   if (shape.ratio < kVShapedBelow) return CleftType::Cp;
-  if (shape.ratio > kUShapedAbove) return CleftType::Prs;
+  if (shape.ratio > kUShapedAbove && shape.ratio < kUShapedBelow) return CleftType::Prs;
   return std::nullopt;
 }
 

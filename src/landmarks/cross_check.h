@@ -67,9 +67,11 @@ struct PalatalCleftShape {
 PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d& scan_to_template, const Landmarks& landmarks);
 
 /// The shape's reading: U (prs), V (cp), or none when the ratio lies between kVShapedBelow and
-/// kUShapedAbove.
+/// kUShapedAbove, or above kUShapedBelow (a cleft that narrows towards the back is neither: its
+/// back was misread).
 inline constexpr double kVShapedBelow = 0.62;
 inline constexpr double kUShapedAbove = 0.78;
+inline constexpr double kUShapedBelow = 1.3;
 std::optional<CleftType> palatal_cleft_reading(const PalatalCleftShape& shape);
 
 }  // namespace cleftplate

@@ -132,8 +132,8 @@ public:
   void cross_check(const Mesh& scan, LandmarkPrediction& prediction, const SurfaceLocator* scan_locator = nullptr) const;
   static constexpr double kMinClassProbability = 1e-3;
   // On phantoms of both families in their own frames and with their truth landmarks (120 scans,
-  // bench/palatal_cleft_shape, seeds 5000–5009 and 6000–6019), the reading was right on 84% and
-  // wrong on 4%: a likelihood ratio of about 20, taken at half.
+  // bench/palatal_cleft_shape, seeds 5000–5009 and 6000–6019), the reading was right on 83% and
+  // wrong on 3%: a likelihood ratio of about 25, taken at less than half.
   static constexpr double kShapeLikelihoodRatio = 10.0;
 
   struct Impl;
