@@ -166,7 +166,6 @@ void LandmarkNetwork::check_palatal_cleft(const Mesh& scan, LandmarkPrediction& 
   p.palatal_cleft = measure_palatal_cleft(scan, p.scan_to_template, p.landmarks);
   const auto reading = palatal_cleft_reading(p.palatal_cleft);
   if (!reading || *reading == p.diagnosis.type) return;
-  p.palatal_cleft.contradicts = true;
   // The shape is evidence for the class read, kShapeLikelihoodRatio to 1: the network's
   // probabilities weighed by it, over every class.
   const int now = class_of_diagnosis(p.diagnosis), read = class_of_diagnosis({*reading, Side::None});
@@ -175,13 +174,13 @@ void LandmarkNetwork::check_palatal_cleft(const Mesh& scan, LandmarkPrediction& 
   for (int c = 0; c < kDiagnosisClasses; ++c)
     if (c != read) total += p.class_probabilities[c];
   if (weighed_read <= p.class_probabilities[now] || p.class_probabilities[read] < kMinClassProbability) {
+    p.palatal_cleft.contradicts = true;
     p.confidence = std::min(p.confidence, p.class_probabilities[now] / total);
     p.palatal_cleft.summary += ": not what " + class_name(now) + " has";
     return;
   }
   p.diagnosis = {*reading, Side::None};
   p.palatal_shape_diagnosis = true;
-  p.palatal_cleft.contradicts = false;
   p.confidence = std::min(kRidgeDiagnosisConfidence, weighed_read / total);
   p.palatal_cleft.summary += ": the diagnosis is " + class_name(read) + " from the cleft's shape, not the network's " + class_name(now);
 }

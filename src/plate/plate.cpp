@@ -926,11 +926,11 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       solid_intersections = std::move(found);
     }
   }
+  mark_bridge(surface, faired);  // the tissue side carries it, whichever way the plate is made
   if (!solid_intersections->pairs.empty() && options.volume_fallback) {
     // The shell could not be freed of its self-intersections: the plate is made as a volume
     // about the same mid-surface instead, which cannot intersect itself.
     plate.direct_self_intersections = static_cast<int>(solid_intersections->pairs.size());
-    mark_bridge(surface, faired);
     Mesh source = surface;
     source.vertices = intaglio;
     // The vertices relaxed off the tissue to untangle the shell's folds need not stay off it: the
@@ -1024,7 +1024,6 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     return plate;
   }
   plate.solid = solid;
-  mark_bridge(surface, faired);
   plate.intaglio = surface;
   plate.intaglio.vertices = intaglio;
   plate.checks = check_printability(solid, {}, &*solid_intersections);
