@@ -239,11 +239,10 @@ PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d&
       for (int k = c; k < end; ++k) h[k] = on_axis ? 1e3 : a + (b - a) * (k - c + 1) / (end - c + 1);
       c = end;
     }
-    auto height = [&](int c) { return h[c]; };
     double edges[2];
     for (int side = 0; side < 2; ++side) {
       const int step = side == 0 ? -1 : 1;
-      auto drop = [&](int c) { return std::min(5.0, height(c) - height(c + per_mm * step)); };
+      auto drop = [&](int c) { return std::min(5.0, h[c] - h[c + per_mm * step]); };
       auto inside = [&](int c) { return c >= 0 && c < columns; };
       int found = -1;
       for (int c = centre; inside(c + per_mm * step); c += step) {
@@ -253,9 +252,9 @@ PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d&
           if (drop(c + k * step) > drop(found)) found = c + k * step;
         // Beside a vomer hanging into the cleft the tissue rises again within 3 mm: the cleft's
         // wall lies farther out.
-        const double below = height(found + per_mm * step);
+        const double below = h[found + per_mm * step];
         double beyond = below;
-        for (int k = 1; k <= 3 * per_mm && inside(found + (per_mm + k) * step); ++k) beyond = std::max(beyond, height(found + (per_mm + k) * step));
+        for (int k = 1; k <= 3 * per_mm && inside(found + (per_mm + k) * step); ++k) beyond = std::max(beyond, h[found + (per_mm + k) * step]);
         if (beyond - below < 1.0) break;
         c = found + per_mm * step;
         found = -1;
@@ -275,7 +274,6 @@ PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d&
   };
   shape.front_width = median_width(0.3, 0.5);
   shape.back_width = median_width(0.75, 0.9);
-  char text[200];
   if (std::isnan(shape.front_width) || std::isnan(shape.back_width) || shape.back_width < 1.0) {
     shape.summary = "the palatal cleft's shape was not read (no cleft rising out of the vault behind its apex)";
     shape.front_width = shape.back_width = 0;
@@ -284,6 +282,7 @@ PalatalCleftShape measure_palatal_cleft(const Mesh& scan, const Eigen::Matrix4d&
   shape.measured = true;
   shape.ratio = shape.front_width / shape.back_width;
   const auto reading = palatal_cleft_reading(shape);
+  char text[200];
   std::snprintf(text, sizeof text, "the palatal cleft is %.1f mm wide half way back and %.1f mm near the back (%s)", shape.front_width,
                 shape.back_width, !reading ? (shape.ratio >= kUShapedBelow ? "narrowing towards the back: not read" : "neither U- nor V-shaped") : *reading == CleftType::Prs ? "U-shaped, as in Pierre Robin" : "V-shaped, as an isolated cleft palate");
   shape.summary = text;
