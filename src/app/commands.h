@@ -14,6 +14,7 @@
 
 namespace cleftplate {
 class ScanIndex;
+class PlateMemo;
 }
 
 namespace cleftplate::app {
@@ -41,6 +42,8 @@ struct PreparedScan {
   ScanInput input;                         // without landmarks
   std::shared_ptr<const ScanIndex> index;  // of input.scan
   Mesh display;                            // display_copy of the scan, in the scan's units
+  // What the last plate designed from this scan leaves for the next (a change of thickness).
+  std::shared_ptr<PlateMemo> plate_memo;
 };
 std::shared_ptr<const PreparedScan> prepare_scan(const std::string& scan_path, const std::string& units);
 

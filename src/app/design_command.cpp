@@ -150,7 +150,10 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
     options.landmark_diagnosis = stated_diagnosis_of(landmark_path);
   }
   options.network_path = args.network;
-  if (prepared) options.scan_index = prepared->index;
+  if (prepared) {
+    options.scan_index = prepared->index;
+    options.plate_memo = prepared->plate_memo;
+  }
   options.registration.buccal_extension = args.buccal_extension;
   options.registration.nicp.angle_filter = !args.no_angle_filter;
   options.registration.nicp.angle_threshold = args.angle_threshold;

@@ -48,6 +48,7 @@ ScanInput load_scan(const std::string& scan_path, const std::string& units_name,
 
 std::shared_ptr<const PreparedScan> prepare_scan(const std::string& scan_path, const std::string& units) {
   auto prepared = std::make_shared<PreparedScan>();
+  prepared->plate_memo = std::make_shared<PlateMemo>();
   prepared->input = load_scan(scan_path, units, "");
   const Mesh& scan = prepared->input.scan;
   tbb::parallel_invoke([&] { prepared->index = std::make_shared<const ScanIndex>(scan); },

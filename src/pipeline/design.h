@@ -47,6 +47,7 @@ struct DesignOptions {
   std::optional<NasalStentRequest> nasal_stent;
   std::function<void(const std::string&)> progress;  // one line per stage
   std::shared_ptr<const ScanIndex> scan_index;  // the scan's, when built already (a server's cache)
+  std::shared_ptr<PlateMemo> plate_memo;        // what an earlier plate of this scan left (a server's cache)
   std::optional<EarlierDesign> earlier;  // reuse the landmarks and the registration of that design
 };
 

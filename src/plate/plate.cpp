@@ -14,6 +14,7 @@
 #include <tbb/parallel_invoke.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cassert>
 #include <cmath>
@@ -67,8 +68,12 @@ constexpr double kInsideReach = 3.0;  // mm: a seated vertex this deep inside th
 // mm: the lattice of a plate made as a volume. Its tissue side lies within about h²/(8r) of the
 // intaglio where that bends at radius r (0.01 mm at a 2 mm crest).
 constexpr double kVolumeSpacing = 0.4;
+constexpr double kClearOfTissue = 1e-3;  // mm: the volume's tissue side is lifted this far clear of the tissue
 constexpr double kFoldedFromOffset = 0.3;  // a plate triangle turned this far (cos) from its offset direction has folded
-constexpr double kSpike = 3.0;  // mm: a registered tissue-side vertex this far off the scan is a spike
+constexpr double kSpike = 3.0;
+// A closest point whose barycentric weight of a corner is below this lies on the opposite edge
+// (or on a corner, where two are).
+constexpr double kOnFeature = 1e-6;  // mm: a registered tissue-side vertex this far off the scan is a spike
 
 /// Whether all three corners of triangle f are marked.
 bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
@@ -320,32 +325,69 @@ void grow(std::vector<char>& set, const std::vector<std::vector<int>>& neighbour
   }
 }
 
-/// How far scan points stand through the surface's triangles towards the oral side (mm), as the
-/// largest depth over each vertex's incident triangles; only triangles that `counts` accepts, only
-/// scan points among `near` within `reach` of the surface and beneath it (their closest point lies
+/// How far scan points stand through the surface towards the oral side (mm), as the largest depth
+/// over each vertex; only where a triangle that `counts` accepts holds the closest point, only scan
+/// points among `near` within `reach` of the surface and beneath it (their closest point lies
 /// nearly straight below them: tissue beyond the outline or across the vestibule is not what the
 /// plate rests on).
+///
+/// A point's closest point lies inside a triangle, on an edge or on a corner, and the depth goes to
+/// the corners of that feature only, measured along its normal (a corner's: angle-weighted; an
+/// edge's: the mean of its two triangles'). On an edge or a corner every triangle there is as close,
+/// and which one the search returns is round-off's choice: a rule by triangle would make the plate
+/// jump by hundredths of a millimetre for a change of the registration in the last bit.
 template <typename Counts>
 std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& near, const Tissue& tissue, double reach,
                                    const Counts& counts) {
   const SurfaceLocator on_plate(current);
-  const Vertices oral = triangle_normals(current);
+  const Vertices face_oral = triangle_normals(current);
+  const Vertices corner_oral = vertex_normals(current, NormalWeighting::Angle);
+  const std::vector<std::vector<int>> around = vertex_triangles(current);
   // The closest points in parallel (the locator's queries are thread-safe), then the maxima in
   // order: the same result on any number of threads.
+  struct Through {
+    std::array<int, 3> corners{-1, -1, -1};
+    double depth = 0;
+  };
   const int m = static_cast<int>(near.size());
-  std::vector<std::pair<int, double>> through(m, {-1, 0.0});  // triangle, depth
+  std::vector<Through> through(m);
   tbb::parallel_for(0, m, [&](int k) {
     const Eigen::Vector3d p = tissue.scan.vertex(near[k]);
     const SurfacePoint hit = on_plate.closest(p);
-    if (hit.distance > reach || !counts(hit.triangle)) return;
-    const double d = (p - hit.point).dot(oral.row(hit.triangle).transpose());
+    if (hit.distance > reach) return;
+    Through t;
+    int feature = 0;
+    for (int c = 0; c < 3; ++c)
+      if (hit.barycentric[c] > kOnFeature) t.corners[feature++] = current.triangles(hit.triangle, c);
+    if (feature == 0) return;  // a degenerate triangle
+    bool counted = false;
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+    if (feature == 3) {
+      counted = counts(hit.triangle);
+      normal = face_oral.row(hit.triangle).transpose();
+    } else if (feature == 1) {
+      for (int f : around[t.corners[0]]) counted = counted || counts(f);
+      normal = corner_oral.row(t.corners[0]).transpose();
+    } else {
+      for (int f : around[t.corners[0]])
+        for (int c = 0; c < 3; ++c)
+          if (current.triangles(f, c) == t.corners[1]) {
+            counted = counted || counts(f);
+            normal += face_oral.row(f).transpose();
+          }
+      if (!(normal.norm() > 1e-12)) return;  // two triangles folded flat onto each other
+      normal.normalize();
+    }
+    if (!counted) return;
+    const double d = (p - hit.point).dot(normal);
     if (d <= 0 || d < 0.8 * hit.distance) return;
-    through[k] = {hit.triangle, d};
+    t.depth = d;
+    through[k] = t;
   });
   std::vector<double> depth(current.num_vertices(), 0.0);
-  for (const auto& [triangle, d] : through)
-    if (triangle >= 0)
-      for (int c = 0; c < 3; ++c) depth[current.triangles(triangle, c)] = std::max(depth[current.triangles(triangle, c)], d);
+  for (const Through& t : through)
+    for (int v : t.corners)
+      if (v >= 0) depth[v] = std::max(depth[v], t.depth);
   return depth;
 }
 
@@ -631,51 +673,96 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
              reach, tolerance, seated, [&](int f) { return any_corner(surface, f, seated); });
 }
 
+/// The intaglio as `make_plate`'s fairing made it, with what it was made from (a repair round
+/// makes it again from these where they changed).
+struct Made {
+  Vertices registered, fill, bridge, intaglio;
+  std::vector<char> faired, relaxed;
+};
+
 }  // namespace
 
+/// The tissue side as the first fairing made it (before the repairs), with what it was made from.
+struct PlateMemo::Start {
+  // From: the scan, the registered template's face set, and the options that the tissue side reads.
+  const ScanIndex* index = nullptr;
+  std::vector<int> faces;
+  Vertices registered;
+  int outline_smoothing = 0;
+  double bridge_clearance = 0;
+  // Made: the surface cut and its outline smoothed (its vertices as faired), the iteration scale
+  // of its resolution, the scan's facing, the outline's cleft crossings and the fairing.
+  Mesh surface;
+  double cut_away_mm2 = 0, resolution = 1, facing = 1;
+  std::vector<OutlineRun> runs;
+  Made made;
+
+  bool made_from(const ScanIndex* i, const std::vector<int>& f, const Mesh& r, const PlateOptions& o) const {
+    return index == i && faces == f && outline_smoothing == o.outline_smoothing && bridge_clearance == o.bridge_clearance &&
+           registered.rows() == r.vertices.rows() && registered == r.vertices;
+  }
+};
+
+PlateMemo::PlateMemo() = default;
+PlateMemo::~PlateMemo() = default;
+
 Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options,
-                 const ScanIndex* index) {
+                 const ScanIndex* index, PlateMemo* memo) {
   if (!(options.thickness >= 0.5 && options.thickness <= 5.0))
     throw InputError("the plate thickness must lie between 0.5 and 5 mm");
   Plate plate;
   const std::vector<int>& faces = options.include_premaxilla ? t.plate_faces_with_premaxilla : t.plate_faces;
-  Mesh surface = submesh_by_triangles(registered, faces);
   std::optional<ScanIndex> own_index;
   if (!index) index = &own_index.emplace(scan);
   assert(&index->parts().scan == &scan);
-  // Spikes: tissue-side parts that the registration left standing more than kSpike off the scan
-  // where the scan has surface (not over a hole or beyond its edge, where the template only
-  // follows its stiffness) are cut away rather than made.
-  {
-    const auto* region = surface.property("region");
-    const std::vector<char>& scan_edge = index->parts().edge;
-    std::vector<char> spike(surface.num_vertices(), 0);
-    tbb::parallel_for(0, surface.num_vertices(), [&](int v) {
-      if (region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) return;
-      const SurfacePoint hit = index->locator().closest(surface.vertex(v));
-      if (hit.distance <= kSpike) return;
-      for (int c = 0; c < 3; ++c)
-        if (scan_edge[scan.triangles(hit.triangle, c)]) return;
-      spike[v] = 1;
-    });
-    std::vector<int> kept;
-    for (int f = 0; f < surface.num_triangles(); ++f)
-      if (!any_corner(surface, f, spike)) kept.push_back(f);
-    if (static_cast<int>(kept.size()) < surface.num_triangles()) {
-      const double before = surface_area(surface);
-      surface = submesh_by_triangles(surface, kept);
-      plate.cut_away_mm2 = before - surface_area(surface);
-    }
+  std::shared_ptr<const PlateMemo::Start> reused;
+  if (memo) {
+    const std::lock_guard<std::mutex> lock(memo->mutex_);
+    if (memo->start_ && memo->start_->made_from(index, faces, registered, options)) reused = memo->start_;
   }
-  remove_nonmanifold_fans(surface);
-  keep_largest_component(surface);
-  if (surface.num_triangles() == 0) throw InputError("the plate face set is empty");
-  // Iteration counts for this template's resolution: diffusion over k steps of edge h reaches
-  // about h·√k, so k grows with 1/h².
-  const double resolution = std::pow(kPlateReferenceEdge / mean_edge_length(surface), 2);
+  Mesh surface;
+  double resolution = 1;
+  plate.tissue_side_reused = reused != nullptr;
+  if (reused) {
+    surface = reused->surface;
+    plate.cut_away_mm2 = reused->cut_away_mm2;
+    resolution = reused->resolution;
+  } else {
+    surface = submesh_by_triangles(registered, faces);
+    // Spikes: tissue-side parts that the registration left standing more than kSpike off the scan
+    // where the scan has surface (not over a hole or beyond its edge, where the template only
+    // follows its stiffness) are cut away rather than made.
+    {
+      const auto* region = surface.property("region");
+      const std::vector<char>& scan_edge = index->parts().edge;
+      std::vector<char> spike(surface.num_vertices(), 0);
+      tbb::parallel_for(0, surface.num_vertices(), [&](int v) {
+        if (region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) return;
+        const SurfacePoint hit = index->locator().closest(surface.vertex(v));
+        if (hit.distance <= kSpike) return;
+        for (int c = 0; c < 3; ++c)
+          if (scan_edge[scan.triangles(hit.triangle, c)]) return;
+        spike[v] = 1;
+      });
+      std::vector<int> kept;
+      for (int f = 0; f < surface.num_triangles(); ++f)
+        if (!any_corner(surface, f, spike)) kept.push_back(f);
+      if (static_cast<int>(kept.size()) < surface.num_triangles()) {
+        const double before = surface_area(surface);
+        surface = submesh_by_triangles(surface, kept);
+        plate.cut_away_mm2 = before - surface_area(surface);
+      }
+    }
+    remove_nonmanifold_fans(surface);
+    keep_largest_component(surface);
+    if (surface.num_triangles() == 0) throw InputError("the plate face set is empty");
+    // Iteration counts for this template's resolution: diffusion over k steps of edge h reaches
+    // about h·√k, so k grows with 1/h².
+    resolution = std::pow(kPlateReferenceEdge / mean_edge_length(surface), 2);
+    smooth_outline(surface, registered, static_cast<int>(std::lround(options.outline_smoothing * resolution)));
+  }
   auto iterations = [&](int k) { return static_cast<int>(std::lround(k * resolution)); };
   auto rings = [&](int k) { return static_cast<int>(std::lround(k * std::sqrt(resolution))); };
-  smooth_outline(surface, registered, iterations(options.outline_smoothing));
   const auto* region = surface.property("region");
   const int n = surface.num_vertices();
   const auto on_boundary = boundary_vertices(surface);
@@ -695,7 +782,9 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   grow(near_outline, neighbours, rings(3));
   // The scan's facing: the registered tissue side lies on it, so its normals decide.
   Tissue tissue(index->parts());
-  {
+  if (reused) {
+    tissue.facing = reused->facing;
+  } else {
     const Vertices oral = vertex_normals(surface, NormalWeighting::Area);
     std::vector<double> agree(n, 0.0);
     tbb::parallel_for(0, n, [&](int v) {
@@ -715,8 +804,14 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       neighbours_on_loop[loop[i]].push_back(loop[(i + 1) % loop.size()]);
       neighbours_on_loop[loop[i]].push_back(loop[(i + loop.size() - 1) % loop.size()]);
     }
-  const std::vector<OutlineRun> runs = outline_runs(loops, faired, registered_positions);
-  fair_outline_runs(registered_positions, runs, neighbours_on_loop, vertex_normals(surface, NormalWeighting::Area));
+  std::vector<OutlineRun> runs;
+  if (reused) {
+    runs = reused->runs;
+    registered_positions = reused->made.registered;
+  } else {
+    runs = outline_runs(loops, faired, registered_positions);
+    fair_outline_runs(registered_positions, runs, neighbours_on_loop, vertex_normals(surface, NormalWeighting::Area));
+  }
   std::vector<char> relaxed(n, 0);  // vertices that kept folding through a repair round
   // The intaglio: the bridge faired over the cleft, the rest seated on the tissue.
   //
@@ -724,11 +819,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   // again only when its own inputs changed (its fill reaches two rings beyond it), and then,
   // over the same bridge, from the last pushes out of the tissue on the new fill; on the tissue,
   // only the changed vertices and the ring around them are seated again.
-  struct Made {
-    Vertices registered, fill, bridge, intaglio;
-    std::vector<char> faired, relaxed;
-  };
   std::optional<Made> made;
+  if (reused) made = reused->made;
   auto fair = [&] {
     std::vector<char> changed(n, 1);
     if (made)
@@ -787,7 +879,27 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     made = Made{registered_positions, fill, bridge, positions, faired, relaxed};
     return positions;
   };
-  surface.vertices = fair();
+  if (reused) {
+    surface.vertices = made->intaglio;
+  } else {
+    surface.vertices = fair();
+    if (memo) {
+      auto start = std::make_shared<PlateMemo::Start>();
+      start->index = index;
+      start->faces = faces;
+      start->registered = registered.vertices;
+      start->outline_smoothing = options.outline_smoothing;
+      start->bridge_clearance = options.bridge_clearance;
+      start->surface = surface;
+      start->cut_away_mm2 = plate.cut_away_mm2;
+      start->resolution = resolution;
+      start->facing = tissue.facing;
+      start->runs = runs;
+      start->made = *made;
+      const std::lock_guard<std::mutex> lock(memo->mutex_);
+      memo->start_ = std::move(start);
+    }
+  }
 
   Vertices directions = vertex_normals(surface, NormalWeighting::Angle);
   smooth_directions(directions, neighbours, iterations(options.normal_smoothing));
@@ -987,11 +1099,13 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     bool moved = false;
     for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k) {
       const int v = shell.intaglio_vertices[k];
+      // To kClearOfTissue above it; a lift that grows from 0 at that height, so that a vertex on
+      // the tissue's surface (where the lattice puts many) moves by as little as it differs.
       const double depth = inside_tissue(lifted.vertex(v));
-      if (depth <= 0 || depth > kVolumeSpacing) continue;
+      if (depth <= -kClearOfTissue || depth > kVolumeSpacing) continue;
       const SurfacePoint hit = tissue.locator.closest(lifted.vertex(v));
       const Eigen::Vector3d out = tissue.facing * interpolated_normal(scan, tissue.normals, hit);
-      lifted.vertices.row(v) += (depth + 1e-3) * out.transpose();
+      lifted.vertices.row(v) += (depth + kClearOfTissue) * out.transpose();
       moved = true;
     }
     // Where a lifted vertex makes the shell cross itself, it goes back; a few rounds.

@@ -7,6 +7,7 @@
 #include "plate/printability.h"
 
 #include <memory>
+#include <mutex>
 #include <vector>
 
 namespace cleftplate {
@@ -59,14 +60,34 @@ struct Plate {
   double cut_away_mm2 = 0;    // registered surface cut away as spikes (more than 3 mm off the scan)
   bool from_volume = false;   // made as a volume (solidify.h): the direct shell intersected itself
   int direct_self_intersections = 0;  // then: its intersecting pairs
+  bool tissue_side_reused = false;    // started from an earlier plate's tissue side (PlateMemo)
+};
+
+/// What one plate leaves for the next from the same registration (the GUI's change of thickness):
+/// its tissue side as first made, before the repairs. The thickness, the smoothing of the polished
+/// side and the rim do not go into it, so a plate that changes only those starts from it and is
+/// the same, to the bit, as one made afresh. A plate from another registration, face set, outline
+/// smoothing or bridge clearance makes it again. Safe to share between threads.
+class PlateMemo {
+public:
+  PlateMemo();
+  ~PlateMemo();
+  PlateMemo(const PlateMemo&) = delete;
+  PlateMemo& operator=(const PlateMemo&) = delete;
+  struct Start;
+
+private:
+  friend Plate make_plate(const Template&, const Mesh&, const Mesh&, const PlateOptions&, const ScanIndex*, PlateMemo*);
+  std::mutex mutex_;
+  std::shared_ptr<const Start> start_;
 };
 
 /// Makes the plate from a template registered onto the scan (its faces facing the oral side, as
 /// templates do). The scan keeps the cleft bridge on the oral side and the tissue side on the
 /// tissue. Never returns an unchecked plate: `checks` says whether it is printable. `index`, when
-/// given, is the scan's (else one is built).
+/// given, is the scan's (else one is built); `memo`, when given, is read and kept (above).
 Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options = {},
-                 const ScanIndex* index = nullptr);
+                 const ScanIndex* index = nullptr, PlateMemo* memo = nullptr);
 
 /// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,
 /// and the deepest point where the intaglio lies inside the tissue or the tissue stands through

@@ -166,6 +166,65 @@ TEST(Plate, ThicknessFollowsTheOption) {
   }
 }
 
+TEST(Plate, AChangeOfThicknessStartsFromTheMemoAndMakesThePlateThatAFreshStartMakes) {
+  // The sculpted cast of the test below: its shell needs repairs, which make the tissue side again
+  // in places, and then a volume.
+  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 21);
+  options.family = PhantomFamily::Sculpted;
+  const Phantom phantom = make_phantom(options);
+  const Template t = load_template(default_template_directory(), phantom.diagnosis);
+  const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks);
+  const ScanIndex index(phantom.scan);
+  PlateMemo memo;
+  PlateOptions first;
+  const Plate made = make_plate(t, registered.registered, phantom.scan, first, &index, &memo);
+  EXPECT_FALSE(made.tissue_side_reused);
+  EXPECT_GT(made.repaired_vertices, 0);
+
+  PlateOptions thicker = first;
+  thicker.thickness = 2.6;
+  thicker.polished_smoothing = 4;
+  thicker.rim_segments = 8;
+  const Plate changed = make_plate(t, registered.registered, phantom.scan, thicker, &index, &memo);
+  EXPECT_TRUE(changed.tissue_side_reused);
+  const Plate fresh = make_plate(t, registered.registered, phantom.scan, thicker, &index);
+  EXPECT_FALSE(fresh.tissue_side_reused);
+  ASSERT_EQ(changed.solid.num_triangles(), fresh.solid.num_triangles());
+  EXPECT_EQ(changed.solid.triangles, fresh.solid.triangles);
+  EXPECT_EQ(changed.solid.vertices, fresh.solid.vertices);  // to the bit
+  EXPECT_EQ(changed.intaglio.vertices, fresh.intaglio.vertices);
+  EXPECT_EQ(changed.cut_away_mm2, fresh.cut_away_mm2);
+  EXPECT_NEAR(changed.checks.thickness_mm.median, 2.6, 0.05 * 2.6);
+}
+
+TEST(Plate, TheMemoIsMadeAgainWhenWhatTheTissueSideIsMadeFromChanges) {
+  PhantomOptions options;
+  options.diagnosis = {CleftType::Cp, Side::None};
+  options.seed = 31;
+  options.cast_base = true;
+  options.triangles = 40000;
+  const Phantom phantom = make_phantom(options);
+  const Template t = load_template(default_template_directory(), options.diagnosis);
+  const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks);
+  const ScanIndex index(phantom.scan);
+  PlateMemo memo;
+  PlateOptions thicker;
+  thicker.thickness = 2.6;
+  EXPECT_FALSE(make_plate(t, registered.registered, phantom.scan, {}, &index, &memo).tissue_side_reused);
+  EXPECT_TRUE(make_plate(t, registered.registered, phantom.scan, thicker, &index, &memo).tissue_side_reused);
+  PlateOptions clearer = thicker;
+  clearer.bridge_clearance = 0.3;
+  EXPECT_FALSE(make_plate(t, registered.registered, phantom.scan, clearer, &index, &memo).tissue_side_reused);
+  EXPECT_TRUE(make_plate(t, registered.registered, phantom.scan, clearer, &index, &memo).tissue_side_reused);
+  clearer.outline_smoothing = 5;
+  EXPECT_FALSE(make_plate(t, registered.registered, phantom.scan, clearer, &index, &memo).tissue_side_reused);
+  Mesh moved = registered.registered;
+  moved.vertices(0, 0) += 1e-3;
+  EXPECT_FALSE(make_plate(t, moved, phantom.scan, clearer, &index, &memo).tissue_side_reused);
+  const ScanIndex other(phantom.scan);
+  EXPECT_FALSE(make_plate(t, moved, phantom.scan, clearer, &other, &memo).tissue_side_reused);
+}
+
 }  // namespace
 }  // namespace cleftplate
 
