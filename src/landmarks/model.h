@@ -1,6 +1,7 @@
 #pragma once
 // The two DiffusionNets of the landmark network, their inputs and outputs, and their file.
 // Shared by inference (landmarker.cpp) and training (training.cpp).
+#include "landmarks/inference.h"
 #include "landmarks/landmarker.h"
 #include "landmarks/network.h"
 
@@ -8,17 +9,6 @@
 
 namespace cleftplate {
 
-inline constexpr int kStage1Inputs = 16;  // log HKS
-inline constexpr int kStage1Outputs = kCoarseGroups + 4;  // group maps, then 4 type logits
-inline constexpr int kLandmarkCount = 10;  // all_landmark_names()
-inline constexpr int kStage2Inputs = 3 + 16;  // xyz in the template frame, log HKS
-inline constexpr int kStage2Outputs = kLandmarkCount + kLandmarkCount + kDiagnosisClasses;  // maps, presence, class
-/// The local stage: one network on a fine copy of the scan around each landmark of stage 2.
-inline constexpr int kLocalInputs = 3 + 3;  // position about the patch centre and normal, template frame
-inline constexpr int kLocalOutputs = kLandmarkCount;  // a map per landmark; a patch uses its landmark's
-inline constexpr double kLocalLength = 5.0;  // mm: the local network's unit of length
-inline constexpr double kLocalSigma = 1.0;   // mm: width of the local stage's target maps
-inline constexpr double kLocalPeakRadius = 1.5;  // mm: the local peak's weighted mean reaches this far
 /// 1: stages 1 and 2; 2: with the local stage. Both load.
 inline constexpr int kModelFormat = 2;
 
@@ -66,15 +56,5 @@ torch::Tensor local_input(const NetworkOperators& patch, const Eigen::Vector3d& 
 LandmarkPrediction run_landmark_model(const LandmarkModel& model, const NetworkOperators& operators,
                                       const OperatorTensors& tensors, const Mesh* scan,
                                       const Landmarks* known = nullptr, const SurfaceLocator* scan_locator = nullptr);
-
-/// The rigid fit of crest landmarks (scan coordinates: stage 1's between the stages, the final ones
-/// for the jaw check) onto the reference landmarks of `diagnosis` (tuberosities, canines,
-/// incisal). Returns scan → template.
-/// `residual`, if given, receives the RMS distance of the fit (mm). `left_out` ≥ 0 leaves that
-/// one of kCrestLandmarks out of the fit and of the residual.
-inline constexpr const char* kCrestLandmarks[] = {landmark::kTuberosityLeft, landmark::kTuberosityRight,
-                                                  landmark::kCanineLeft, landmark::kCanineRight, landmark::kIncisal};
-Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual = nullptr,
-                                int left_out = -1);
 
 }  // namespace cleftplate

@@ -1,6 +1,7 @@
 #pragma once
 // DiffusionNet (Sharp, Attaiki, Crane & Ovsjanikov, TOG 2022) in libtorch. This header is the only
 // one that exposes torch; the rest of the project uses landmarks/landmarker.h.
+#include "landmarks/inference.h"
 #include "landmarks/operators.h"
 
 #include <torch/torch.h>
@@ -20,7 +21,6 @@ struct OperatorTensors {
   torch::Tensor grad_x;       // sparse n × n
   torch::Tensor grad_y;       // sparse n × n
 };
-inline constexpr double kNetworkLength = 20.0;  // mm: the network's unit of length
 
 /// `flip_handedness` negates the frames' y axis (the gradient's second component): used in
 /// training so that the network does not depend on which way the scan's triangles face.
