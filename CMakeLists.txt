@@ -70,6 +70,7 @@ add_library(cleftplate_core STATIC
   src/landmarks/cleftmeter.cpp
   src/landmarks/cross_check.cpp
   src/landmarks/inference.cpp
+  src/landmarks/plain_network.cpp
 )
 target_include_directories(cleftplate_core PUBLIC src ${NANOFLANN_INCLUDE_DIR} ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(cleftplate_core PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb nlohmann_json::nlohmann_json

@@ -95,6 +95,7 @@ Command add_design_command(CLI::App& app);
 Command add_landmarks_command(CLI::App& app);
 Command add_train_command(CLI::App& app);
 Command add_convert_network_command(CLI::App& app);
+Command add_export_network_command(CLI::App& app);
 Command add_export_annotations_command(CLI::App& app);
 Command add_batch_command(CLI::App& app);
 Command add_serve_command(CLI::App& app);

@@ -119,7 +119,9 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   }
 
   // Without landmarks the network will be needed: its module loads while the scan is read.
-  if (landmark_path.empty() && earlier_state.empty()) preload_network_module();
+  if (landmark_path.empty() && earlier_state.empty() &&
+      !runs_without_module(args.network.empty() ? default_network_path() : args.network))
+    preload_network_module();
   auto stage = Clock::now();
   // A prepared scan serves every landmark file but CleftMeter's, which is read against the raw scan.
   if (is_cleftmeter_file(landmark_path)) prepared = nullptr;

@@ -2,6 +2,7 @@
 #include "anatomy/phantom.h"
 #include "app/commands.h"
 #include "landmarks/landmarker.h"
+#include "landmarks/plain_network.h"
 #include "landmarks/training.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
@@ -113,6 +114,18 @@ Command add_convert_network_command(CLI::App& app) {
                             {"frame", "canonical (DESIGN.md §2: +x the patient's right); trained in its mirror image"}};
     write_file_atomically(to_sidecar.string(), sidecar.dump(2) + "\n");
     std::printf("%s: converted into the canonical frame; sidecar %s\n", args->output.c_str(), to_sidecar.string().c_str());
+    return kSuccess;
+  };
+}
+
+Command add_export_network_command(CLI::App& app) {
+  auto path = std::make_shared<std::string>();
+  CLI::App* cmd = app.add_subcommand(
+      "export-network", "Write the plain copy of landmark weights (WEIGHTS.plain), which the command line runs without libtorch.");
+  cmd->add_option("WEIGHTS", *path, "landmark weights written by 'cleftplate train'")->required();
+  return [path]() {
+    export_plain_network(*path);
+    std::printf("%s: plain copy of %s\n", plain_weights_path(*path).c_str(), path->c_str());
     return kSuccess;
   };
 }

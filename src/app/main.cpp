@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   remember(add_landmarks_command(app));
   remember(add_train_command(app));
   remember(add_convert_network_command(app));
+  remember(add_export_network_command(app));
   remember(add_export_annotations_command(app));
   remember(add_batch_command(app));
   remember(add_serve_command(app));

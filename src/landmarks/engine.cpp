@@ -6,6 +6,7 @@
 
 #include "anatomy/jaw_model.h"
 #include "landmarks/model.h"
+#include "landmarks/plain_network.h"
 #include "mesh/error.h"
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
@@ -205,9 +206,57 @@ void convert_mirrored(const std::string& from, const std::string& to) {
   model.save(to);
 }
 
+PlainDiffusionNet::Matrix plain_matrix(const torch::Tensor& t) {
+  const torch::Tensor f = t.detach().contiguous().to(torch::kFloat);
+  PlainDiffusionNet::Matrix m(f.size(0), f.size(1));
+  std::copy(f.data_ptr<float>(), f.data_ptr<float>() + f.numel(), m.data());
+  return m;
+}
+
+Eigen::VectorXf plain_vector(const torch::Tensor& t) {
+  const torch::Tensor f = t.detach().contiguous().to(torch::kFloat);
+  return Eigen::Map<const Eigen::VectorXf>(f.data_ptr<float>(), f.numel());
+}
+
+PlainDiffusionNet plain_net(const DiffusionNet& net) {
+  const auto parameters = net->named_parameters();
+  const auto at = [&](const std::string& name) { return parameters[name]; };
+  PlainDiffusionNet plain;
+  plain.inputs = net->options().in_channels;
+  plain.outputs = net->options().out_channels;
+  plain.width = net->options().width;
+  plain.first_weight = plain_matrix(at("first.weight"));
+  plain.first_bias = plain_vector(at("first.bias"));
+  for (int b = 0; b < net->options().blocks; ++b) {
+    const std::string prefix = "blocks." + std::to_string(b) + ".";
+    PlainDiffusionNet::Block block;
+    block.times = plain_vector(at(prefix + "diffusion.times"));
+    block.complex_weights = plain_matrix(at(prefix + "gradient_features.complex_weights.weight"));
+    block.hidden_weight = plain_matrix(at(prefix + "hidden.weight"));
+    block.hidden_bias = plain_vector(at(prefix + "hidden.bias"));
+    block.output_weight = plain_matrix(at(prefix + "output.weight"));
+    block.output_bias = plain_vector(at(prefix + "output.bias"));
+    plain.blocks.push_back(std::move(block));
+  }
+  plain.last_weight = plain_matrix(at("last.weight"));
+  plain.last_bias = plain_vector(at("last.bias"));
+  return plain;
+}
+
+void export_plain(const std::string& from, const std::string& to) {
+  const LandmarkModel model = LandmarkModel::load(from);
+  PlainLandmarkModel plain;
+  plain.source_hash = file_hash(from);
+  plain.stage1 = plain_net(model.stage1);
+  plain.stage2 = plain_net(model.stage2);
+  if (!model.local.is_empty()) plain.local = plain_net(model.local);
+  save_plain_model(plain, to);
+}
+
 void single_threaded_torch() { torch::set_num_threads(1); }
 
-const NetworkModule kModule{kNetworkModuleVersion, load_engine, run_training, convert_mirrored, single_threaded_torch};
+const NetworkModule kModule{kNetworkModuleVersion, load_engine,  run_training,
+                            convert_mirrored,      export_plain, single_threaded_torch};
 
 }  // namespace
 

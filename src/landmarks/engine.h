@@ -27,7 +27,7 @@ public:
 };
 
 /// Raised with every change to this table or to the types it passes.
-inline constexpr int kNetworkModuleVersion = 2;
+inline constexpr int kNetworkModuleVersion = 3;
 
 /// What the module offers.
 struct NetworkModule {
@@ -35,6 +35,7 @@ struct NetworkModule {
   std::unique_ptr<NetworkEngine> (*load)(const std::string& path);  // throws InputError for a bad file
   TrainingSummary (*train)(const TrainingOptions& options);
   void (*convert_mirrored)(const std::string& from, const std::string& to);
+  void (*export_plain)(const std::string& from, const std::string& to);  // plain_network.h
   void (*single_threaded_kernels)();  // one thread inside torch's operations
 };
 

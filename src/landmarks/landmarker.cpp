@@ -1,5 +1,7 @@
 #include "landmarks/landmarker.h"
 
+#include "landmarks/plain_network.h"
+
 #include "anatomy/jaw_model.h"
 #include "landmarks/engine.h"
 #include "landmarks/training.h"
@@ -115,10 +117,20 @@ LandmarkNetwork::LandmarkNetwork(LandmarkNetwork&&) noexcept = default;
 LandmarkNetwork& LandmarkNetwork::operator=(LandmarkNetwork&&) noexcept = default;
 LandmarkNetwork::~LandmarkNetwork() = default;
 
+bool runs_without_module(const std::string& path) {
+  const char* engine = std::getenv("CLEFTPLATE_NETWORK_ENGINE");
+  if (engine && std::string(engine) == "torch") return false;
+  return has_plain_weights(path);
+}
+
 LandmarkNetwork LandmarkNetwork::open(const std::string& path) {
-  preload_network_module();
+  // The weights' plain copy, where it matches them, runs here without the module (plain_network.h).
+  const bool plain = runs_without_module(path);
+  if (!plain) preload_network_module();
   auto impl = std::make_unique<Impl>();
-  impl->engine = std::async(std::launch::async, [path]() -> std::shared_ptr<const NetworkEngine> {
+  impl->engine = std::async(std::launch::async, [path, plain]() -> std::shared_ptr<const NetworkEngine> {
+                   if (plain)
+                     if (std::unique_ptr<NetworkEngine> engine = load_plain_engine(path)) return engine;
                    return network_module().load(path);
                  }).share();
   return LandmarkNetwork(std::move(impl));
@@ -246,10 +258,19 @@ LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan, const SurfaceLocat
   return complete(scan, Landmarks{}, scan_locator);
 }
 
-void convert_mirrored_network(const std::string& from, const std::string& to) {
-  network_module().convert_mirrored(from, to);
+void export_plain_network(const std::string& network_path) {
+  network_module().export_plain(network_path, plain_weights_path(network_path));
 }
 
-TrainingSummary train_landmark_network(const TrainingOptions& options) { return network_module().train(options); }
+void convert_mirrored_network(const std::string& from, const std::string& to) {
+  network_module().convert_mirrored(from, to);
+  export_plain_network(to);
+}
+
+TrainingSummary train_landmark_network(const TrainingOptions& options) {
+  TrainingSummary summary = network_module().train(options);
+  export_plain_network(options.output);
+  return summary;
+}
 
 }  // namespace cleftplate

@@ -183,5 +183,11 @@ std::string default_network_path();
 /// 2026-12-15, +x the patient's left) and writes them converted into the canonical frame
 /// (LandmarkModel::mirror_frame), atomically. Throws InputError when `from` is no landmark network.
 void convert_mirrored_network(const std::string& from, const std::string& to);
+/// Writes the plain copy of the weights at `network_path` (plain_network.h) beside them: what the
+/// command line runs without libtorch. `train` and `convert_mirrored_network` write it for theirs.
+void export_plain_network(const std::string& network_path);
+/// Whether the network at `path` runs without the libtorch module: its plain copy matches it
+/// (and CLEFTPLATE_NETWORK_ENGINE is not "torch").
+bool runs_without_module(const std::string& path);
 
 }  // namespace cleftplate

@@ -88,13 +88,28 @@ s=r[\"landmark_sources\"]
 ok=r[\"cleft\"][\"side\"]==\"right\" and sorted(k for k in s if s[k]==\"given\")==[\"canine_left\",\"incisal\",\"tuberosity_left\",\"tuberosity_right\"]
 ok=ok and set(s)==set(t) and all(math.dist(r[\"landmarks\"][k],t[k])<2.0 for k in t)
 sys.exit(0 if ok else 1)"'
-# Without the network's module (an installation that lost it), the network's path says why and
-# what to do instead, and a design from given landmarks and type needs no network at all.
-CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" design "$work/scan.stl" -o "$work/nomodule" 2>"$work/err"; status=$?
-expect "without the module, a design that needs the network exits 1 with one error line naming the way through" \
+# The shipped weights' plain copy runs without the network's module (libtorch): a design needs it
+# only for weights without one. Without the module (an installation that lost it), the network's
+# path then says why and what to do instead, and a design from given landmarks and type needs no
+# network at all.
+CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" design "$work/scan.stl" -o "$work/without-module" >/dev/null 2>&1; status=$?
+expect "the shipped weights design without the module" '[ $status -eq 0 ] && [ -s "$work/without-module/plate.stl" ]'
+cp "$(dirname "$0")/../../assets/landmarks/network.pt" "$work/net.pt"
+"$cleftplate" export-network "$work/net.pt" >/dev/null 2>&1; status=$?
+CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" landmarks "$work/uclp.stl" --network "$work/net.pt" -o "$work/lm-plain.json" >/dev/null 2>&1
+CLEFTPLATE_NETWORK_ENGINE=torch "$cleftplate" landmarks "$work/uclp.stl" --network "$work/net.pt" -o "$work/lm-torch.json" >/dev/null 2>&1
+expect "export-network writes a plain copy that finds the landmarks libtorch finds, within 1e-4 mm" '[ $status -eq 0 ] && python3 -c "
+import json,math,sys
+a=json.load(open(\"$work/lm-plain.json\")); b=json.load(open(\"$work/lm-torch.json\"))
+ok=a[\"cleft\"]==b[\"cleft\"] and set(a[\"all_landmarks\"])==set(b[\"all_landmarks\"])
+ok=ok and all(math.dist(a[\"all_landmarks\"][k],b[\"all_landmarks\"][k])<1e-4 for k in a[\"all_landmarks\"])
+sys.exit(0 if ok else 1)"'
+printf 'not plain weights' >"$work/net.pt.plain"
+CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" design "$work/scan.stl" --network "$work/net.pt" -o "$work/nomodule" 2>"$work/err"; status=$?
+expect "weights without a plain copy that is one need the module: without it, exit 1 with one error line naming the way through" \
   '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && grep -q "could not be loaded" "$work/err" && grep -q -- "--landmarks" "$work/err" && [ ! -e "$work/nomodule" ]'
 printf 'not a shared object' >"$work/broken.so"
-CLEFTPLATE_NETWORK_MODULE="$work/broken.so" "$cleftplate" landmarks "$work/scan.stl" -o "$work/lm.json" 2>"$work/err"; status=$?
+CLEFTPLATE_NETWORK_ENGINE=torch CLEFTPLATE_NETWORK_MODULE="$work/broken.so" "$cleftplate" landmarks "$work/scan.stl" -o "$work/lm.json" 2>"$work/err"; status=$?
 expect "a broken module is refused with the loader's reason, not a crash" '[ $status -eq 1 ] && grep -q "could not be loaded" "$work/err"'
 CLEFTPLATE_NETWORK_MODULE="$work/missing.so" "$cleftplate" design "$work/scan.stl" --landmarks "$work/truth.json" --type cp \
   -o "$work/given" >/dev/null 2>&1; status=$?

@@ -1,8 +1,11 @@
 #include "landmarks/model.h"
+#include "landmarks/engine.h"
+#include "landmarks/plain_network.h"
 #include "landmarks/training.h"
 
 #include "anatomy/phantom.h"
 #include "mesh/error.h"
+#include "mesh/io.h"
 #include "mesh/spatial.h"
 #include "support/cases.h"
 
@@ -11,6 +14,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <tuple>
 
 namespace cleftplate {
@@ -110,6 +114,54 @@ TEST(LandmarkModel, SaveLoadRoundTripGivesIdenticalOutputs) {
   const LandmarkModel loaded_two = LandmarkModel::load(path);
   EXPECT_TRUE(loaded_two.local.is_empty());
   EXPECT_EQ(loaded_two.parameters().size(), two_stages.parameters().size());
+  std::filesystem::remove(path);
+}
+
+/// The largest difference between two outputs, relative to the largest output (at least 1).
+double relative_difference(const torch::Tensor& expected, const Eigen::MatrixXd& got) {
+  const torch::Tensor e = expected.contiguous().to(torch::kDouble);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> m(
+      e.data_ptr<double>(), e.size(0), e.size(1));
+  if (m.rows() != got.rows() || m.cols() != got.cols()) return std::numeric_limits<double>::infinity();
+  return (m - got).cwiseAbs().maxCoeff() / std::max(1.0, m.cwiseAbs().maxCoeff());
+}
+
+TEST(PlainNetwork, EveryStageGivesWhatLibtorchGivesAndTheShippedCopyMatchesTheShippedWeights) {
+  torch::set_num_threads(1);
+  const std::string shipped = default_network_path();
+  const LandmarkModel model = LandmarkModel::load(shipped);
+  const std::string path = (std::filesystem::temp_directory_path() / "cleftplate_plain_test.pt.plain").string();
+  network_module().export_plain(shipped, path);
+  const PlainLandmarkModel plain = load_plain_model(path);
+  // The committed copy is the copy of the committed weights.
+  EXPECT_TRUE(has_plain_weights(shipped));
+  EXPECT_EQ(read_file(path), read_file(plain_weights_path(shipped)));
+
+  Phantom phantom;
+  const NetworkOperators ops = phantom_operators(CleftType::Uclp, 7, &phantom);
+  const OperatorTensors t = to_tensors(ops);
+  torch::NoGradGuard no_grad;
+  DiffusionNet stage1 = model.stage1, stage2 = model.stage2, local = model.local;
+  EXPECT_LT(relative_difference(stage1->forward(stage1_input(ops), t), plain.stage1.forward(stage1_features(ops), ops, kNetworkLength)),
+            1e-4);
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
+  pose.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  EXPECT_LT(relative_difference(stage2->forward(stage2_input(ops, pose), t),
+                                plain.stage2.forward(stage2_features(ops, pose), ops, kNetworkLength)),
+            1e-4);
+  const Eigen::Vector3d centre = phantom.landmarks.at(landmark::kIncisal);
+  const NetworkOperators patch = compute_patch_operators(phantom.scan, centre);
+  const Eigen::Matrix3d turn = pose.topLeftCorner<3, 3>();
+  EXPECT_LT(relative_difference(local->forward(local_input(patch, centre, turn), to_tensors(patch, false, kLocalLength)),
+                                plain.local.forward(local_features(patch, centre, turn), patch, kLocalLength)),
+            1e-4);
+
+  // A file that is not a plain copy is refused, and then not used.
+  {
+    std::ofstream broken(path, std::ios::binary);
+    broken << "CPPLAIN1 and then too little";
+  }
+  EXPECT_THROW(load_plain_model(path), InputError);
   std::filesystem::remove(path);
 }
 

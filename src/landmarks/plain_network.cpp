@@ -1,0 +1,287 @@
+#include "landmarks/plain_network.h"
+
+#include "mesh/error.h"
+#include "mesh/io.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+
+namespace cleftplate {
+
+namespace {
+
+constexpr char kMagic[8] = {'C', 'P', 'P', 'L', 'A', 'I', 'N', '1'};
+
+using Matrix = PlainDiffusionNet::Matrix;
+
+/// The operators in network units, as float32 (what to_tensors makes for libtorch).
+struct UnitOperators {
+  Eigen::VectorXf mass, values;
+  Eigen::MatrixXf vectors;
+  Eigen::SparseMatrix<float> grad_x, grad_y;
+  UnitOperators(const NetworkOperators& ops, double length)
+      : mass((ops.mass / (length * length)).cast<float>()),
+        values((ops.eigenpairs.values * (length * length)).cast<float>()),
+        vectors((ops.eigenpairs.vectors * length).cast<float>()),
+        grad_x((ops.gradient.grad_x * length).cast<float>()),
+        grad_y((ops.gradient.grad_y * length).cast<float>()) {}
+};
+
+class Writer {
+public:
+  explicit Writer(const std::string& path) : path_(path), out_(path, std::ios::binary) {
+    if (!out_) throw InputError("cannot write '" + path + "': is its folder there and writable?");
+  }
+  void raw(const void* data, size_t bytes) { out_.write(static_cast<const char*>(data), static_cast<std::streamsize>(bytes)); }
+  void u32(std::uint32_t v) { raw(&v, sizeof v); }
+  void u64(std::uint64_t v) { raw(&v, sizeof v); }
+  void floats(const float* data, Eigen::Index count) { raw(data, sizeof(float) * static_cast<size_t>(count)); }
+  void close() {
+    out_.close();
+    if (!out_) throw InputError("cannot write '" + path_ + "'");
+  }
+
+private:
+  std::string path_;
+  std::ofstream out_;
+};
+
+class Reader {
+public:
+  Reader(const std::string& path, std::string bytes) : path_(path), bytes_(std::move(bytes)) {}
+  void raw(void* data, size_t bytes) {
+    if (at_ + bytes > bytes_.size()) fail();
+    std::memcpy(data, bytes_.data() + at_, bytes);
+    at_ += bytes;
+  }
+  std::uint32_t u32() {
+    std::uint32_t v = 0;
+    raw(&v, sizeof v);
+    return v;
+  }
+  std::uint64_t u64() {
+    std::uint64_t v = 0;
+    raw(&v, sizeof v);
+    return v;
+  }
+  void floats(float* data, Eigen::Index count) { raw(data, sizeof(float) * static_cast<size_t>(count)); }
+  bool done() const { return at_ == bytes_.size(); }
+  [[noreturn]] void fail() const { throw InputError("'" + path_ + "' is not a plain landmark network written by cleftplate"); }
+
+private:
+  std::string path_, bytes_;
+  size_t at_ = 0;
+};
+
+void write_net(Writer& w, const PlainDiffusionNet& net) {
+  w.u32(static_cast<std::uint32_t>(net.inputs));
+  w.u32(static_cast<std::uint32_t>(net.outputs));
+  w.u32(static_cast<std::uint32_t>(net.width));
+  w.u32(static_cast<std::uint32_t>(net.blocks.size()));
+  if (net.width == 0) return;
+  w.floats(net.first_weight.data(), net.first_weight.size());
+  w.floats(net.first_bias.data(), net.first_bias.size());
+  for (const auto& b : net.blocks) {
+    w.floats(b.times.data(), b.times.size());
+    w.floats(b.complex_weights.data(), b.complex_weights.size());
+    w.floats(b.hidden_weight.data(), b.hidden_weight.size());
+    w.floats(b.hidden_bias.data(), b.hidden_bias.size());
+    w.floats(b.output_weight.data(), b.output_weight.size());
+    w.floats(b.output_bias.data(), b.output_bias.size());
+  }
+  w.floats(net.last_weight.data(), net.last_weight.size());
+  w.floats(net.last_bias.data(), net.last_bias.size());
+}
+
+PlainDiffusionNet read_net(Reader& r) {
+  PlainDiffusionNet net;
+  net.inputs = static_cast<int>(r.u32());
+  net.outputs = static_cast<int>(r.u32());
+  net.width = static_cast<int>(r.u32());
+  const std::uint32_t blocks = r.u32();
+  if (net.width == 0) return net;
+  if (net.inputs <= 0 || net.outputs <= 0 || net.width > 4096 || net.inputs > 4096 || net.outputs > 4096 || blocks > 64)
+    r.fail();
+  const int c = net.width;
+  auto matrix = [&](int rows, int cols) {
+    Matrix m(rows, cols);
+    r.floats(m.data(), m.size());
+    return m;
+  };
+  auto vector = [&](int size) {
+    Eigen::VectorXf v(size);
+    r.floats(v.data(), v.size());
+    return v;
+  };
+  net.first_weight = matrix(c, net.inputs);
+  net.first_bias = vector(c);
+  for (std::uint32_t k = 0; k < blocks; ++k) {
+    PlainDiffusionNet::Block b;
+    b.times = vector(c);
+    b.complex_weights = matrix(2 * c, c);
+    b.hidden_weight = matrix(c, 3 * c);
+    b.hidden_bias = vector(c);
+    b.output_weight = matrix(c, c);
+    b.output_bias = vector(c);
+    net.blocks.push_back(std::move(b));
+  }
+  net.last_weight = matrix(net.outputs, c);
+  net.last_bias = vector(net.outputs);
+  return net;
+}
+
+/// x W^T + b, row by row.
+Eigen::MatrixXf linear(const Eigen::MatrixXf& x, const Matrix& weight, const Eigen::VectorXf& bias) {
+  Eigen::MatrixXf y = x * weight.transpose();
+  y.rowwise() += bias.transpose();
+  return y;
+}
+
+class PlainStages final : public LandmarkStages {
+public:
+  explicit PlainStages(const PlainLandmarkModel& model) : model_(model) {}
+  Eigen::MatrixXd stage1(const NetworkOperators& operators, const Eigen::MatrixXd& input) const override {
+    return model_.stage1.forward(input, operators, kNetworkLength);
+  }
+  Eigen::MatrixXd stage2(const NetworkOperators& operators, const Eigen::MatrixXd& input) const override {
+    return model_.stage2.forward(input, operators, kNetworkLength);
+  }
+  bool has_local_stage() const override { return model_.local.width > 0; }
+  Eigen::MatrixXd local(const NetworkOperators& patch, const Eigen::MatrixXd& input) const override {
+    return model_.local.forward(input, patch, kLocalLength);
+  }
+
+private:
+  const PlainLandmarkModel& model_;
+};
+
+class PlainEngine final : public NetworkEngine {
+public:
+  explicit PlainEngine(PlainLandmarkModel model) : model_(std::move(model)) {}
+  bool has_local_stage() const override { return model_.local.width > 0; }
+  LandmarkPrediction run(const NetworkOperators& operators, const Mesh* scan, const Landmarks* known,
+                         const SurfaceLocator* scan_locator) const override {
+    return run_landmark_stages(PlainStages(model_), operators, scan, known, scan_locator);
+  }
+  void refine(const Mesh& scan, const CleftDiagnosis& diagnosis, LandmarkPrediction& prediction,
+              const SurfaceLocator* scan_locator) const override {
+    refine_given_diagnosis(PlainStages(model_), scan, diagnosis, prediction, scan_locator);
+  }
+
+private:
+  PlainLandmarkModel model_;
+};
+
+}  // namespace
+
+Eigen::MatrixXd PlainDiffusionNet::forward(const Eigen::MatrixXd& x, const NetworkOperators& operators,
+                                           double length) const {
+  if (x.cols() != inputs) throw std::logic_error("PlainDiffusionNet: wrong number of input channels");
+  const UnitOperators ops(operators, length);
+  const Eigen::Index n = x.rows(), c = width;
+  Eigen::MatrixXf h = linear(x.cast<float>(), first_weight, first_bias);
+  for (const Block& b : blocks) {
+    // Learned diffusion in the spectral basis (DiffusionNet eq. 5).
+    const Eigen::VectorXf t = b.times.cwiseMax(1e-8f);
+    const Eigen::MatrixXf spectral = ops.vectors.transpose() * (h.array().colwise() * ops.mass.array()).matrix();
+    const Eigen::ArrayXXf decay = (-(ops.values * t.transpose()).array()).exp();
+    const Eigen::MatrixXf diffused = ops.vectors * (spectral.array() * decay).matrix();
+    // Spatial gradient features (eq. 8): Re(conj(∇u) · A ∇u), tanh.
+    Eigen::MatrixXf gradients(2 * n, c);
+    gradients.topRows(n) = ops.grad_x * diffused;
+    gradients.bottomRows(n) = ops.grad_y * diffused;
+    const Eigen::MatrixXf products = gradients * b.complex_weights.transpose();  // 2n × 2C
+    const auto gx = gradients.topRows(n).array(), gy = gradients.bottomRows(n).array();
+    const Eigen::ArrayXXf bx = products.topLeftCorner(n, c).array() - products.bottomRightCorner(n, c).array();
+    const Eigen::ArrayXXf by = products.bottomLeftCorner(n, c).array() + products.topRightCorner(n, c).array();
+    const Eigen::MatrixXf features = (gx * bx + gy * by).tanh().matrix();
+    // The per-vertex MLP on [x, diffused, features], and the residual.
+    Eigen::MatrixXf joined(n, 3 * c);
+    joined << h, diffused, features;
+    const Eigen::MatrixXf hidden = linear(joined, b.hidden_weight, b.hidden_bias).cwiseMax(0.0f);
+    h += linear(hidden, b.output_weight, b.output_bias);
+  }
+  return linear(h, last_weight, last_bias).cast<double>();
+}
+
+std::string plain_weights_path(const std::string& network_path) { return network_path + ".plain"; }
+
+std::uint64_t file_hash(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return 0;
+  std::uint64_t h = 1469598103934665603ull;
+  char buffer[1 << 16];
+  while (in) {
+    in.read(buffer, sizeof buffer);
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      h ^= static_cast<unsigned char>(buffer[i]);
+      h *= 1099511628211ull;
+    }
+  }
+  return h;
+}
+
+void save_plain_model(const PlainLandmarkModel& model, const std::string& path) {
+  const std::string temporary = path + ".part";
+  {
+    Writer w(temporary);
+    w.raw(kMagic, sizeof kMagic);
+    w.u64(model.source_hash);
+    write_net(w, model.stage1);
+    write_net(w, model.stage2);
+    write_net(w, model.local);
+    w.close();
+  }
+  std::filesystem::rename(temporary, path);
+}
+
+PlainLandmarkModel load_plain_model(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError("plain landmark network '" + path + "' not found");
+  Reader r(path, read_file(path));
+  char magic[sizeof kMagic];
+  r.raw(magic, sizeof magic);
+  if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) r.fail();
+  PlainLandmarkModel model;
+  model.source_hash = r.u64();
+  model.stage1 = read_net(r);
+  model.stage2 = read_net(r);
+  model.local = read_net(r);
+  if (!r.done() || model.stage1.width == 0 || model.stage1.inputs != kStage1Inputs || model.stage1.outputs != kStage1Outputs ||
+      model.stage2.width == 0 || model.stage2.inputs != kStage2Inputs || model.stage2.outputs != kStage2Outputs ||
+      (model.local.width > 0 && (model.local.inputs != kLocalInputs || model.local.outputs != kLocalOutputs)))
+    r.fail();
+  return model;
+}
+
+namespace {
+/// The plain copy of `network_path`, when it is there and matches the archive.
+std::optional<PlainLandmarkModel> matching_plain_model(const std::string& network_path) {
+  const std::string plain = plain_weights_path(network_path);
+  if (!std::filesystem::is_regular_file(plain) || !std::filesystem::is_regular_file(network_path)) return std::nullopt;
+  PlainLandmarkModel model = load_plain_model(plain);
+  if (model.source_hash != file_hash(network_path)) return std::nullopt;
+  return model;
+}
+}  // namespace
+
+std::unique_ptr<NetworkEngine> load_plain_engine(const std::string& network_path) {
+  std::optional<PlainLandmarkModel> model = matching_plain_model(network_path);
+  if (!model) return nullptr;
+  return std::make_unique<PlainEngine>(std::move(*model));
+}
+
+bool has_plain_weights(const std::string& network_path) {
+  try {
+    return matching_plain_model(network_path).has_value();
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+std::unique_ptr<LandmarkStages> plain_stages(const PlainLandmarkModel& model) { return std::make_unique<PlainStages>(model); }
+
+}  // namespace cleftplate
