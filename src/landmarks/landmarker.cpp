@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <future>
+#include <optional>
 #include <map>
 #include <mutex>
 
@@ -241,11 +242,12 @@ LandmarkPrediction LandmarkNetwork::predict(const NetworkOperators& operators, c
   return prediction;
 }
 
-LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& known,
-                                             const SurfaceLocator* scan_locator) const {
+LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& known, const SurfaceLocator* scan_locator,
+                                             const NetworkOperators* given) const {
   const auto start = Clock::now();
-  const NetworkOperators operators = compute_network_operators(scan);
-  const double operator_seconds = seconds_since(start);
+  std::optional<NetworkOperators> own;
+  const NetworkOperators& operators = given ? *given : own.emplace(compute_network_operators(scan));
+  const double operator_seconds = given ? 0.0 : seconds_since(start);
   LandmarkPrediction prediction = impl_->get().run(operators, &scan, &known, scan_locator);
   temper_confidence(prediction);
   cross_check(scan, prediction, scan_locator);
@@ -254,8 +256,9 @@ LandmarkPrediction LandmarkNetwork::complete(const Mesh& scan, const Landmarks& 
   return prediction;
 }
 
-LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan, const SurfaceLocator* scan_locator) const {
-  return complete(scan, Landmarks{}, scan_locator);
+LandmarkPrediction LandmarkNetwork::predict(const Mesh& scan, const SurfaceLocator* scan_locator,
+                                            const NetworkOperators* operators) const {
+  return complete(scan, Landmarks{}, scan_locator, operators);
 }
 
 void export_plain_network(const std::string& network_path) {

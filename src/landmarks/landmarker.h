@@ -97,7 +97,10 @@ public:
   /// Landmarks of a full-resolution scan (mm, any pose). Throws InputError when the scan cannot
   /// carry a jaw (too small, fragmented, landmarks not found).
   /// `scan_locator`, here and below: the scan's, when built already (else built inside).
-  LandmarkPrediction predict(const Mesh& scan, const SurfaceLocator* scan_locator = nullptr) const;
+  /// `operators`, here and in complete(): the scan's (compute_network_operators), when computed
+  /// already (else computed inside).
+  LandmarkPrediction predict(const Mesh& scan, const SurfaceLocator* scan_locator = nullptr,
+                             const NetworkOperators* operators = nullptr) const;
   /// The same from operators already computed; landmarks are projected onto `scan` when given,
   /// otherwise onto the resampled copy.
   LandmarkPrediction predict(const NetworkOperators& operators, const Mesh* scan) const;
@@ -107,7 +110,8 @@ public:
   /// rather than found by stage 1, so that the rest follow the user's placement where stage 1 is
   /// lost (a scan unlike the training data). The known landmarks themselves are not in the answer's
   /// stead: the caller keeps them.
-  LandmarkPrediction complete(const Mesh& scan, const Landmarks& known, const SurfaceLocator* scan_locator = nullptr) const;
+  LandmarkPrediction complete(const Mesh& scan, const Landmarks& known, const SurfaceLocator* scan_locator = nullptr,
+                              const NetworkOperators* operators = nullptr) const;
   /// Whether the weights hold the local stage (files of the first format do not).
   bool has_local_stage() const;
   /// The local stage on the landmarks of `diagnosis` that `prediction` (of `scan`) has from

@@ -4,8 +4,11 @@
 #include "pipeline/jaw_shape.h"
 #include "registration/procrustes.h"
 
+#include <tbb/parallel_invoke.h>
+
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <cstdio>
 
 namespace cleftplate {
@@ -148,10 +151,26 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   auto stage = Clock::now();
   // The scan's search structures, for the network, the registration, the plate stage and the fit
   // measure: built while the network's module may still be loading.
-  r.scan_index = options.scan_index ? options.scan_index : std::make_shared<const ScanIndex>(scan);
+  // Without landmarks the network's operators are needed too: computed beside the index (their
+  // eigen-decomposition runs on one core).
+  std::optional<NetworkOperators> operators;
+  double operator_seconds = 0;
+  const auto index = [&] {
+    const auto start = Clock::now();
+    r.scan_index = options.scan_index ? options.scan_index : std::make_shared<const ScanIndex>(scan);
+    r.timings.scan_index = seconds_since(start);
+  };
+  if (!options.earlier && !options.landmarks) {
+    tbb::parallel_invoke(index, [&] {
+      const auto start = Clock::now();
+      operators = compute_network_operators(scan);
+      operator_seconds = seconds_since(start);
+    });
+  } else {
+    index();
+  }
   if (&r.scan_index->scan() != &scan) throw std::logic_error("design_plate: the scan index is of another scan");
   const ScanIndex& scan_index = *r.scan_index;
-  r.timings.scan_index = seconds_since(stage);
   const auto load_network = [&] {
     // Opened in the background: the scan's operators are computed meanwhile.
     return LandmarkNetwork::open(options.network_path.empty() ? default_network_path() : options.network_path);
@@ -227,7 +246,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     }
   } else {
     const LandmarkNetwork network = load_network();
-    r.prediction = network.predict(scan, &scan_index.locator());
+    r.prediction = network.predict(scan, &scan_index.locator(), &*operators);
+    r.prediction->timings.operators = operator_seconds;
     const LandmarkPrediction& p = *r.prediction;
     const NetworkVerdict verdict = judge_network_reading(p, assess_jaw_shape(scan), options.type.has_value());
     if (verdict.refuse) throw InputError(verdict.reason);
