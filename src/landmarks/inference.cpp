@@ -305,13 +305,23 @@ void refine_landmarks(const LandmarkStages& stages, const Mesh& surface, const S
       // The landmark at a scrap of surface: it stays stage 2's.
     }
   });
+  // The network on each patch: side by side where the stages may run so, else in turn.
+  std::vector<Eigen::Vector3d> refined_points(refined.size());
+  const auto on_patch = [&](size_t k) {
+    if (!patches[k]) return;
+    const std::string& name = refined[k];
+    const int channel = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
+    refined_points[k] = refine_landmark(stages, *patches[k], locator, prediction.all_landmarks.at(name), to_template, channel);
+  };
+  if (stages.concurrent())
+    tbb::parallel_for(size_t{0}, refined.size(), on_patch);
+  else
+    for (size_t k = 0; k < refined.size(); ++k) on_patch(k);
   for (size_t k = 0; k < refined.size(); ++k) {
     if (!patches[k]) continue;
     const std::string& name = refined[k];
-    Eigen::Vector3d& point = prediction.all_landmarks.at(name);
-    const int channel = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
-    point = refine_landmark(stages, *patches[k], locator, point, to_template, channel);
-    if (prediction.landmarks.count(name)) prediction.landmarks[name] = point;
+    prediction.all_landmarks.at(name) = refined_points[k];
+    if (prediction.landmarks.count(name)) prediction.landmarks[name] = refined_points[k];
   }
 }
 

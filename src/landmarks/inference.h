@@ -30,6 +30,8 @@ public:
   virtual Eigen::MatrixXd stage2(const NetworkOperators& operators, const Eigen::MatrixXd& input) const = 0;
   virtual bool has_local_stage() const = 0;
   virtual Eigen::MatrixXd local(const NetworkOperators& patch, const Eigen::MatrixXd& input) const = 0;
+  /// Whether the stages may run side by side on several threads (the local stage's patches).
+  virtual bool concurrent() const { return false; }
 };
 
 /// Stage 1's input: log HKS.

@@ -3,6 +3,9 @@
 #include "mesh/error.h"
 #include "mesh/io.h"
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -22,7 +25,7 @@ using Matrix = PlainDiffusionNet::Matrix;
 struct UnitOperators {
   Eigen::VectorXf mass, values;
   Eigen::MatrixXf vectors;
-  Eigen::SparseMatrix<float> grad_x, grad_y;
+  Eigen::SparseMatrix<float, Eigen::RowMajor> grad_x, grad_y;
   UnitOperators(const NetworkOperators& ops, double length)
       : mass((ops.mass / (length * length)).cast<float>()),
         values((ops.eigenpairs.values * (length * length)).cast<float>()),
@@ -154,6 +157,7 @@ public:
   Eigen::MatrixXd local(const NetworkOperators& patch, const Eigen::MatrixXd& input) const override {
     return model_.local.forward(input, patch, kLocalLength);
   }
+  bool concurrent() const override { return true; }  // const weights, no state
 
 private:
   const PlainLandmarkModel& model_;
@@ -183,29 +187,61 @@ Eigen::MatrixXd PlainDiffusionNet::forward(const Eigen::MatrixXd& x, const Netwo
   if (x.cols() != inputs) throw std::logic_error("PlainDiffusionNet: wrong number of input channels");
   const UnitOperators ops(operators, length);
   const Eigen::Index n = x.rows(), c = width;
-  Eigen::MatrixXf h = linear(x.cast<float>(), first_weight, first_bias);
+  // Every step but the diffusion's projection works on each vertex's row alone: the rows go in
+  // fixed chunks, side by side, and the projection's chunks are summed in order (the same answer
+  // on any number of threads).
+  constexpr Eigen::Index kChunk = 512;
+  const Eigen::Index chunks = (n + kChunk - 1) / kChunk;
+  const auto rows = [&](Eigen::Index k) { return std::pair{k * kChunk, std::min(kChunk, n - k * kChunk)}; };
+  const auto each_chunk = [&](const auto& work) {
+    tbb::parallel_for(Eigen::Index{0}, chunks, [&](Eigen::Index k) {
+      const auto [first, count] = rows(k);
+      work(first, count);
+    });
+  };
+  Eigen::MatrixXf h(n, c);
+  const Eigen::MatrixXf xf = x.cast<float>();
+  each_chunk([&](Eigen::Index first, Eigen::Index count) {
+    h.middleRows(first, count) = linear(xf.middleRows(first, count), first_weight, first_bias);
+  });
+  const Eigen::Index k_pairs = ops.vectors.cols();
+  std::vector<Eigen::MatrixXf> partial(static_cast<size_t>(chunks));
+  Eigen::MatrixXf diffused(n, c);
   for (const Block& b : blocks) {
     // Learned diffusion in the spectral basis (DiffusionNet eq. 5).
+    each_chunk([&](Eigen::Index first, Eigen::Index count) {
+      partial[static_cast<size_t>(first / kChunk)] =
+          ops.vectors.middleRows(first, count).transpose() *
+          (h.middleRows(first, count).array().colwise() * ops.mass.segment(first, count).array()).matrix();
+    });
+    Eigen::MatrixXf spectral = Eigen::MatrixXf::Zero(k_pairs, c);
+    for (const auto& p : partial) spectral += p;
     const Eigen::VectorXf t = b.times.cwiseMax(1e-8f);
-    const Eigen::MatrixXf spectral = ops.vectors.transpose() * (h.array().colwise() * ops.mass.array()).matrix();
-    const Eigen::ArrayXXf decay = (-(ops.values * t.transpose()).array()).exp();
-    const Eigen::MatrixXf diffused = ops.vectors * (spectral.array() * decay).matrix();
-    // Spatial gradient features (eq. 8): Re(conj(∇u) · A ∇u), tanh.
-    Eigen::MatrixXf gradients(2 * n, c);
-    gradients.topRows(n) = ops.grad_x * diffused;
-    gradients.bottomRows(n) = ops.grad_y * diffused;
-    const Eigen::MatrixXf products = gradients * b.complex_weights.transpose();  // 2n × 2C
-    const auto gx = gradients.topRows(n).array(), gy = gradients.bottomRows(n).array();
-    const Eigen::ArrayXXf bx = products.topLeftCorner(n, c).array() - products.bottomRightCorner(n, c).array();
-    const Eigen::ArrayXXf by = products.bottomLeftCorner(n, c).array() + products.topRightCorner(n, c).array();
-    const Eigen::MatrixXf features = (gx * bx + gy * by).tanh().matrix();
-    // The per-vertex MLP on [x, diffused, features], and the residual.
-    Eigen::MatrixXf joined(n, 3 * c);
-    joined << h, diffused, features;
-    const Eigen::MatrixXf hidden = linear(joined, b.hidden_weight, b.hidden_bias).cwiseMax(0.0f);
-    h += linear(hidden, b.output_weight, b.output_bias);
+    spectral.array() *= (-(ops.values * t.transpose()).array()).exp();
+    each_chunk([&](Eigen::Index first, Eigen::Index count) {
+      diffused.middleRows(first, count) = ops.vectors.middleRows(first, count) * spectral;
+    });
+    each_chunk([&](Eigen::Index first, Eigen::Index count) {
+      // Spatial gradient features (eq. 8): Re(conj(∇u) · A ∇u), tanh.
+      Eigen::MatrixXf gradients(2 * count, c);
+      gradients.topRows(count) = ops.grad_x.middleRows(first, count) * diffused;
+      gradients.bottomRows(count) = ops.grad_y.middleRows(first, count) * diffused;
+      const Eigen::MatrixXf products = gradients * b.complex_weights.transpose();  // 2count × 2C
+      const auto gx = gradients.topRows(count).array(), gy = gradients.bottomRows(count).array();
+      const Eigen::ArrayXXf bx = products.topLeftCorner(count, c).array() - products.bottomRightCorner(count, c).array();
+      const Eigen::ArrayXXf by = products.bottomLeftCorner(count, c).array() + products.topRightCorner(count, c).array();
+      // The per-vertex MLP on [x, diffused, features], and the residual.
+      Eigen::MatrixXf joined(count, 3 * c);
+      joined << h.middleRows(first, count), diffused.middleRows(first, count), (gx * bx + gy * by).tanh().matrix();
+      const Eigen::MatrixXf hidden = linear(joined, b.hidden_weight, b.hidden_bias).cwiseMax(0.0f);
+      h.middleRows(first, count) += linear(hidden, b.output_weight, b.output_bias);
+    });
   }
-  return linear(h, last_weight, last_bias).cast<double>();
+  Eigen::MatrixXd out(n, outputs);
+  each_chunk([&](Eigen::Index first, Eigen::Index count) {
+    out.middleRows(first, count) = linear(h.middleRows(first, count), last_weight, last_bias).cast<double>();
+  });
+  return out;
 }
 
 std::string plain_weights_path(const std::string& network_path) { return network_path + ".plain"; }
