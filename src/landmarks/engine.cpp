@@ -1,35 +1,19 @@
-// The libtorch side of the landmark network: the two DiffusionNets, their file, the stages run on
-// computed operators, and the module's table (landmarks/engine.h). Built into the network module
-// that the command line loads when it needs the network, and linked directly into the tests.
+// The libtorch side of the landmark network: the three DiffusionNets, their file, the stages as
+// libtorch runs them (for the inference in landmarks/inference.h), the plain copy of the weights
+// (landmarks/plain_network.h), and the module's table (landmarks/engine.h). Built into the network
+// module that the command line loads when it needs libtorch, and linked directly into the tests.
 #include "landmarks/engine.h"
 #include "landmarks/landmarker.h"
 
-#include "anatomy/jaw_model.h"
 #include "landmarks/model.h"
 #include "landmarks/plain_network.h"
 #include "mesh/error.h"
-#include "mesh/spatial.h"
-#include "mesh/topology.h"
-#include "registration/procrustes.h"
 
-#include <array>
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
+#include <algorithm>
 #include <filesystem>
-#include <limits>
-#include <map>
-#include <mutex>
-#include <numeric>
-#include <optional>
-#include <tuple>
-
-#include <tbb/parallel_for.h>
+#include <string>
 
 namespace cleftplate {
-namespace {
-
-}  // namespace
 
 LandmarkModel LandmarkModel::create(const ModelShape& shape) {
   LandmarkModel model;

@@ -130,8 +130,13 @@ LandmarkNetwork LandmarkNetwork::open(const std::string& path) {
   if (!plain) preload_network_module();
   auto impl = std::make_unique<Impl>();
   impl->engine = std::async(std::launch::async, [path, plain]() -> std::shared_ptr<const NetworkEngine> {
-                   if (plain)
-                     if (std::unique_ptr<NetworkEngine> engine = load_plain_engine(path)) return engine;
+                   if (plain) {
+                     try {
+                       if (std::unique_ptr<NetworkEngine> engine = load_plain_engine(path)) return engine;
+                     } catch (const InputError&) {
+                       // A damaged copy: the weights themselves, in libtorch.
+                     }
+                   }
                    return network_module().load(path);
                  }).share();
   return LandmarkNetwork(std::move(impl));

@@ -311,11 +311,12 @@ std::unique_ptr<NetworkEngine> load_plain_engine(const std::string& network_path
 }
 
 bool has_plain_weights(const std::string& network_path) {
-  try {
-    return matching_plain_model(network_path).has_value();
-  } catch (const InputError&) {
-    return false;
-  }
+  // The header alone: the magic and the archive's hash.
+  std::ifstream in(plain_weights_path(network_path), std::ios::binary);
+  char magic[sizeof kMagic] = {};
+  std::uint64_t hash = 0;
+  if (!in.read(magic, sizeof magic) || !in.read(reinterpret_cast<char*>(&hash), sizeof hash)) return false;
+  return std::memcmp(magic, kMagic, sizeof kMagic) == 0 && hash == file_hash(network_path);
 }
 
 std::unique_ptr<LandmarkStages> plain_stages(const PlainLandmarkModel& model) { return std::make_unique<PlainStages>(model); }

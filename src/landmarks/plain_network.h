@@ -54,9 +54,10 @@ void save_plain_model(const PlainLandmarkModel& model, const std::string& path);
 PlainLandmarkModel load_plain_model(const std::string& path);
 
 /// The engine on the plain copy of `network_path`, when one is there and was written from that
-/// very archive; else null (the module's libtorch engine then runs it).
+/// very archive; else null (the module's libtorch engine then runs it). Throws InputError for a
+/// copy that names the archive but is not whole.
 std::unique_ptr<NetworkEngine> load_plain_engine(const std::string& network_path);
-/// Whether load_plain_engine would find a plain copy that matches (no module needed).
+/// Whether there is a plain copy that names the archive (its header; no module needed).
 bool has_plain_weights(const std::string& network_path);
 
 /// The stages on a plain model (for the engine, and for the tests that hold it beside libtorch's).

@@ -149,15 +149,26 @@ TEST(Plate, BuccalExtensionMovesTheBorderOut) {
   EXPECT_GT(moved[1], moved[0] + 0.45);
 }
 
-TEST(Plate, ThicknessFollowsTheOption) {
+/// A cp cast of 40k triangles with its template registered by the truth landmarks.
+struct RegisteredCast {
+  Phantom phantom;
+  Template t;
+  RegistrationResult registered;
+};
+
+RegisteredCast registered_cp_cast() {
   PhantomOptions options;
   options.diagnosis = {CleftType::Cp, Side::None};
   options.seed = 31;
   options.cast_base = true;
   options.triangles = 40000;
-  const Phantom phantom = make_phantom(options);
-  const Template t = load_template(default_template_directory(), options.diagnosis);
-  const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks);
+  RegisteredCast c{make_phantom(options), load_template(default_template_directory(), options.diagnosis), {}};
+  c.registered = register_template(c.t, c.phantom.scan, c.phantom.landmarks);
+  return c;
+}
+
+TEST(Plate, ThicknessFollowsTheOption) {
+  const auto [phantom, t, registered] = registered_cp_cast();
   for (double thickness : {1.5, 3.0}) {
     PlateOptions plate_options;
     plate_options.thickness = thickness;
@@ -198,14 +209,7 @@ TEST(Plate, AChangeOfThicknessStartsFromTheMemoAndMakesThePlateThatAFreshStartMa
 }
 
 TEST(Plate, TheMemoIsMadeAgainWhenWhatTheTissueSideIsMadeFromChanges) {
-  PhantomOptions options;
-  options.diagnosis = {CleftType::Cp, Side::None};
-  options.seed = 31;
-  options.cast_base = true;
-  options.triangles = 40000;
-  const Phantom phantom = make_phantom(options);
-  const Template t = load_template(default_template_directory(), options.diagnosis);
-  const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks);
+  const auto [phantom, t, registered] = registered_cp_cast();
   const ScanIndex index(phantom.scan);
   PlateMemo memo;
   PlateOptions thicker;
