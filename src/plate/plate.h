@@ -67,7 +67,9 @@ struct Plate {
 /// its tissue side as first made, before the repairs. The thickness, the smoothing of the polished
 /// side and the rim do not go into it, so a plate that changes only those starts from it and is
 /// the same, to the bit, as one made afresh. A plate from another registration, face set, outline
-/// smoothing or bridge clearance makes it again. Safe to share between threads.
+/// smoothing or bridge clearance makes it again. The scan is told by its index's address: keep a
+/// memo no longer than the index it was used with (the server keeps both with the prepared scan).
+/// Safe to share between threads.
 class PlateMemo {
 public:
   PlateMemo();
