@@ -156,15 +156,27 @@ struct RegisteredCast {
   RegistrationResult registered;
 };
 
+RegisteredCast registered_cast(const PhantomOptions& options) {
+  RegisteredCast c{make_phantom(options), load_template(default_template_directory(), options.diagnosis), {}};
+  c.registered = register_template(c.t, c.phantom.scan, c.phantom.landmarks);
+  return c;
+}
+
 RegisteredCast registered_cp_cast() {
   PhantomOptions options;
   options.diagnosis = {CleftType::Cp, Side::None};
   options.seed = 31;
   options.cast_base = true;
   options.triangles = 40000;
-  RegisteredCast c{make_phantom(options), load_template(default_template_directory(), options.diagnosis), {}};
-  c.registered = register_template(c.t, c.phantom.scan, c.phantom.landmarks);
-  return c;
+  return registered_cast(options);
+}
+
+/// The sculpted uclp cast of the registration guard's test: with the truth landmarks its shell,
+/// built from two sides and a rim, intersects itself.
+RegisteredCast registered_folding_cast() {
+  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 21);
+  options.family = PhantomFamily::Sculpted;
+  return registered_cast(options);
 }
 
 TEST(Plate, ThicknessFollowsTheOption) {
@@ -178,13 +190,8 @@ TEST(Plate, ThicknessFollowsTheOption) {
 }
 
 TEST(Plate, AChangeOfThicknessStartsFromTheMemoAndMakesThePlateThatAFreshStartMakes) {
-  // The sculpted cast of the test below: its shell needs repairs, which make the tissue side again
-  // in places, and then a volume.
-  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 21);
-  options.family = PhantomFamily::Sculpted;
-  const Phantom phantom = make_phantom(options);
-  const Template t = load_template(default_template_directory(), phantom.diagnosis);
-  const RegistrationResult registered = register_template(t, phantom.scan, phantom.landmarks);
+  // Its shell needs repairs, which make the tissue side again in places, and then a volume.
+  const auto [phantom, t, registered] = registered_folding_cast();
   const ScanIndex index(phantom.scan);
   PlateMemo memo;
   PlateOptions first;
@@ -303,14 +310,9 @@ TEST(PlateFromABadStart, AWrongLandmarkIsFlaggedAndThePlateIsStillPrintableWitho
 }
 
 TEST(PlateFromABadStart, ASecondFamilyCastWhoseShellFoldsIsMadeAsAVolume) {
-  // The sculpted uclp cast of the registration guard's test: with the truth landmarks its shell,
-  // built from two sides and a rim, intersects itself; the plate is made as a volume, printable,
-  // out of the tissue and without spikes.
-  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 21);
-  options.family = PhantomFamily::Sculpted;
-  const Phantom phantom = make_phantom(options);
-  const Template t = load_template(default_template_directory(), phantom.diagnosis);
-  const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks);
+  // Its shell intersects itself; the plate is made as a volume, printable, out of the tissue and
+  // without spikes.
+  const auto [phantom, t, r] = registered_folding_cast();
   PlateOptions no_volume;
   no_volume.volume_fallback = false;
   const Plate shell = make_plate(t, r.registered, phantom.scan, no_volume);
