@@ -118,16 +118,19 @@ LandmarkNetwork::LandmarkNetwork(LandmarkNetwork&&) noexcept = default;
 LandmarkNetwork& LandmarkNetwork::operator=(LandmarkNetwork&&) noexcept = default;
 LandmarkNetwork::~LandmarkNetwork() = default;
 
-bool runs_without_module(const std::string& path) {
+namespace {
+bool torch_asked_for() {
   const char* engine = std::getenv("CLEFTPLATE_NETWORK_ENGINE");
-  if (engine && std::string(engine) == "torch") return false;
-  return has_plain_weights(path);
+  return engine && std::string(engine) == "torch";
 }
+}  // namespace
+
+bool runs_without_module(const std::string& path) { return !torch_asked_for() && has_plain_weights(path); }
 
 LandmarkNetwork LandmarkNetwork::open(const std::string& path) {
-  // The weights' plain copy, where it matches them, runs here without the module (plain_network.h).
-  const bool plain = runs_without_module(path);
-  if (!plain) preload_network_module();
+  // The weights' plain copy, where it matches them, runs here without the module (plain_network.h);
+  // load_plain_engine checks that it matches.
+  const bool plain = !torch_asked_for();
   auto impl = std::make_unique<Impl>();
   impl->engine = std::async(std::launch::async, [path, plain]() -> std::shared_ptr<const NetworkEngine> {
                    if (plain) {

@@ -150,9 +150,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   // Landmarks and diagnosis.
   auto stage = Clock::now();
   // The scan's search structures, for the network, the registration, the plate stage and the fit
-  // measure: built while the network's module may still be loading.
-  // Without landmarks the network's operators are needed too: computed beside the index (their
-  // eigen-decomposition runs on one core).
+  // measure. Without landmarks the network's operators are needed too: computed beside the index
+  // (their eigen-decomposition runs on one core).
   std::optional<NetworkOperators> operators;
   double operator_seconds = 0;
   const auto index = [&] {
@@ -172,7 +171,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   if (&r.scan_index->scan() != &scan) throw std::logic_error("design_plate: the scan index is of another scan");
   const ScanIndex& scan_index = *r.scan_index;
   const auto load_network = [&] {
-    // Opened in the background: the scan's operators are computed meanwhile.
+    // Opened in the background (a libtorch module loads meanwhile where the weights need one).
     return LandmarkNetwork::open(options.network_path.empty() ? default_network_path() : options.network_path);
   };
   if (options.earlier) {
@@ -248,6 +247,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
     const LandmarkNetwork network = load_network();
     r.prediction = network.predict(scan, &scan_index.locator(), &*operators);
     r.prediction->timings.operators = operator_seconds;
+    r.prediction->timings.total += operator_seconds;
     const LandmarkPrediction& p = *r.prediction;
     const NetworkVerdict verdict = judge_network_reading(p, assess_jaw_shape(scan), options.type.has_value());
     if (verdict.refuse) throw InputError(verdict.reason);
