@@ -5,7 +5,8 @@
 //
 //   robustness_sweep [--seeds N] [--first S] [--triangles T] [--family F] [--csv FILE] [--dump DIR] [--only SEED]
 //
-// --dump writes each scan, registered template and plate there (canonical frame), named by seed;
+// --dump writes each scan, registered template, plate and its tissue side there (canonical frame),
+// named by seed;
 // --only SEED runs that scan alone.
 //
 // Columns:
@@ -119,6 +120,7 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
     write_mesh(canonical(phantom.scan), stem + "-scan.ply");
     write_mesh(canonical(registration.registered), stem + "-registered.ply");
     write_mesh(canonical(plate.solid), stem + "-plate.stl");
+    write_mesh(canonical(plate.intaglio), stem + "-intaglio.ply");
   }
 
   // The registration's folds and stretch over the plate's faces, against the aligned template.

@@ -65,6 +65,7 @@ struct DesignArguments {
   std::string type = "auto", side = "auto", units = "auto", network;
   double buccal_extension = 0, thickness = 2.0, angle_threshold = 0.95;
   bool include_premaxilla = false, nasal_stent = false, no_angle_filter = false;
+  bool follow_hollows = false;  // the tissue side follows hollows tighter than the thickness (PlateOptions::block_out off)
   std::string stent_side = "cleft";  // bclp: left, right or both (cleft); uclp: the cleft's side
   double stent_length = 12.0, stent_elevation = 55.0, stent_diameter = 3.0, stent_bulb = 6.0;
   nlohmann::json landmark_review;  // the GUI's record of who placed each landmark; copied into the report

@@ -53,6 +53,8 @@ void add_design_options(CLI::App* cmd, DesignArguments& args) {
   cmd->add_option("--buccal-extension", args.buccal_extension, "extend the buccal border by Δd mm")->check(CLI::Range(0.0, 5.0));
   cmd->add_flag("--include-premaxilla", args.include_premaxilla, "bclp: the plate covers the premaxilla");
   cmd->add_option("--thickness", args.thickness, "plate thickness, mm")->check(CLI::Range(1.5, 3.0));
+  cmd->add_flag("--follow-hollows", args.follow_hollows,
+                "the tissue side follows hollows tighter than the thickness (pits, grooves); by default they are blocked out");
   cmd->add_flag("--nasal-stent", args.nasal_stent, "add a nasal stent beside the cleft (uclp, bclp)");
   cmd->add_option("--stent-side", args.stent_side, "bclp: the nasal stent's side: left, right, or cleft (both)")
       ->check(CLI::IsMember({"cleft", "left", "right"}));
@@ -161,6 +163,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   options.registration.nicp.angle_threshold = args.angle_threshold;
   options.plate.thickness = args.thickness;
   options.plate.include_premaxilla = args.include_premaxilla;
+  options.plate.block_out = !args.follow_hollows;
   options.nasal_stent = stent;
   options.progress = progress;
   nlohmann::json earlier = nullptr;
@@ -201,7 +204,8 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   report["landmark_sources"] = result.landmark_sources;
   if (!args.landmark_review.is_null()) report["landmark_review"] = args.landmark_review;
   report["parameters"] = {{"buccal_extension_mm", args.buccal_extension}, {"thickness_mm", args.thickness},
-                          {"include_premaxilla", args.include_premaxilla}, {"nasal_stent", args.nasal_stent},
+                          {"include_premaxilla", args.include_premaxilla}, {"block_out_hollows", !args.follow_hollows},
+                          {"nasal_stent", args.nasal_stent},
                           {"angle_filter", !args.no_angle_filter}, {"angle_threshold", args.angle_threshold},
                           {"units", args.units}, {"neighbourhood", options.registration.neighbourhood}};
   if (args.nasal_stent) {
@@ -226,6 +230,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
                      {"problems", plate.checks.problems}};
   report["plate"]["construction"] = plate.from_volume ? "volume" : "shell";
   report["plate"]["cut_away_mm2"] = plate.cut_away_mm2;
+  report["plate"]["blocked_out"] = {{"area_mm2", plate.blocked_out_mm2}, {"max_mm", plate.block_out_max_mm}};
   report["plate"]["stand_off_mm"] = {{"max", result.stand_off.max_mm}, {"area_over_1mm_mm2", result.stand_off.area_over_1mm_mm2}};
   report["plate"]["bridge"] = {{"area_mm2", result.stand_off.bridge_mm2}, {"widened_mm2", result.stand_off.bridge_widened_mm2}};
   if (plate.from_volume) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;

@@ -60,7 +60,7 @@ nlohmann::json json_body(const httplib::Request& req) {
 nlohmann::json checked_parameters(const nlohmann::json& asked) {
   if (!asked.is_object()) throw RequestError(400, "'parameters' must be a JSON object");
   nlohmann::json p = {{"type", "auto"},       {"side", "auto"},          {"buccal_extension", 0.0}, {"thickness", 2.0},
-                      {"include_premaxilla", false}, {"nasal_stent", false}, {"stent_side", "cleft"},
+                      {"include_premaxilla", false}, {"follow_hollows", false}, {"nasal_stent", false}, {"stent_side", "cleft"},
                       {"units", "auto"}, {"landmarks", nlohmann::json::object()},
                       {"landmark_review", nlohmann::json::object()}};
   for (const auto& [key, value] : asked.items()) {
@@ -104,6 +104,7 @@ DesignArguments design_arguments(const nlohmann::json& p, const std::string& net
   args.buccal_extension = p["buccal_extension"].get<double>();
   args.thickness = p["thickness"].get<double>();
   args.include_premaxilla = p["include_premaxilla"].get<bool>();
+  args.follow_hollows = p["follow_hollows"].get<bool>();
   args.nasal_stent = p["nasal_stent"].get<bool>();
   args.stent_side = p["stent_side"].get<std::string>();
   args.units = p["units"].get<std::string>();
@@ -268,7 +269,7 @@ std::string DesignServer::Impl::earlier_state(const DesignRecord& design) const 
   // The parameters that only the plate stage reads; the rest (type, side, units, landmarks, buccal
   // extension) decide the landmarks and the registration.
   const auto registration_part = [](nlohmann::json p) {
-    for (const char* key : {"thickness", "include_premaxilla", "nasal_stent", "stent_side", "landmark_review"}) p.erase(key);
+    for (const char* key : {"thickness", "include_premaxilla", "follow_hollows", "nasal_stent", "stent_side", "landmark_review"}) p.erase(key);
     return p;
   };
   const nlohmann::json wanted = registration_part(design.parameters);

@@ -71,6 +71,9 @@ constexpr double kVolumeSpacing = 0.4;
 constexpr double kClearOfTissue = 1e-3;  // mm: the volume's tissue side is lifted this far clear of the tissue
 constexpr double kFoldedFromOffset = 0.3;  // a plate triangle turned this far (cos) from its offset direction has folded
 constexpr double kSpike = 3.0;
+// mm: a hollow that the tissue side bridges by less than this is the tissue's noise, and is
+// followed. The rise of a hollow bridged is its depth under the ball less this: it grows from 0.
+constexpr double kBlockOutNoise = 0.05;
 // A closest point whose barycentric weight of a corner is below this lies on the opposite edge
 // (or on a corner, where two are).
 constexpr double kOnFeature = 1e-6;  // mm: a registered tissue-side vertex this far off the scan is a spike
@@ -673,6 +676,45 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
              reach, tolerance, seated, [&](int f) { return any_corner(surface, f, seated); });
 }
 
+/// Blocks out the hollows of the tissue side that are tighter than a ball of `radius`: each
+/// movable vertex rises along its normal smoothed `smoothing` times (so that neighbours in a
+/// corner rise side by side rather than across each other) until a ball of that radius, which it
+/// touches from the oral side, meets the surface as it came in nowhere else. That is the closing
+/// of the tissue by the ball, sampled at the vertices: pits, grooves and the tight corners of a
+/// vault are bridged at the ball's curvature; flat, convex and wider hollow parts stay where they
+/// are. The ball's centre is tried along the vertex's own normal (so that a bent convex part,
+/// where the smoothed normal leans off it, does not rise) and along the smoothed one (the one
+/// that fits in a corner). Vertices rise by at most `radius`, less kBlockOutNoise. Returns each
+/// rise.
+std::vector<double> block_out(const Mesh& surface, Vertices& positions, const std::vector<char>& movable, double radius,
+                              const std::vector<std::vector<int>>& neighbours, int smoothing) {
+  const int n = surface.num_vertices();
+  Mesh current = surface;
+  current.vertices = positions;
+  const Vertices normals = vertex_normals(current, NormalWeighting::Angle);
+  Vertices up = normals;
+  smooth_directions(up, neighbours, smoothing);
+  const SurfaceLocator locator(current);
+  std::vector<double> rise(n, 0.0);
+  const double tolerance = 1e-3 * radius;
+  tbb::parallel_for(0, n, [&](int v) {
+    if (!movable[v]) return;
+    const Eigen::Vector3d p = current.vertex(v), along = up.row(v).transpose(), normal = normals.row(v).transpose();
+    // The ball's distance from the surface grows by at most as much as the ball moves: each step
+    // of the shortfall stays below the rise needed.
+    double r = 0;
+    for (int step = 0; step < 64 && r < radius; ++step) {
+      const Eigen::Vector3d x = p + r * along;
+      const double gap = std::max(locator.closest(x + radius * along).distance, locator.closest(x + radius * normal).distance);
+      if (gap >= radius - tolerance) break;
+      r += radius - gap;
+    }
+    rise[v] = std::max(0.0, std::min(r, radius) - kBlockOutNoise);
+  });
+  for (int v = 0; v < n; ++v) positions.row(v) += rise[v] * up.row(v);
+  return rise;
+}
+
 /// The intaglio as `make_plate`'s fairing made it, with what it was made from (a repair round
 /// makes it again from these where they changed).
 struct Made {
@@ -879,8 +921,20 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     made = Made{registered_positions, fill, bridge, positions, faired, relaxed};
     return positions;
   };
+  // Hollows tighter than the plate's thickness are blocked out (off the bridge, away from the
+  // outline, where the rim stands, and where folds were relaxed).
+  std::vector<char> near_rim(on_boundary.begin(), on_boundary.end());
+  grow(near_rim, neighbours, rings(2));
+  std::vector<double> block_out_rise(n, 0.0);
+  auto blocked_out = [&](Vertices positions) {
+    if (!options.block_out) return positions;
+    std::vector<char> movable(n);
+    for (int v = 0; v < n; ++v) movable[v] = !faired[v] && !relaxed[v] && !near_rim[v];
+    block_out_rise = block_out(surface, positions, movable, options.thickness, neighbours, iterations(options.normal_smoothing));
+    return positions;
+  };
   if (reused) {
-    surface.vertices = made->intaglio;
+    surface.vertices = blocked_out(made->intaglio);
   } else {
     surface.vertices = fair();
     if (memo) {
@@ -899,6 +953,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       const std::lock_guard<std::mutex> lock(memo->mutex_);
       memo->start_ = std::move(start);
     }
+    surface.vertices = blocked_out(surface.vertices);
   }
 
   Vertices directions = vertex_normals(surface, NormalWeighting::Angle);
@@ -991,7 +1046,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         grow(wider, neighbours, rings(2));
         for (int v = 0; v < n; ++v) relaxed[v] = relaxed[v] || wider[v];
       }
-      surface.vertices = fair();
+      surface.vertices = blocked_out(fair());
       intaglio = surface.vertices;
       if (options.relief != 0) intaglio += options.relief * directions;
       changed = true;
@@ -1039,6 +1094,14 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
   }
   mark_bridge(surface, faired);  // the tissue side carries it, whichever way the plate is made
+  {
+    std::vector<char> lifted(n);
+    for (int v = 0; v < n; ++v) lifted[v] = block_out_rise[v] > 0;
+    const Eigen::VectorXd areas = triangle_areas(surface);
+    for (int f = 0; f < surface.num_triangles(); ++f)
+      if (all_corners(surface, f, lifted)) plate.blocked_out_mm2 += areas[f];
+    plate.block_out_max_mm = *std::max_element(block_out_rise.begin(), block_out_rise.end());
+  }
   if (!solid_intersections->pairs.empty() && options.volume_fallback) {
     // The shell could not be freed of its self-intersections: the plate is made as a volume
     // about the same mid-surface instead, which cannot intersect itself.

@@ -47,6 +47,10 @@ struct PlateOptions {
   int normal_smoothing = 20;       // iterations smoothing the offset directions
   int polished_smoothing = 10;     // iterations of curvature-selective smoothing of the polished side
   double bridge_clearance = 0.1;   // mm: the cleft bridge keeps this far on the oral side of the tissue
+  // Hollows of the tissue tighter than a ball of the plate's thickness (pits, plaster bubbles,
+  // grooves, the tight corners of a vault) are blocked out: the tissue side bridges them, so that
+  // the plate keeps its thickness there and presses nothing into a pit. Off: it follows them.
+  bool block_out = true;
   // When the shell built from its two sides and the rim still intersects itself after the
   // repairs, it is made as a volume about its mid-surface instead (solidify.h).
   bool volume_fallback = true;
@@ -61,6 +65,8 @@ struct Plate {
   bool from_volume = false;   // made as a volume (solidify.h): the direct shell intersected itself
   int direct_self_intersections = 0;  // then: its intersecting pairs
   bool tissue_side_reused = false;    // started from an earlier plate's tissue side (PlateMemo)
+  double blocked_out_mm2 = 0;   // the tissue side's area that bridges blocked-out hollows
+  double block_out_max_mm = 0;  // the most it was lifted off a hollow
 };
 
 /// What one plate leaves for the next from the same registration (the GUI's change of thickness):

@@ -132,4 +132,14 @@ aside=[a[\"landmark\"] for a in r[\"registration\"][\"landmarks_set_aside\"]]
 sys.exit(0 if aside==[\"incisal\"] and r[\"plate\"][\"construction\"] in (\"shell\",\"volume\") and r[\"plate\"][\"printable\"] else 1)"'
 "$cleftplate" check "$work/sculpted/plate.stl" >/dev/null; status=$?
 expect "check agrees: that plate is printable" '[ $status -eq 0 ]'
+# Its textured surface has hollows tighter than the plate's thickness: blocked out by default,
+# followed when asked.
+"$cleftplate" design "$work/sculpted.stl" --landmarks "$work/sculpted.json" --follow-hollows -o "$work/hollows" >/dev/null 2>&1; status=$?
+expect "--follow-hollows designs, and the reports say which plate bridged hollows" '[ $status -eq 0 ] && python3 -c "
+import json,sys
+b=json.load(open(\"$work/sculpted/report.json\")); f=json.load(open(\"$work/hollows/report.json\"))
+ok=b[\"parameters\"][\"block_out_hollows\"] and not f[\"parameters\"][\"block_out_hollows\"]
+ok=ok and b[\"plate\"][\"blocked_out\"][\"area_mm2\"]>1 and 0.1<b[\"plate\"][\"blocked_out\"][\"max_mm\"]<=2
+ok=ok and f[\"plate\"][\"blocked_out\"][\"area_mm2\"]==0 and f[\"plate\"][\"blocked_out\"][\"max_mm\"]==0
+sys.exit(0 if ok else 1)"'
 finish

@@ -2,12 +2,15 @@
 
 #include "anatomy/phantom.h"
 #include "registration/register.h"
+#include "mesh/geometry.h"
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
 #include "support/cases.h"
 #include "support/shapes.h"
 
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace cleftplate {
 namespace {
@@ -186,6 +189,113 @@ TEST(Plate, ThicknessFollowsTheOption) {
     plate_options.thickness = thickness;
     const Plate plate = make_plate(t, registered.registered, phantom.scan, plate_options);
     EXPECT_NEAR(plate.checks.thickness_mm.median, thickness, 0.05 * thickness);
+  }
+}
+
+/// A hollow sunk into a cast's palate, away from the plate's outline and its bridge: the scan's
+/// vertices within `radius` of the palate point go `depth` (1 − (d/radius)²)² into the tissue.
+struct HollowedCast {
+  RegisteredCast cast;     // registered on the hollowed scan
+  Mesh original;           // the scan without the hollow
+  Eigen::Vector3d centre;  // on the original scan
+  Eigen::Vector3d oral;    // the tissue's normal there, towards the oral side
+};
+
+HollowedCast hollowed_cp_cast(double radius, double depth) {
+  RegisteredCast plain = registered_cp_cast();
+  const Plate plate = make_plate(plain.t, plain.registered.registered, plain.phantom.scan);
+  // The palate's intaglio vertex farthest from the outline and the bridge.
+  const auto outline = boundary_vertices(plate.intaglio);
+  const auto* bridge = plate.intaglio.property("bridge");
+  std::vector<int> edge;
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
+    if (outline[v] || bridge->values[v] != 0) edge.push_back(v);
+  int deepest = -1;
+  double farthest = 0;
+  for (int v : intaglio_vertices(plate, Region::Palate)) {
+    double nearest = 1e9;
+    for (int e : edge) nearest = std::min(nearest, (plate.intaglio.vertex(v) - plate.intaglio.vertex(e)).norm());
+    if (nearest > farthest) farthest = nearest, deepest = v;
+  }
+  EXPECT_GT(farthest, radius + 3.0);
+  HollowedCast c{plain, plain.phantom.scan, {}, {}};
+  const SurfacePoint at = SurfaceLocator(c.original).closest(plate.intaglio.vertex(deepest));
+  c.centre = at.point;
+  c.oral = vertex_normals(plate.intaglio, NormalWeighting::Area).row(deepest).transpose();
+  for (int v = 0; v < c.cast.phantom.scan.num_vertices(); ++v) {
+    const double d = (c.original.vertex(v) - c.centre).norm();
+    if (d < radius) c.cast.phantom.scan.vertices.row(v) -= depth * std::pow(1 - d * d / (radius * radius), 2) * c.oral.transpose();
+  }
+  c.cast.registered = register_template(c.cast.t, c.cast.phantom.scan, c.cast.phantom.landmarks);
+  return c;
+}
+
+/// How far the plate's tissue side goes below the original scan within `radius` of the hollow's
+/// centre, and the share of the tissue side's area there whose ray into the plate (as `check`
+/// casts them) meets the other side within 2 mm ± 10%.
+struct IntoTheHollow {
+  double deepest = 0;
+  double thickness_within = 0;
+};
+
+IntoTheHollow into_the_hollow(const HollowedCast& c, const Plate& plate, double radius) {
+  IntoTheHollow r;
+  const SurfaceLocator original(c.original), solid(plate.solid);
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v) {
+    const Eigen::Vector3d p = plate.intaglio.vertex(v);
+    if ((p - c.centre).norm() > radius) continue;
+    const SurfacePoint hit = original.closest(p);
+    r.deepest = std::max(r.deepest, (hit.point - p).dot(c.oral));
+  }
+  const Vertices normals = triangle_normals(plate.intaglio);
+  const Eigen::VectorXd areas = triangle_areas(plate.intaglio);
+  double within = 0, total = 0;
+  for (int f = 0; f < plate.intaglio.num_triangles(); ++f) {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) centroid += plate.intaglio.vertex(plate.intaglio.triangles(f, k)) / 3.0;
+    if ((centroid - c.centre).norm() > radius) continue;
+    const auto hit = solid.first_hit(centroid, normals.row(f).transpose(), -1, 1e-4);
+    total += areas[f];
+    if (hit && std::abs(hit->distance - 2.0) <= 0.2) within += areas[f];
+  }
+  r.thickness_within = total > 0 ? within / total : 0;
+  return r;
+}
+
+TEST(Plate, APitTighterThanTheThicknessIsBlockedOutAndAWideHollowIsFollowed) {
+  // A pit 1.2 mm across in radius and 1 mm deep (a plaster bubble): the registration pulls the
+  // template into it; the tissue side bridges it at the palate's own level, and the plate keeps
+  // its thickness over it.
+  {
+    const HollowedCast pit = hollowed_cp_cast(1.2, 1.0);
+    const auto& [phantom, t, registered] = pit.cast;
+    PlateOptions follow;
+    follow.block_out = false;
+    const Plate followed = make_plate(t, registered.registered, phantom.scan, follow);
+    const Plate blocked = make_plate(t, registered.registered, phantom.scan);
+    const IntoTheHollow in = into_the_hollow(pit, followed, 2.0), over = into_the_hollow(pit, blocked, 2.0);
+    std::printf("[ plate ] a pit 1.2 mm in radius, 1 mm deep: followed %.2f mm in (thickness within ±10%%: %.0f%%), blocked out "
+                "%.2f mm in (%.0f%%); %.1f mm² blocked out, by up to %.2f mm\n",
+                in.deepest, 100 * in.thickness_within, over.deepest, 100 * over.thickness_within, blocked.blocked_out_mm2,
+                blocked.block_out_max_mm);
+    EXPECT_GT(in.deepest, 0.5);  // the plate followed the pit
+    // A ball of 2 mm dips R − √(R² − ρ²) = 0.40 mm into a sharp-rimmed pit of radius 1.2 mm, less
+    // into this smooth one.
+    EXPECT_LT(over.deepest, 0.2);
+    EXPECT_GT(over.thickness_within, 0.95);
+    EXPECT_GT(blocked.block_out_max_mm, 0.3);
+    EXPECT_TRUE(blocked.checks.printable);
+    EXPECT_EQ(followed.blocked_out_mm2, 0);
+  }
+  // A hollow 6 mm in radius and 0.8 mm deep bends far less tightly than the thickness: followed.
+  {
+    const HollowedCast wide = hollowed_cp_cast(6.0, 0.8);
+    const auto& [phantom, t, registered] = wide.cast;
+    const Plate plate = make_plate(t, registered.registered, phantom.scan);
+    const IntoTheHollow in = into_the_hollow(wide, plate, 1.5);
+    std::printf("[ plate ] a hollow 6 mm in radius, 0.8 mm deep: followed %.2f mm in\n", in.deepest);
+    EXPECT_GT(in.deepest, 0.6);
+    EXPECT_TRUE(plate.checks.printable);
   }
 }
 

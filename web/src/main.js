@@ -91,7 +91,7 @@ function renderVersions() {
     const verdict = d.status === 'done' ? (d.result.printable ? 'printable' : 'NOT printable') : d.status;
     const li = element('li', { 'data-design': d.id, onclick: () => showDesign(d.id) }, `v${d.version} · ${verdict}`,
       element('small', {}, `${p.type}${p.side !== 'auto' ? ' ' + p.side : ''} · extension ${p.buccal_extension} mm · ` +
-        `thickness ${p.thickness} mm${p.include_premaxilla ? ' · premaxilla' : ''}${p.nasal_stent ? ' · stent' : ''}`));
+        `thickness ${p.thickness} mm${p.include_premaxilla ? ' · premaxilla' : ''}${p.follow_hollows ? ' · hollows followed' : ''}${p.nasal_stent ? ' · stent' : ''}`));
     li.classList.toggle('selected', d.id === state.designId);
     list.append(li);
   }
@@ -355,7 +355,8 @@ function parameters() {
   return Object.assign({
     type: $('param-type').value, side: $('param-side').value,
     buccal_extension: Number($('buccal-extension').value), thickness: Number($('thickness').value),
-    include_premaxilla: $('param-premaxilla').checked, nasal_stent: $('param-stent').checked,
+    include_premaxilla: $('param-premaxilla').checked, follow_hollows: $('param-hollows').checked,
+    nasal_stent: $('param-stent').checked,
     units: $('param-units').value,
   }, reviewedLandmarks());
 }
@@ -366,6 +367,7 @@ function setParameters(p) {
   $('buccal-extension').value = p.buccal_extension;
   $('thickness').value = p.thickness;
   $('param-premaxilla').checked = p.include_premaxilla;
+  $('param-hollows').checked = Boolean(p.follow_hollows);
   $('param-stent').checked = p.nasal_stent;
   $('param-units').value = p.units || 'auto';
   for (const id of ['buccal-extension', 'thickness']) $(id).dispatchEvent(new Event('input'));
