@@ -157,18 +157,10 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   // Thickness along rays from the tissue side's triangles straight into the plate (as `check`
   // casts them), against 2 mm ± 10%. The intaglio faces the oral side: into the plate.
   {
-    const SurfaceLocator locator(plate.solid);
+    row.thickness_within = thickness_within(plate, 2.0);
     const Vertices normals = triangle_normals(plate.intaglio);
     const Eigen::VectorXd areas = triangle_areas(plate.intaglio);
-    double within = 0, total = 0;
-    for (int f = 0; f < plate.intaglio.num_triangles(); ++f) {
-      const Eigen::Vector3d c = (plate.intaglio.vertex(plate.intaglio.triangles(f, 0)) + plate.intaglio.vertex(plate.intaglio.triangles(f, 1)) +
-                                 plate.intaglio.vertex(plate.intaglio.triangles(f, 2))) / 3.0;
-      const auto hit = locator.first_hit(c, normals.row(f).transpose(), -1, 1e-4);
-      total += areas[f];
-      if (hit && std::abs(hit->distance - 2.0) <= 0.2) within += areas[f];
-    }
-    row.thickness_within = total > 0 ? within / total : 0;
+    const double total = areas.sum();
 
     // The plate 2 mm from its tissue side everywhere: along each ray, the first point that far
     // from the intaglio (the distance grows by at most the step, so each step is the shortfall).

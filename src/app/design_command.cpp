@@ -231,6 +231,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   report["plate"]["construction"] = plate.from_volume ? "volume" : "shell";
   report["plate"]["cut_away_mm2"] = plate.cut_away_mm2;
   report["plate"]["blocked_out"] = {{"area_mm2", plate.blocked_out_mm2}, {"max_mm", plate.block_out_max_mm}};
+  report["plate"]["thickness_within_10_percent"] = result.thickness_within;
   report["plate"]["stand_off_mm"] = {{"max", result.stand_off.max_mm}, {"area_over_1mm_mm2", result.stand_off.area_over_1mm_mm2}};
   report["plate"]["bridge"] = {{"area_mm2", result.stand_off.bridge_mm2}, {"widened_mm2", result.stand_off.bridge_widened_mm2}};
   if (plate.from_volume) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;

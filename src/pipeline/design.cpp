@@ -337,6 +337,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   // Plate (its printability checks run inside make_plate and are timed apart below).
   stage = Clock::now();
   r.plate = make_plate(r.templ, r.registered, scan, options.plate, &scan_index, options.plate_memo.get());
+  r.thickness_within = thickness_within(r.plate, options.plate.thickness);
   if (!stent_sides.empty()) add_nasal_stents(r, stent_sides, options.nasal_stent->shape);
   r.timings.plate = seconds_since(stage);
   std::snprintf(line, sizeof line, "[3/4] plate cut, bridged and thickened in %.2f s", r.timings.plate);

@@ -71,6 +71,7 @@ struct DesignResult {
   Plate plate;
   PlateFit fit;                      // ridge intaglio to scan
   PlateStandOff stand_off;           // the tissue side off the tissue, off the bridge
+  double thickness_within = 0;       // the plate's tissue side within ±10% of the thickness (thickness_within), before any stent
   std::vector<Side> nasal_stents;    // the sides that got a stent
   double stent_volume_mm3 = 0;       // volume the stents added to the plate
   SimilarityTransform scan_to_canonical;  // rigid, from the landmarks: orients views and pictures

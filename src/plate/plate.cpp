@@ -1207,6 +1207,24 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   return plate;
 }
 
+double thickness_within(const Plate& plate, double thickness, double tolerance) {
+  const Mesh& intaglio = plate.intaglio;
+  const SurfaceLocator solid(plate.solid);
+  const Vertices normals = triangle_normals(intaglio);  // the intaglio faces the oral side: into the plate
+  const Eigen::VectorXd areas = triangle_areas(intaglio);
+  std::vector<double> within(intaglio.num_triangles(), 0.0);
+  tbb::parallel_for(0, intaglio.num_triangles(), [&](int f) {
+    const Eigen::Vector3d centroid =
+        (intaglio.vertex(intaglio.triangles(f, 0)) + intaglio.vertex(intaglio.triangles(f, 1)) + intaglio.vertex(intaglio.triangles(f, 2))) / 3.0;
+    const auto hit = solid.first_hit(centroid, normals.row(f).transpose(), -1, 1e-4);
+    if (hit && std::abs(hit->distance - thickness) <= tolerance * thickness) within[f] = areas[f];
+  });
+  const double total = areas.sum();
+  double sum = 0;  // in order: the same on any number of threads
+  for (double w : within) sum += w;
+  return total > 0 ? sum / total : 0.0;
+}
+
 PlateStandOff measure_stand_off(const Mesh& intaglio, const Mesh& scan, const ScanIndex* index) {
   PlateStandOff result;
   std::optional<ScanIndex> own_index;

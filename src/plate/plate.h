@@ -97,6 +97,11 @@ private:
 Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options = {},
                  const ScanIndex* index = nullptr, PlateMemo* memo = nullptr);
 
+/// The share of the plate's tissue side (by area) whose ray straight into the plate, from each
+/// triangle's centroid along its normal as `check` casts them, meets the other side within
+/// `thickness` · (1 ± `tolerance`).
+double thickness_within(const Plate& plate, double thickness, double tolerance = 0.1);
+
 /// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,
 /// and the deepest point where the intaglio lies inside the tissue or the tissue stands through
 /// it (mm, ≥ 0). Vertices over holes in the scan or beyond its edge are counted apart.

@@ -61,8 +61,11 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   EXPECT_EQ(r.components, 1);
   ASSERT_TRUE(r.thickness_mm.measured);
   EXPECT_NEAR(r.thickness_mm.median, 2.0, 0.1);
-  // Within ±10 % of 2 mm over at least 95 % of the area: the area-weighted 5th percentile.
+  // Within ±10 % of 2 mm over at least 95 % of the area: the area-weighted 5th percentile, and
+  // along the rays from the tissue side.
   EXPECT_GE(r.thickness_mm.p5, 1.8);
+  const double within = thickness_within(plate, 2.0);
+  EXPECT_GE(within, 0.95);
   if (c.expect_printable) {
     EXPECT_TRUE(r.printable) << (r.problems.empty() ? "" : r.problems.front());
     EXPECT_EQ(r.self_intersections, 0);
@@ -81,10 +84,10 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   const char* style = c.intraoral ? " intraoral" : "";
   std::printf("[ plate ] %s%s%s: crest coverage %.1f %%\n", type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", style,
               100 * crest);
-  std::printf("[ plate ] %s%s%s: printable %d, %d self-intersections, thickness p5 %.2f median %.2f mm, ridge fit median %.3f "
-              "p95 %.3f, deepest penetration %.3f mm (bridge %.3f mm)\n",
+  std::printf("[ plate ] %s%s%s: printable %d, %d self-intersections, thickness p5 %.2f median %.2f mm (tissue side within "
+              "±10%%: %.1f%%), ridge fit median %.3f p95 %.3f, deepest penetration %.3f mm (bridge %.3f mm)\n",
               type_name(c.diagnosis.type), c.premaxilla ? "+premaxilla" : "", style, r.printable, r.self_intersections,
-              r.thickness_mm.p5, r.thickness_mm.median, fit.median, fit.p95, fit.max_penetration,
+              r.thickness_mm.p5, r.thickness_mm.median, 100 * within, fit.median, fit.p95, fit.max_penetration,
               bridge_fit.max_penetration);
 }
 
