@@ -4,10 +4,11 @@
 // One CSV row per scan, then a table per family, type and style.
 //
 //   robustness_sweep [--seeds N] [--first S] [--triangles T] [--family F] [--csv FILE] [--dump DIR] [--only SEED]
+//                    [--follow-hollows 1]
 //
 // --dump writes each scan, registered template, plate and its tissue side there (canonical frame),
 // named by seed;
-// --only SEED runs that scan alone.
+// --only SEED runs that scan alone; --follow-hollows 1 makes the plates without blocking out hollows.
 //
 // Columns:
 // - printable (the plate's own checks), and whether the shell was made as a volume (`volume`);
@@ -84,7 +85,8 @@ double quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
 }
 
-Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& style, int seed, int triangles, const std::string& dump) {
+Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& style, int seed, int triangles, const std::string& dump,
+        const PlateOptions& plate_options) {
   Row row;
   row.family = family == PhantomFamily::Sculpted ? "sculpted" : "heightfield-warped";
   row.type = testing::diagnosis_label(diagnosis);
@@ -101,7 +103,7 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   const Template t = load_template(default_template_directory(), diagnosis);
   const ScanIndex index(phantom.scan);
   const RegistrationResult registration = register_template(t, phantom.scan, phantom.landmarks, {}, &index.locator());
-  const Plate plate = make_plate(t, registration.registered, phantom.scan, PlateOptions{}, &index);
+  const Plate plate = make_plate(t, registration.registered, phantom.scan, plate_options, &index);
   row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   row.printable = plate.checks.printable;
   row.volume = plate.from_volume;
@@ -229,6 +231,7 @@ int main(int argc, char** argv) {
   int seeds = 2, first = 101, triangles = 60000;
   std::string only, csv_path, dump;
   int single = -1;
+  PlateOptions plate_options;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--seeds")) seeds = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--first")) first = std::atoi(argv[i + 1]);
@@ -237,6 +240,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--csv")) csv_path = argv[i + 1];
     else if (!std::strcmp(argv[i], "--dump")) dump = argv[i + 1];
     else if (!std::strcmp(argv[i], "--only")) single = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--follow-hollows")) plate_options.block_out = std::strcmp(argv[i + 1], "1") != 0;
   }
   FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
   std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
@@ -251,7 +255,7 @@ int main(int argc, char** argv) {
         for (const Style& style : kStyles) {
           const int seed = first + (k++);
           if (single >= 0 && seed != single) continue;
-          const Row r = run(family, diagnosis, style, seed, triangles, dump);
+          const Row r = run(family, diagnosis, style, seed, triangles, dump, plate_options);
           rows.push_back(r);
           std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f\n", r.family.c_str(),
                        r.type.c_str(), r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,

@@ -921,15 +921,25 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     made = Made{registered_positions, fill, bridge, positions, faired, relaxed};
     return positions;
   };
-  // Hollows tighter than the plate's thickness are blocked out (off the bridge, away from the
-  // outline, where the rim stands, and where folds were relaxed).
+  // Hollows of the tissue tighter than the plate's thickness are blocked out: where the tissue
+  // side rests on the tissue (not over a hole or beyond the scan's edge, where the template's
+  // shape stands), off the bridge, away from the outline (where the rim stands) and where folds
+  // were relaxed.
   std::vector<char> near_rim(on_boundary.begin(), on_boundary.end());
   grow(near_rim, neighbours, rings(2));
   std::vector<double> block_out_rise(n, 0.0);
   auto blocked_out = [&](Vertices positions) {
     if (!options.block_out) return positions;
-    std::vector<char> movable(n);
-    for (int v = 0; v < n; ++v) movable[v] = !faired[v] && !relaxed[v] && !near_rim[v];
+    const std::vector<char>& scan_edge = index->parts().edge;
+    std::vector<char> movable(n, 0);
+    tbb::parallel_for(0, n, [&](int v) {
+      if (faired[v] || relaxed[v] || near_rim[v]) return;
+      const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
+      if (hit.distance > kReach) return;
+      for (int c = 0; c < 3; ++c)
+        if (scan_edge[scan.triangles(hit.triangle, c)]) return;
+      movable[v] = 1;
+    });
     block_out_rise = block_out(surface, positions, movable, options.thickness, neighbours, iterations(options.normal_smoothing));
     return positions;
   };
