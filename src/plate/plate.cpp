@@ -74,7 +74,6 @@ constexpr double kSpike = 3.0;
 // mm: a hollow that the tissue side bridges by less than this is the tissue's noise, and is
 // followed. The rise of a hollow bridged is its depth under the ball less this: it grows from 0.
 constexpr double kBlockOutNoise = 0.05;
-constexpr double kBlockOutSlope = 0.5;  // mm per mm: the most a blocked-out rise grows from a neighbour's
 // A closest point whose barycentric weight of a corner is below this lies on the opposite edge
 // (or on a corner, where two are).
 constexpr double kOnFeature = 1e-6;  // mm: a registered tissue-side vertex this far off the scan is a spike
@@ -685,8 +684,8 @@ void seat_on_tissue(Vertices& positions, const Mesh& surface, const std::vector<
 /// vault are bridged at the ball's curvature; flat, convex and wider hollow parts stay where they
 /// are. The ball's centre is tried along the vertex's own normal (so that a bent convex part,
 /// where the smoothed normal leans off it, does not rise) and along the smoothed one (the one
-/// that fits in a corner). Vertices rise by at most `radius`, less kBlockOutNoise, and by at most
-/// kBlockOutSlope per millimetre more than a neighbour. Returns each rise.
+/// that fits in a corner). Vertices rise by at most `radius`, less kBlockOutNoise. Returns each
+/// rise.
 std::vector<double> block_out(const Mesh& surface, Vertices& positions, const std::vector<char>& movable, double radius,
                               const std::vector<std::vector<int>>& neighbours, int smoothing) {
   const int n = surface.num_vertices();
@@ -712,16 +711,6 @@ std::vector<double> block_out(const Mesh& surface, Vertices& positions, const st
     }
     rise[v] = std::max(0.0, std::min(r, radius) - kBlockOutNoise);
   });
-  // No steeper than kBlockOutSlope from its neighbours (those that do not move included): a
-  // steeper step of the tissue side folds the shell built on it.
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (int v = 0; v < n; ++v)
-      for (int w : neighbours[v]) {
-        const double cap = rise[w] + kBlockOutSlope * (positions.row(v) - positions.row(w)).norm();
-        if (rise[v] > cap) rise[v] = cap, changed = true;
-      }
-  }
   for (int v = 0; v < n; ++v) positions.row(v) += rise[v] * up.row(v);
   return rise;
 }
@@ -939,19 +928,16 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   std::vector<char> near_rim(on_boundary.begin(), on_boundary.end());
   grow(near_rim, neighbours, rings(2));
   std::vector<double> block_out_rise(n, 0.0);
-  std::vector<SurfacePoint> on_tissue(n);  // each vertex's closest tissue point when last looked for (a hint)
   auto blocked_out = [&](Vertices positions) {
     if (!options.block_out) return positions;
     const std::vector<char>& scan_edge = index->parts().edge;
     std::vector<char> movable(n, 0);
     tbb::parallel_for(0, n, [&](int v) {
       if (faired[v] || relaxed[v] || near_rim[v]) return;
-      const SurfacePoint* hint = on_tissue[v].triangle >= 0 ? &on_tissue[v] : nullptr;
-      const std::optional<SurfacePoint> hit = tissue.locator.closest_within(positions.row(v).transpose(), kReach, hint);
-      if (!hit) return;
-      on_tissue[v] = *hit;
+      const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
+      if (hit.distance > kReach) return;
       for (int c = 0; c < 3; ++c)
-        if (scan_edge[scan.triangles(hit->triangle, c)]) return;
+        if (scan_edge[scan.triangles(hit.triangle, c)]) return;
       movable[v] = 1;
     });
     block_out_rise = block_out(surface, positions, movable, options.thickness, neighbours, iterations(options.normal_smoothing));
