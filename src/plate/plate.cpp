@@ -928,15 +928,12 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   std::vector<char> near_rim(on_boundary.begin(), on_boundary.end());
   grow(near_rim, neighbours, rings(2));
   std::vector<double> block_out_rise(n, 0.0);
-  std::vector<char> put_back(n, 0);  // blocked-out vertices that made the shell cross itself: not again
-  Vertices unblocked;                // the tissue side as it was before the last block-out
   auto blocked_out = [&](Vertices positions) {
-    unblocked = positions;
     if (!options.block_out) return positions;
     const std::vector<char>& scan_edge = index->parts().edge;
     std::vector<char> movable(n, 0);
     tbb::parallel_for(0, n, [&](int v) {
-      if (faired[v] || relaxed[v] || near_rim[v] || put_back[v]) return;
+      if (faired[v] || relaxed[v] || near_rim[v]) return;
       const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
       if (hit.distance > kReach) return;
       for (int c = 0; c < 3; ++c)
@@ -1021,30 +1018,6 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
           else if (v < 2 * n) polished_fold[v - n] = 1;
           else polished_fold[rim_base[v]] = rim_fold[rim_base[v]] = 1;
         }
-    // Blocked-out vertices where the shell crosses itself (and the ring around them) go back where
-    // they were first, with nothing else repaired in that round.
-    {
-      std::vector<char> back(n, 0);
-      for (int v = 0; v < n; ++v) back[v] = intaglio_fold[v] || polished_fold[v];
-      grow(back, neighbours, 1);
-      bool moved_back = false;
-      for (int v = 0; v < n; ++v)
-        if (back[v] && block_out_rise[v] > 0) {
-          surface.vertices.row(v) = unblocked.row(v);
-          block_out_rise[v] = 0;
-          put_back[v] = 1;
-          moved_back = true;
-        }
-      if (moved_back) {
-        intaglio = surface.vertices;
-        if (options.relief != 0) intaglio += options.relief * directions;
-        offset = offsets();
-        polished = intaglio + offset.asDiagonal() * directions;
-        smooth_polished(polished, intaglio, directions, offset, neighbours, movable, iterations(options.polished_smoothing));
-        solid = shell.build(intaglio, polished);
-        continue;
-      }
-    }
     bool changed = false;
     const bool rim_folds = std::count(rim_fold.begin(), rim_fold.end(), 1) > 0;
     if (std::count(intaglio_fold.begin(), intaglio_fold.end(), 1) || rim_folds) {
