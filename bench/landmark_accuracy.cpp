@@ -13,11 +13,13 @@
 // whether type and side were right), for a reliability diagram.
 // --worst MM lists every scan with a stage-2 landmark error above MM. --dump DIR writes each of
 // those scans (DIR/scan-I.ply) with its truth and the predicted landmarks of every stage
-// (DIR/scan-I.json), to be looked at; --only I runs scan I alone.
+// (DIR/scan-I.json), and both again in the phantom's canonical frame (DIR/scan-I-canonical.*), to be
+// looked at; --only I runs scan I alone.
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
 #include "landmarks/training.h"
 #include "mesh/io.h"
+#include "mesh/mesh.h"
 
 #include <nlohmann/json.hpp>
 
@@ -141,19 +143,31 @@ int main(int argc, char** argv) {
                     type_name(p.coarse_type), p.fit_residual);
       if (!stem.empty() && worst > 0 && e3 > worst && !std::filesystem::exists(stem + ".ply")) {
         write_mesh(phantom.scan, stem + ".ply");
-        const auto points = [](const Landmarks& l) {
+        // The same scan and points in the phantom's canonical frame, where the pictures' views are.
+        const Eigen::Matrix4d to_canonical = phantom.pose.inverse();
+        Mesh canonical = phantom.scan;
+        transform(canonical, to_canonical);
+        write_mesh(canonical, stem + "-canonical.ply");
+        const auto points = [](const Landmarks& l, const Eigen::Matrix4d& pose) {
           nlohmann::json j = nlohmann::json::object();
-          for (const auto& [n, q] : l) j[n] = {q.x(), q.y(), q.z()};
+          for (const auto& [n, q] : l) {
+            const Eigen::Vector3d r = pose.topLeftCorner<3, 3>() * q + pose.topRightCorner<3, 1>();
+            j[n] = {r.x(), r.y(), r.z()};
+          }
           return j;
         };
-        std::ofstream(stem + ".json") << nlohmann::json{{"class", cls},
-                                                        {"predicted", class_name(class_of_diagnosis(p.diagnosis))},
-                                                        {"truth", points(phantom.landmarks)},
-                                                        {"stage1", points(p.coarse_landmarks)},
-                                                        {"stage2", points(p.stage2_landmarks)},
-                                                        {"landmarks", points(p.landmarks)}}
-                                             .dump(1)
-                                      << "\n";
+        const auto write_points = [&](const std::string& file, const Eigen::Matrix4d& pose) {
+          std::ofstream(file) << nlohmann::json{{"class", cls},
+                                                {"predicted", class_name(class_of_diagnosis(p.diagnosis))},
+                                                {"truth", points(phantom.landmarks, pose)},
+                                                {"stage1", points(p.coarse_landmarks, pose)},
+                                                {"stage2", points(p.stage2_landmarks, pose)},
+                                                {"landmarks", points(p.landmarks, pose)}}
+                                     .dump(1)
+                              << "\n";
+        };
+        write_points(stem + ".json", Eigen::Matrix4d::Identity());
+        write_points(stem + "-canonical.json", to_canonical);
       }
       by_class1[cls].add(e1), by_class2[cls].add(e2), by_class3[cls].add(e3);
       by_landmark1[name].add(e1), by_landmark2[name].add(e2), by_landmark3[name].add(e3);

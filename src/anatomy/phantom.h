@@ -16,8 +16,9 @@ namespace cleftplate {
 /// Changes whenever a phantom of given options changes shape: recorded with trained weights.
 /// 3: the phantoms of version 2 in the right-handed frame (DESIGN.md §2 of 2026-12-15).
 inline constexpr int kPhantomGeneratorVersion = 3;
-/// The same for the sculpted family (sculpted.h).
-inline constexpr int kSculptedGeneratorVersion = 1;
+/// The same for the sculpted family (sculpted.h). 2: the posterior cut always behind both
+/// tuberosities (a slanted cut had left one of them on the base in about 5% of phantoms).
+inline constexpr int kSculptedGeneratorVersion = 2;
 
 /// The jaw families: the height-field model of jaw_model.h, and the implicit solid of sculpted.h
 /// (built on another principle, to measure generalisation from one to the other).

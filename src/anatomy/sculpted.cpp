@@ -462,6 +462,10 @@ Sculpture draw_sculpture(const CleftDiagnosis& diagnosis, std::uint64_t seed) {
   s.base_top = r.uniform(13.5, 22.5);
   s.posterior_cut = r.uniform(-5.0, -1.5);
   s.posterior_cut_slope = std::tan(r.uniform(-6, 6) * kDegree);
+  // The cut stays at least 1 mm behind both tuberosities (at y = 0, a lesser segment moved up to
+  // 1 mm back): a slanted cut in front of one left that tuberosity's column without tissue, and
+  // its landmark on the base's top, about 19 mm above the crest.
+  s.posterior_cut = std::min(s.posterior_cut, -2.0 - std::abs(s.posterior_cut_slope) * std::max(wl, wr));
   s.texture[0] = r.uniform(0.08, 0.16);
   s.texture[1] = r.uniform(0.03, 0.07);
   s.texture[2] = r.uniform(0.008, 0.02);

@@ -85,6 +85,26 @@ TEST(SculptedPhantom, TruthOfEveryTypeOverSeeds) {
     }
 }
 
+// The tuberosities are the back ends of the crest on every cast, whatever the slant of its
+// posterior cut: on the tissue and level with each other, never on the base (about one cast in 20
+// had one there, 19 mm above the crest, before version 2 of the family).
+TEST(SculptedPhantom, TuberositiesLieOnTheCrestOfEveryCast) {
+  for (const CleftDiagnosis& diagnosis : kDiagnoses)
+    for (std::uint64_t seed = 100; seed < 112; ++seed) {
+      SCOPED_TRACE(label(diagnosis) + " seed " + std::to_string(seed));
+      const Phantom phantom = make_phantom(sculpted(diagnosis, seed, true, 8000));
+      const Eigen::Vector3d left = phantom.landmarks.at(landmark::kTuberosityLeft);
+      const Eigen::Vector3d right = phantom.landmarks.at(landmark::kTuberosityRight);
+      EXPECT_LT(std::abs(left.z() - right.z()), 6.0);
+      const SurfaceLocator scan(phantom.scan);
+      for (const Eigen::Vector3d& p : {left, right}) {
+        const SurfacePoint q = scan.closest(p);
+        for (int k = 0; k < 3; ++k)
+          EXPECT_NE(region_at(phantom.scan, phantom.scan.triangles(q.triangle, k)), static_cast<int>(Region::Outside));
+      }
+    }
+}
+
 TEST(SculptedPhantom, CastIsAClosedSolidWithUndercutsOnAnIsotropicMesh) {
   double away = 0;
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
