@@ -11,7 +11,8 @@
 // other, shows what it learnt beyond one generator's look). --warp: every scan moved by a random
 // smooth warp of that strength (random_warp). --calibration: one line per scan (confidence,
 // whether type and side were right), for a reliability diagram.
-// --worst MM lists every scan with a stage-2 landmark error above MM. --dump DIR writes each of
+// --worst MM lists every scan with a stage-2 landmark error above MM, and every scan on which the arch
+// checks replaced one of stage 2's points. --dump DIR writes each of
 // those scans (DIR/scan-I.ply) with its truth and the predicted landmarks of every stage
 // (DIR/scan-I.json), and both again in the phantom's canonical frame (DIR/scan-I-canonical.*), to be
 // looked at; --only I runs scan I alone.
@@ -114,6 +115,12 @@ int main(int argc, char** argv) {
       continue;
     }
     seconds.add(p.timings.total);
+    if (worst > 0 && !p.replaced_points.empty()) {
+      std::string names;
+      for (const std::string& name : p.replaced_points) names += (names.empty() ? "" : ", ") + name;
+      std::printf("scan %d (%s, %s): the arch checks replaced %s\n", i, cls.c_str(), options.cast_base ? "cast" : "intraoral",
+                  names.c_str());
+    }
     local_seconds.add(p.timings.local);
     stage1_fits.add(p.fit_residual);
     landmark_fits.add(p.landmark_fit_residual);

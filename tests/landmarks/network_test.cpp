@@ -349,19 +349,19 @@ TEST(ShippedNetwork, ReadsALowCastOfTheSecondFamilyTheRightWayUp) {
   }
 }
 
-// Held-out casts and scans of the second family on which stage 2 put a point off its place while
-// stage 1 had it (scans of bench/landmark_accuracy --family sculpted): a bilateral cast's
-// tuberosity on the base's back wall 18-21 mm above the crest (scans 7 and 17); both tuberosities
-// of a unilateral cast on one point at the back of the vault, 18 mm off (scan 56); a bilateral
-// cleft's lateral point on the premaxilla, 18 mm off (scan 57, intraoral). The checks of the arch
-// put them back.
-TEST(ShippedNetwork, KeepsCrestPointsOnTheCrestAndCleftPointsInTheArchsOrder) {
+// Held-out casts and scans of the second family (version 2) on which stage 2 put a crest point off
+// its place while stage 1 had it (scans of bench/landmark_accuracy --family sculpted --worst, which
+// lists the points the checks replaced): a tuberosity of a bilateral cast (scan 7) and of a
+// unilateral one (scan 56) off the crest, and of a bilateral intraoral scan (scan 62). The checks
+// of the arch put them back. (At version 1, scan 57's bilateral lateral cleft point on the
+// premaxilla was the case of the cleft points' order; among the first 100 scans of version 2 no
+// diagnosis that was read right has such a case.)
+TEST(ShippedNetwork, KeepsCrestPointsOnTheCrest) {
   set_single_threaded_kernels();
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
   const std::tuple<int, const char*, const char*> cases[] = {{7, "bclp", landmark::kTuberosityRight},
-                                                             {17, "bclp", landmark::kTuberosityRight},
                                                              {56, "uclp-right", landmark::kTuberosityRight},
-                                                             {57, "bclp", landmark::kCleftLeftLateral}};
+                                                             {62, "bclp", landmark::kTuberosityRight}};
   for (const auto& [index, diagnosis, name] : cases) {
     SCOPED_TRACE("scan " + std::to_string(index) + ": " + name);
     const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(index), index, 60000, 60000, PhantomFamily::Sculpted));
