@@ -17,7 +17,7 @@ namespace cleftplate {
 /// 3: the phantoms of version 2 in the right-handed frame (DESIGN.md §2 of 2026-12-15).
 inline constexpr int kPhantomGeneratorVersion = 3;
 /// The same for the sculpted family (sculpted.h). 2: the posterior cut always behind both
-/// tuberosities (a slanted cut had left one of them on the base in about 5% of phantoms).
+/// tuberosities (a slanted cut had left one of them on the base: 3 of 84 casts of seeds 100-111).
 inline constexpr int kSculptedGeneratorVersion = 2;
 
 /// The jaw families: the height-field model of jaw_model.h, and the implicit solid of sculpted.h

@@ -202,12 +202,8 @@ std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, co
   return moved;
 }
 
-/// The order of the arch at a cleft of the ridge: its lateral point lies on the lateral segment,
-/// nearer that side's canine than the incisal point, and its medial point nearer the incisal
-/// point than the canine. Stage 2 now and then puts a bilateral cleft's lateral point on the
-/// premaxilla (beside the incisal point, 18–22 mm from its place). A point that is twice as near
-/// the wrong neighbour is replaced by its first candidate in order (stage 1's point, the map's
-/// next peaks) that is nearer the right one. Returns the names of those replaced.
+}  // namespace
+
 std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks,
                                                     const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
   std::vector<std::string> moved;
@@ -234,8 +230,6 @@ std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks,
   }
   return moved;
 }
-
-}  // namespace
 
 Eigen::Matrix4d fit_to_template(const Landmarks& coarse, const CleftDiagnosis& diagnosis, double* residual,
                                 int left_out) {

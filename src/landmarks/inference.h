@@ -6,6 +6,10 @@
 #include "landmarks/landmarker.h"
 #include "landmarks/operators.h"
 
+#include <map>
+#include <string>
+#include <vector>
+
 namespace cleftplate {
 
 inline constexpr double kNetworkLength = 20.0;  // mm: the network's unit of length
@@ -57,6 +61,15 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
 /// the user): LandmarkNetwork::refine.
 void refine_given_diagnosis(const LandmarkStages& stages, const Mesh& scan, const CleftDiagnosis& diagnosis,
                             LandmarkPrediction& prediction, const SurfaceLocator* scan_locator);
+
+/// The order of the arch at a cleft of the ridge: its lateral point lies on the lateral segment,
+/// nearer that side's canine than the incisal point, and its medial point nearer the incisal
+/// point than the canine. Stage 2 now and then puts a bilateral cleft's lateral point on the
+/// premaxilla (beside the incisal point, 18–22 mm from its place). A point that is twice as near
+/// the wrong neighbour is replaced by its first candidate in order (stage 1's point, the map's
+/// next peaks) that is nearer the right one. Returns the names of those replaced.
+std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks,
+                                                    const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates);
 
 /// The rigid fit of crest landmarks (scan coordinates: stage 1's between the stages, the final ones
 /// for the jaw check) onto the reference landmarks of `diagnosis` (tuberosities, canines,

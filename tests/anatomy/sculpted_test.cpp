@@ -86,7 +86,7 @@ TEST(SculptedPhantom, TruthOfEveryTypeOverSeeds) {
 }
 
 // The tuberosities are the back ends of the crest on every cast, whatever the slant of its
-// posterior cut: on the tissue and level with each other, never on the base (about one cast in 20
+// posterior cut: on the tissue and level with each other, never on the base (3 of these 84 casts
 // had one there, 19 mm above the crest, before version 2 of the family).
 TEST(SculptedPhantom, TuberositiesLieOnTheCrestOfEveryCast) {
   for (const CleftDiagnosis& diagnosis : kDiagnoses)

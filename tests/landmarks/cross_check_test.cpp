@@ -1,6 +1,7 @@
 // The geometric cross-check of the diagnosis: in the true frame, the gaps in the crest are the
 // phantom's alveolar clefts, on their sides, in both jaw families.
 #include "landmarks/cross_check.h"
+#include "landmarks/inference.h"
 
 #include "anatomy/phantom.h"
 
@@ -128,6 +129,42 @@ TEST(PalatalCleftShape, ReadsAVAsAnIsolatedCleftPalateAndAUAsPierreRobin) {
   Landmarks no_apex = landmarks;
   no_apex.erase(landmark::kCleftApex);
   EXPECT_FALSE(measure_palatal_cleft(carved_palate([](double) { return 5.0; }), Eigen::Matrix4d::Identity(), no_apex).measured);
+}
+
+}  // namespace
+}  // namespace cleftplate
+
+namespace cleftplate {
+namespace {
+
+// The order of the arch at a bilateral cleft, on made-up points: a lateral point beside the incisal point (twice as near it as its canine) takes its first candidate that is
+// nearer the canine; one a little out of place stays; with no candidate in order, it stays.
+TEST(ArchOrder, ALateralCleftPointOnThePremaxillaTakesItsFirstCandidateInOrder) {
+  using namespace landmark;
+  const Landmarks start = {{kIncisal, {0, 25, 0}},           {kCanineLeft, {-14, 17, 0}},
+                           {kCanineRight, {14, 17, 0}},       {kCleftLeftLateral, {-12, 19, 0}},
+                           {kCleftLeftMedial, {-4, 25, 0}},   {kCleftRightLateral, {2, 24, 0}},
+                           {kCleftRightMedial, {4, 25, 0}}};
+  std::map<std::string, std::vector<Eigen::Vector3d>> candidates;
+  for (const auto& [name, p] : start) candidates[name] = {p};
+  candidates[kCleftRightLateral] = {{1, 23, 0}, {12, 19, 0}, {13, 18, 0}};
+
+  Landmarks landmarks = start;
+  EXPECT_EQ(keep_cleft_points_in_order(landmarks, candidates), std::vector<std::string>{kCleftRightLateral});
+  EXPECT_LT((landmarks.at(kCleftRightLateral) - Eigen::Vector3d(12, 19, 0)).norm(), 1e-12);
+  for (const char* name : {kCleftLeftLateral, kCleftLeftMedial, kCleftRightMedial})
+    EXPECT_EQ(landmarks.at(name), start.at(name)) << name;
+
+  // Nearer the incisal point than its canine, but not twice as near (5.8 against 10.3 mm).
+  landmarks = start;
+  landmarks[kCleftRightLateral] = {5, 22, 0};
+  EXPECT_TRUE(keep_cleft_points_in_order(landmarks, candidates).empty());
+
+  // No candidate in order: the point stays where stage 2 put it.
+  landmarks = start;
+  candidates[kCleftRightLateral] = {{1, 23, 0}};
+  EXPECT_TRUE(keep_cleft_points_in_order(landmarks, candidates).empty());
+  EXPECT_EQ(landmarks.at(kCleftRightLateral), start.at(kCleftRightLateral));
 }
 
 }  // namespace

@@ -355,7 +355,8 @@ TEST(ShippedNetwork, ReadsALowCastOfTheSecondFamilyTheRightWayUp) {
 // unilateral one (scan 56) off the crest, and of a bilateral intraoral scan (scan 62). The checks
 // of the arch put them back. (At version 1, scan 57's bilateral lateral cleft point on the
 // premaxilla was the case of the cleft points' order; among the first 100 scans of version 2 no
-// diagnosis that was read right has such a case.)
+// diagnosis that was read right has such a case, and ArchOrder in cross_check_test.cpp tests that
+// check on made-up points.)
 TEST(ShippedNetwork, KeepsCrestPointsOnTheCrest) {
   set_single_threaded_kernels();
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
