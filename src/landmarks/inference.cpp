@@ -152,9 +152,16 @@ Eigen::Vector3d on_scan(const SurfaceLocator* locator, const Eigen::Vector3d& p)
 // above the crest; a tuberosity at the crest's end stands 0–2 mm above what is beside it.
 constexpr double kAboveCrest = 5.0;   // mm
 constexpr double kCrestColumn = 4.0;  // mm
+// The crest beneath a point: the lowest tissue within this of it across the axis (narrower than
+// kCrestColumn, which reaches farther down the crest's slope).
+constexpr double kBeneathColumn = 2.0;  // mm
 // Two crest points this close are one point in two roles (the nearest pair of a jaw's, a canine
 // and a tuberosity, lie 12 mm apart and more).
 constexpr double kSameCrestPoint = 6.0;  // mm
+// The tuberosities lie across the jaw from each other: at least this share of the template's
+// distance apart (35 mm). Stage 2 puts one of a cast now and then at the back of the vault, near
+// the midline, 18-19 mm from the other.
+constexpr double kNarrowestPair = 0.65;
 constexpr int kCandidatePeaks = 3;  // peaks of a stage-2 map (the first is stage 2's point)
 
 /// How far `point` stands above the lowest of `vertices` within kCrestColumn of it, along the
@@ -170,39 +177,104 @@ double height_above_crest(const Eigen::Vector3d& point, const Eigen::MatrixXd& v
   return p.z() - lowest;
 }
 
-/// Stage 2's crest points that lie on another crest point (within kSameCrestPoint: both
-/// tuberosity maps at the back of the vault, say), and tuberosities that stand off the crest
-/// (height_above_crest over kAboveCrest), are replaced by their first candidate in order (stage 1's
-/// point, the map's next peaks) that is clear of the other crest points and, for a tuberosity, on
-/// the crest. Returns the names of those replaced. The incisal point and the canines may stand
-/// above the crest beside them: at a cleft's edge, over a segment that sits lower.
+/// The lowest of `vertices` (along the template frame's z) within kBeneathColumn of `point` across
+/// the axis: the crest there, or nullopt where the scan has no tissue in that column.
+std::optional<Eigen::Vector3d> crest_below(const Eigen::Vector3d& point, const Eigen::MatrixXd& vertices,
+                                           const Eigen::Matrix4d& to_template) {
+  const Eigen::Matrix3d rotation = to_template.topLeftCorner<3, 3>();
+  const Eigen::Vector2d p = (rotation * point).head<2>();
+  std::optional<Eigen::Vector3d> lowest;
+  double lowest_z = 0;
+  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
+    const Eigen::Vector3d q = rotation * vertices.row(v).transpose();
+    if ((q.head<2>() - p).squaredNorm() >= kBeneathColumn * kBeneathColumn || (lowest && q.z() >= lowest_z)) continue;
+    lowest = vertices.row(v).transpose();
+    lowest_z = q.z();
+  }
+  return lowest;
+}
+
+}  // namespace
+
 std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, const Eigen::Matrix4d& scan_to_template,
-                                                        const Eigen::MatrixXd& vertices,
+                                                        const Eigen::MatrixXd& vertices, const CleftDiagnosis& diagnosis,
                                                         const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
+  const auto is_tuberosity = [](const char* name) { return name == landmark::kTuberosityLeft || name == landmark::kTuberosityRight; };
   const auto clear_of_the_others = [&](const char* name, const Eigen::Vector3d& p) {
     for (const char* other : kCrestLandmarks)
       if (other != name && (landmarks.at(other) - p).norm() < kSameCrestPoint) return false;
     return true;
   };
-  const auto in_place = [&](const char* name, const Eigen::Vector3d& p) {
-    const bool tuberosity = name == landmark::kTuberosityLeft || name == landmark::kTuberosityRight;
-    return clear_of_the_others(name, p) && (!tuberosity || height_above_crest(p, vertices, scan_to_template) <= kAboveCrest);
+  const Landmarks& reference = reference_landmarks(diagnosis);
+  const auto other_tuberosity = [](const char* name) {
+    return name == landmark::kTuberosityLeft ? landmark::kTuberosityRight : landmark::kTuberosityLeft;
   };
-  std::vector<const char*> doubtful;
-  for (const char* name : kCrestLandmarks)
-    if (!in_place(name, landmarks.at(name))) doubtful.push_back(name);
+  // A tuberosity's offset from the frame's midline, as a share of the template's own.
+  const auto lateral_share = [&](const char* name, const Eigen::Vector3d& p) {
+    const double expected = reference.at(name).x();
+    const double x = (scan_to_template.topLeftCorner<3, 3>() * p + scan_to_template.topRightCorner<3, 1>()).x();
+    return std::abs(expected) < 1e-9 ? 1.0 : x / expected;
+  };
+  // Those found doubtful and not yet replaced.
+  std::vector<const char*> unresolved;
+  const auto settled = [&](const char* name) { return std::find(unresolved.begin(), unresolved.end(), name) == unresolved.end(); };
+  // The tuberosities lie apart across the jaw (the frame alone can be a few millimetres off where
+  // its points are, so the test is of the pair), where the other one is settled.
+  const double template_width = (reference.at(landmark::kTuberosityLeft) - reference.at(landmark::kTuberosityRight)).norm();
+  const auto wide_apart = [&](const char* name, const Eigen::Vector3d& p) {
+    const char* other = other_tuberosity(name);
+    return !settled(other) || (p - landmarks.at(other)).norm() >= kNarrowestPair * template_width;
+  };
+  const auto on_the_crest = [&](const char* name, const Eigen::Vector3d& p) {
+    return !is_tuberosity(name) || height_above_crest(p, vertices, scan_to_template) <= kAboveCrest;
+  };
+  const auto in_place = [&](const char* name, const Eigen::Vector3d& p) {
+    return clear_of_the_others(name, p) && on_the_crest(name, p) && (!is_tuberosity(name) || wide_apart(name, p));
+  };
+  for (const char* name : kCrestLandmarks) {
+    const Eigen::Vector3d& p = landmarks.at(name);
+    // Of a pair too narrow, the one nearer the midline is doubtful.
+    const bool narrow_and_medial = is_tuberosity(name) && !wide_apart(name, p) &&
+                                   lateral_share(name, p) < lateral_share(other_tuberosity(name), landmarks.at(other_tuberosity(name)));
+    if (!clear_of_the_others(name, p) || !on_the_crest(name, p) || narrow_and_medial) unresolved.push_back(name);
+  }
+  // First the network's candidates; then, for a tuberosity that none of them will do for (once the
+  // other tuberosity is settled), where the template fitted to the other crest points puts it, or
+  // else the other tuberosity mirrored across stage 1's midline, brought down onto the crest there.
   std::vector<std::string> moved;
-  for (const char* name : doubtful)
-    for (const Eigen::Vector3d& c : candidates.at(name))
-      if (in_place(name, c)) {
-        landmarks.at(name) = c;
-        moved.push_back(name);
-        break;
+  for (int pass = 0; pass < 2; ++pass)
+    for (auto it = unresolved.begin(); it != unresolved.end();) {
+      const char* name = *it;
+      std::optional<Eigen::Vector3d> replacement;
+      if (pass == 0) {
+        for (const Eigen::Vector3d& c : candidates.at(name))
+          if (in_place(name, c)) {
+            replacement = c;
+            break;
+          }
+      } else if (is_tuberosity(name) && settled(other_tuberosity(name))) {
+        const int index = name == landmark::kTuberosityLeft ? 0 : 1;  // in kCrestLandmarks
+        const Eigen::Matrix4d fit = fit_to_template(landmarks, diagnosis, nullptr, index);
+        const Eigen::Matrix4d mirror = scan_to_template.inverse() * Eigen::Vector4d(-1, 1, 1, 1).asDiagonal() * scan_to_template;
+        const std::pair<Eigen::Vector3d, const Eigen::Matrix4d*> guesses[] = {
+            {(fit.inverse() * reference.at(name).homogeneous()).head<3>(), &fit},
+            {(mirror * landmarks.at(other_tuberosity(name)).homogeneous()).head<3>(), &scan_to_template}};
+        for (const auto& [guess, frame] : guesses)
+          if (const std::optional<Eigen::Vector3d> crest = crest_below(guess, vertices, *frame); crest && in_place(name, *crest)) {
+            replacement = crest;
+            break;
+          }
       }
+      if (!replacement) {
+        ++it;
+        continue;
+      }
+      landmarks.at(name) = *replacement;
+      moved.push_back(name);
+      it = unresolved.erase(it);
+    }
   return moved;
 }
-
-}  // namespace
 
 std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks,
                                                     const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
@@ -468,7 +540,8 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
     for (size_t k = 1; k < found.size(); ++k) others.push_back(on_scan(locator, found[k]));
   }
   prediction.replaced_points =
-      keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.scan_to_template, operators.mesh.vertices, candidates);
+      keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.scan_to_template, operators.mesh.vertices,
+                                     coarse_diagnosis_of(prediction.coarse_type, coarse), candidates);
   for (const std::string& name : keep_cleft_points_in_order(prediction.all_landmarks, candidates))
     prediction.replaced_points.push_back(name);
   for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);

@@ -62,6 +62,22 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
 void refine_given_diagnosis(const LandmarkStages& stages, const Mesh& scan, const CleftDiagnosis& diagnosis,
                             LandmarkPrediction& prediction, const SurfaceLocator* scan_locator);
 
+/// The checks of the crest points (scan coordinates; `scan_to_template`: the frame of stage 1's
+/// fit, `vertices`: the scan's, `diagnosis`: stage 1's). Doubtful are stage 2's crest points that
+/// lie on another crest point (within 6 mm: both tuberosity maps at the back of the vault, say),
+/// tuberosities that stand off the crest (over 5 mm above the lowest tissue within 4 mm across the
+/// axis), and of two tuberosities nearer each other than 0.65 of the template's distance apart,
+/// the one nearer the frame's midline. Each is replaced by its first candidate in order (stage 1's
+/// point, the map's next peaks) that is clear of the other crest points and, for a tuberosity, on
+/// the crest and far enough from the other one. A tuberosity that no candidate will do for takes,
+/// once the other one is settled, the crest where the template fitted to the other crest points
+/// puts it, or else beneath the other tuberosity mirrored across the frame's midline, where that is
+/// in place. Returns the names of those replaced. The incisal point and the canines may stand
+/// above the crest beside them: at a cleft's edge, over a segment that sits lower.
+std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, const Eigen::Matrix4d& scan_to_template,
+                                                        const Eigen::MatrixXd& vertices, const CleftDiagnosis& diagnosis,
+                                                        const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates);
+
 /// The order of the arch at a cleft of the ridge: its lateral point lies on the lateral segment,
 /// nearer that side's canine than the incisal point, and its medial point nearer the incisal
 /// point than the canine. Stage 2 now and then puts a bilateral cleft's lateral point on the

@@ -4,6 +4,7 @@
 #include "landmarks/inference.h"
 
 #include "anatomy/phantom.h"
+#include "mesh/spatial.h"
 
 #include "support/cases.h"
 #include "support/shapes.h"
@@ -165,6 +166,58 @@ TEST(ArchOrder, ALateralCleftPointOnThePremaxillaTakesItsFirstCandidateInOrder) 
   candidates[kCleftRightLateral] = {{1, 23, 0}};
   EXPECT_TRUE(keep_cleft_points_in_order(landmarks, candidates).empty());
   EXPECT_EQ(landmarks.at(kCleftRightLateral), start.at(kCleftRightLateral));
+}
+
+// A tuberosity that stage 2 put at the back of the vault near the midline (as on casts of the
+// sculpted family), 18-19 mm from the other one, is doubtful: it takes its first candidate that
+// lies on the crest far enough from the other, or, where none does, the crest where the template
+// fitted to the other crest points puts it.
+TEST(CrestCheck, ATuberosityNearTheMidlineTakesACandidateOrTheCrestWhereTheOtherPointsPutIt) {
+  using namespace landmark;
+  const CleftDiagnosis diagnosis{CleftType::Uclp, Side::Left};
+  for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
+    PhantomOptions options;
+    options.family = family;
+    options.diagnosis = diagnosis;
+    options.seed = 3;
+    options.cast_base = true;
+    options.random_pose = true;
+    options.triangles = 30000;
+    const Phantom phantom = make_phantom(options);
+    SCOPED_TRACE(family_name(family));
+    const SurfaceLocator locator(phantom.scan);
+    Landmarks truth;
+    for (const char* name : kCrestLandmarks) truth[name] = phantom.landmarks.at(name);
+    const Eigen::Matrix4d to_template = fit_to_template(truth, diagnosis);
+    const Eigen::Matrix4d to_scan = to_template.inverse();
+    const auto scan_point = [&](const Eigen::Vector3d& in_template) {
+      return locator.closest((to_scan * in_template.homogeneous()).head<3>()).point;
+    };
+    // On the scan 2 mm left of the midline, level with the tuberosities and 6 mm up into the vault.
+    const Eigen::Vector3d right_in_template = (to_template * truth.at(kTuberosityRight).homogeneous()).head<3>();
+    const Eigen::Vector3d midline = scan_point({-2, right_in_template.y(), right_in_template.z() + 6});
+    const Eigen::Vector3d other_midline = scan_point({1, right_in_template.y() - 2, right_in_template.z() + 6});
+    std::map<std::string, std::vector<Eigen::Vector3d>> candidates;
+    for (const auto& [name, p] : truth) candidates[name] = {p};
+
+    Landmarks landmarks = truth;
+    EXPECT_TRUE(keep_crest_points_on_the_crest(landmarks, to_template, phantom.scan.vertices, diagnosis, candidates).empty());
+
+    landmarks[kTuberosityLeft] = midline;
+    candidates[kTuberosityLeft] = {other_midline, truth.at(kTuberosityLeft)};
+    EXPECT_EQ(keep_crest_points_on_the_crest(landmarks, to_template, phantom.scan.vertices, diagnosis, candidates),
+              std::vector<std::string>{kTuberosityLeft});
+    EXPECT_EQ(landmarks.at(kTuberosityLeft), truth.at(kTuberosityLeft));
+
+    landmarks[kTuberosityLeft] = midline;
+    candidates[kTuberosityLeft] = {other_midline};
+    EXPECT_GT((midline - truth.at(kTuberosityLeft)).norm(), 10.0);
+    EXPECT_EQ(keep_crest_points_on_the_crest(landmarks, to_template, phantom.scan.vertices, diagnosis, candidates),
+              std::vector<std::string>{kTuberosityLeft});
+    EXPECT_LT((landmarks.at(kTuberosityLeft) - truth.at(kTuberosityLeft)).norm(), 4.0);
+    for (const char* name : kCrestLandmarks)
+      if (name != kTuberosityLeft) EXPECT_EQ(landmarks.at(name), truth.at(name)) << name;
+  }
 }
 
 }  // namespace
