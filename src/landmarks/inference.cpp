@@ -164,34 +164,35 @@ constexpr double kSameCrestPoint = 6.0;  // mm
 constexpr double kNarrowestPair = 0.65;
 constexpr int kCandidatePeaks = 3;  // peaks of a stage-2 map (the first is stage 2's point)
 
+/// The lowest of `vertices` along the template frame's z (scan → template: `to_template`) within
+/// `radius` of `point` across that axis: its index and its z, or nullopt where none is.
+std::optional<std::pair<Eigen::Index, double>> lowest_in_column(const Eigen::Vector3d& point, const Eigen::MatrixXd& vertices,
+                                                                const Eigen::Matrix4d& to_template, double radius) {
+  const Eigen::Matrix3d rotation = to_template.topLeftCorner<3, 3>();
+  const Eigen::Vector3d p = rotation * point;
+  std::optional<std::pair<Eigen::Index, double>> lowest;
+  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
+    const Eigen::Vector3d q = rotation * vertices.row(v).transpose();
+    if ((q - p).head<2>().squaredNorm() < radius * radius && (!lowest || q.z() < lowest->second)) lowest.emplace(v, q.z());
+  }
+  return lowest;
+}
+
 /// How far `point` stands above the lowest of `vertices` within kCrestColumn of it, along the
 /// template frame's z (scan → template: `to_template`), mm.
 double height_above_crest(const Eigen::Vector3d& point, const Eigen::MatrixXd& vertices, const Eigen::Matrix4d& to_template) {
-  const Eigen::Matrix3d rotation = to_template.topLeftCorner<3, 3>();
-  const Eigen::Vector3d p = rotation * point;
-  double lowest = p.z();
-  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
-    const Eigen::Vector3d q = rotation * vertices.row(v).transpose();
-    if ((q - p).head<2>().squaredNorm() < kCrestColumn * kCrestColumn) lowest = std::min(lowest, q.z());
-  }
-  return p.z() - lowest;
+  const double z = (to_template.topLeftCorner<3, 3>() * point).z();
+  const auto lowest = lowest_in_column(point, vertices, to_template, kCrestColumn);
+  return z - (lowest ? std::min(z, lowest->second) : z);
 }
 
-/// The lowest of `vertices` (along the template frame's z) within kBeneathColumn of `point` across
-/// the axis: the crest there, or nullopt where the scan has no tissue in that column.
+/// The crest beneath `point`: the lowest of `vertices` within kBeneathColumn of it across the
+/// template frame's z, or nullopt where the scan has no tissue in that column.
 std::optional<Eigen::Vector3d> crest_below(const Eigen::Vector3d& point, const Eigen::MatrixXd& vertices,
                                            const Eigen::Matrix4d& to_template) {
-  const Eigen::Matrix3d rotation = to_template.topLeftCorner<3, 3>();
-  const Eigen::Vector2d p = (rotation * point).head<2>();
-  std::optional<Eigen::Vector3d> lowest;
-  double lowest_z = 0;
-  for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
-    const Eigen::Vector3d q = rotation * vertices.row(v).transpose();
-    if ((q.head<2>() - p).squaredNorm() >= kBeneathColumn * kBeneathColumn || (lowest && q.z() >= lowest_z)) continue;
-    lowest = vertices.row(v).transpose();
-    lowest_z = q.z();
-  }
-  return lowest;
+  const auto lowest = lowest_in_column(point, vertices, to_template, kBeneathColumn);
+  if (!lowest) return std::nullopt;
+  return Eigen::Vector3d(vertices.row(lowest->first).transpose());
 }
 
 }  // namespace
@@ -211,9 +212,7 @@ std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, co
   };
   // A tuberosity's offset from the frame's midline, as a share of the template's own.
   const auto lateral_share = [&](const char* name, const Eigen::Vector3d& p) {
-    const double expected = reference.at(name).x();
-    const double x = (scan_to_template.topLeftCorner<3, 3>() * p + scan_to_template.topRightCorner<3, 1>()).x();
-    return std::abs(expected) < 1e-9 ? 1.0 : x / expected;
+    return (scan_to_template.topLeftCorner<3, 3>() * p + scan_to_template.topRightCorner<3, 1>()).x() / reference.at(name).x();
   };
   // Those found doubtful and not yet replaced.
   std::vector<const char*> unresolved;
@@ -253,8 +252,8 @@ std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, co
             break;
           }
       } else if (is_tuberosity(name) && settled(other_tuberosity(name))) {
-        const int index = name == landmark::kTuberosityLeft ? 0 : 1;  // in kCrestLandmarks
-        const Eigen::Matrix4d fit = fit_to_template(landmarks, diagnosis, nullptr, index);
+        const auto index = std::find(std::begin(kCrestLandmarks), std::end(kCrestLandmarks), name) - std::begin(kCrestLandmarks);
+        const Eigen::Matrix4d fit = fit_to_template(landmarks, diagnosis, nullptr, static_cast<int>(index));
         const Eigen::Matrix4d mirror = scan_to_template.inverse() * Eigen::Vector4d(-1, 1, 1, 1).asDiagonal() * scan_to_template;
         const std::pair<Eigen::Vector3d, const Eigen::Matrix4d*> guesses[] = {
             {(fit.inverse() * reference.at(name).homogeneous()).head<3>(), &fit},

@@ -75,11 +75,6 @@ TEST(RidgeCheck, ContradictionRules) {
   EXPECT_TRUE(gaps_contradict({left, right}, {CleftType::Uclp, Side::Right}));
 }
 
-}  // namespace
-}  // namespace cleftplate
-
-namespace cleftplate {
-namespace {
 
 /// A flat palate 30 mm square from y = 0 (its back), the tuberosities at (±15, 0), with a cleft
 /// carved 3 mm up out of it behind an apex at (0, 20): walls at 70°, its half-width `half(s)` at s
@@ -132,14 +127,9 @@ TEST(PalatalCleftShape, ReadsAVAsAnIsolatedCleftPalateAndAUAsPierreRobin) {
   EXPECT_FALSE(measure_palatal_cleft(carved_palate([](double) { return 5.0; }), Eigen::Matrix4d::Identity(), no_apex).measured);
 }
 
-}  // namespace
-}  // namespace cleftplate
-
-namespace cleftplate {
-namespace {
-
-// The order of the arch at a bilateral cleft, on made-up points: a lateral point beside the incisal point (twice as near it as its canine) takes its first candidate that is
-// nearer the canine; one a little out of place stays; with no candidate in order, it stays.
+// The order of the arch at a bilateral cleft, on made-up points: a lateral point beside the
+// incisal point (twice as near it as its canine) takes its first candidate that is nearer the
+// canine; one a little out of place stays; with no candidate in order, it stays.
 TEST(ArchOrder, ALateralCleftPointOnThePremaxillaTakesItsFirstCandidateInOrder) {
   using namespace landmark;
   const Landmarks start = {{kIncisal, {0, 25, 0}},           {kCanineLeft, {-14, 17, 0}},
