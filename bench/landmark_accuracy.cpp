@@ -5,7 +5,7 @@
 //
 //   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation] [--worst MM]
 //                     [--family heightfield|sculpted] [--warp STRENGTH] [--calibration FILE.csv]
-//                     [--only I] [--dump DIR]
+//                     [--only I] [--dump DIR] [--first I]
 //
 // --family: the jaw family of the phantoms (a network trained on one family, measured on the
 // other, shows what it learnt beyond one generator's look). --warp: every scan moved by a random
@@ -15,7 +15,8 @@
 // checks replaced one of stage 2's points. --dump DIR writes each of
 // those scans (DIR/scan-I.ply) with its truth and the predicted landmarks of every stage
 // (DIR/scan-I.json), and both again in the phantom's canonical frame (DIR/scan-I-canonical.*), to be
-// looked at; --only I runs scan I alone.
+// looked at; --only I runs scan I alone. --first I starts at held-out scan I (scans I to I + N - 1:
+// others than the first N that rules were looked at on).
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
 #include "landmarks/training.h"
@@ -72,7 +73,7 @@ int main(int argc, char** argv) {
   PhantomFamily family = PhantomFamily::Heightfield;
   double warp = 0;
   std::string calibration, dump;
-  int only = -1;
+  int only = -1, first = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
     else if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
@@ -84,6 +85,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--calibration")) calibration = argv[i + 1];
     else if (!std::strcmp(argv[i], "--dump")) dump = argv[i + 1];
     else if (!std::strcmp(argv[i], "--only")) only = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--first")) first = std::atoi(argv[i + 1]);
     else {
       std::fprintf(stderr, "unknown option %s\n", argv[i]);
       return 2;
@@ -97,7 +99,7 @@ int main(int argc, char** argv) {
   int right = 0, coarse_right = 0, missing = 0, ran = 0;
   std::map<std::string, std::pair<int, int>> accuracy;  // class → (right, total)
   if (!dump.empty()) std::filesystem::create_directories(dump);
-  for (int i = 0; i < scans; ++i) {
+  for (int i = first; i < first + scans; ++i) {
     if (only >= 0 && i != only) continue;
     ++ran;
     // The training mix, at the full size of a clinical scan, on seeds of their own.
