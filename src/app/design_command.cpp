@@ -202,6 +202,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   for (const auto& [name, p] : result.landmarks) points[name] = {p.x() / to_mm, p.y() / to_mm, p.z() / to_mm};
   report["landmarks"] = points;
   report["landmark_sources"] = result.landmark_sources;
+  report["landmarks_replaced_by_checks"] = result.replaced_landmarks;
   if (!args.landmark_review.is_null()) report["landmark_review"] = args.landmark_review;
   report["parameters"] = {{"buccal_extension_mm", args.buccal_extension}, {"thickness_mm", args.thickness},
                           {"include_premaxilla", args.include_premaxilla}, {"block_out_hollows", !args.follow_hollows},

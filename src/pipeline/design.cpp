@@ -281,6 +281,17 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       r.landmark_sources[name] = "network";
     }
   }
+  // A landmark the arch checks took from another candidate than the network's first (off the
+  // crest, out of the arch's order, a tuberosity near the midline): the likeliest to need a look.
+  if (r.prediction)
+    for (const auto& name : r.prediction->replaced_points) {
+      const auto source = r.landmark_sources.find(name);
+      if (source == r.landmark_sources.end() || source->second != "network") continue;
+      r.replaced_landmarks.push_back(name);
+      r.warnings.push_back("landmark " + name +
+                           ": the network's first choice failed the arch checks (off the crest, or out of the arch's order) "
+                           "and another point was taken: check it");
+    }
   if (options.plate.include_premaxilla && r.diagnosis.type != CleftType::Bclp)
     throw InputError("--include-premaxilla is for bilateral clefts (bclp) only, and this is " + diagnosis_text(r.diagnosis));
   const std::vector<Side> stent_sides = options.nasal_stent ? nasal_stent_sides(r.diagnosis, *options.nasal_stent) : std::vector<Side>{};

@@ -65,6 +65,7 @@ struct DesignResult {
   std::optional<LandmarkPrediction> prediction;  // when the network ran
   Landmarks landmarks;               // those used, scan coordinates, mm
   std::map<std::string, std::string> landmark_sources;  // each landmark's: "given" or "network"
+  std::vector<std::string> replaced_landmarks;  // network landmarks the arch checks took from another candidate
   Template templ;                    // the template of the diagnosis
   Mesh registered;                   // the template registered to the scan
   std::optional<RegistrationQuality> registration_quality;  // when registered here (not reused)

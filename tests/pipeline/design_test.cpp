@@ -2,6 +2,7 @@
 
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
+#include "landmarks/training.h"
 #include "mesh/error.h"
 #include "support/cases.h"
 #include "support/shapes.h"
@@ -122,6 +123,29 @@ TEST(AutomaticDesignInput, AGivenTypeMakesAnUnsureNetworkNoReasonToRefuse) {
   LandmarkPrediction shapeless = unsure;
   shapeless.landmark_fit_residual = 11.0;
   EXPECT_FALSE(looks_like_a_jaw(shapeless, &why, true));
+}
+
+// A landmark that the arch checks took from another candidate than the network's first is named
+// in the design's report with a warning to check it: held-out sculpted scan 56 (a right unilateral
+// cast), whose right tuberosity the network puts off the crest (ShippedNetwork.KeepsCrestPointsOnTheCrest).
+// Points the diagnosis does not use (a unilateral cleft's other side) are not named.
+TEST(AutomaticDesignInput, ALandmarkTheArchChecksReplacedIsNamedForReview) {
+  set_single_threaded_kernels();
+  const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(56), 56, 60000, 60000, PhantomFamily::Sculpted));
+  const DesignResult r = design_plate(phantom.scan, DesignOptions{});
+  ASSERT_TRUE(r.prediction.has_value());
+  ASSERT_EQ(class_name(class_of_diagnosis(r.diagnosis)), "uclp-right");
+  const auto& named = r.replaced_landmarks;
+  EXPECT_NE(std::find(named.begin(), named.end(), landmark::kTuberosityRight), named.end());
+  for (const auto& name : named) EXPECT_TRUE(r.landmarks.count(name)) << name;
+  for (const auto& name : r.prediction->replaced_points)
+    EXPECT_EQ(std::find(named.begin(), named.end(), name) != named.end(), r.landmarks.count(name) == 1) << name;
+  const bool warned = std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
+    return w.find(std::string("landmark ") + landmark::kTuberosityRight + ": the network's first choice failed the arch checks") !=
+           std::string::npos;
+  });
+  EXPECT_TRUE(warned);
+  EXPECT_LT((r.landmarks.at(landmark::kTuberosityRight) - phantom.landmarks.at(landmark::kTuberosityRight)).norm(), 5.0);  // mm
 }
 
 // A jaw the network cannot read is no dead end: with the type given it is designed (and the
