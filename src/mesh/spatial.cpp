@@ -44,9 +44,26 @@ Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, c
   return n.normalized();
 }
 
+namespace {
+struct Cloud {
+  std::vector<Eigen::Vector3d> points;
+  size_t kdtree_get_point_count() const { return points.size(); }
+  double kdtree_get_pt(size_t i, size_t dim) const { return points[i][static_cast<Eigen::Index>(dim)]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, size_t>;
+}  // namespace
+
 struct SurfaceLocator::Impl {
   std::vector<Triangle> triangles;
   Tree tree;
+  // Where a search without a hint starts: the nearest corner of a triangle (a point of the
+  // surface), with one triangle it belongs to. Cheaper to build than the tree's own search
+  // structure for its first guess, and as near.
+  Cloud corners;
+  std::vector<int> corner_triangle;
+  std::unique_ptr<KdTree> corner_tree;
 };
 
 SurfaceLocator::SurfaceLocator(const Mesh& mesh) : impl_(std::make_unique<Impl>()) {
@@ -55,11 +72,18 @@ SurfaceLocator::SurfaceLocator(const Mesh& mesh) : impl_(std::make_unique<Impl>(
     impl_->triangles.emplace_back(to_point(mesh.vertex(mesh.triangles(t, 0))), to_point(mesh.vertex(mesh.triangles(t, 1))),
                                   to_point(mesh.vertex(mesh.triangles(t, 2))));
   impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
+  // Built now, so that later const queries never build anything and can run concurrently.
   impl_->tree.build();
-  // Build the distance-query search structure now, so that later const queries never build
-  // anything and can run concurrently.
-  impl_->tree.accelerate_distance_queries();
-  if (!impl_->triangles.empty()) (void)impl_->tree.closest_point(impl_->triangles.front()[0]);
+  std::vector<int> triangle_of(static_cast<size_t>(mesh.num_vertices()), -1);
+  for (int t = 0; t < mesh.num_triangles(); ++t)
+    for (int c = 0; c < 3; ++c)
+      if (int& first = triangle_of[static_cast<size_t>(mesh.triangles(t, c))]; first < 0) first = t;
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    if (triangle_of[static_cast<size_t>(v)] >= 0) {
+      impl_->corners.points.push_back(mesh.vertex(v));
+      impl_->corner_triangle.push_back(triangle_of[static_cast<size_t>(v)]);
+    }
+  impl_->corner_tree = std::make_unique<KdTree>(3, impl_->corners, nanoflann::KDTreeSingleIndexAdaptorParams(16));
 }
 
 SurfaceLocator::~SurfaceLocator() = default;
@@ -161,9 +185,11 @@ SurfacePoint surface_point(const Eigen::Vector3d& point, Iterator triangle, cons
 
 SurfacePoint SurfaceLocator::closest(const Eigen::Vector3d& query) const {
   if (impl_->triangles.empty()) throw std::logic_error("SurfaceLocator::closest on an empty surface");
-  // From the tree's own first guess, as its own search starts.
-  const auto [point, triangle] = impl_->tree.best_hint(to_point(query));
-  ClosestPointSearch search(query, to_eigen(point), triangle);
+  // From the nearest triangle corner.
+  size_t nearest = 0;
+  double squared = 0;
+  impl_->corner_tree->knnSearch(query.data(), 1, &nearest, &squared);
+  ClosestPointSearch search(query, impl_->corners.points[nearest], impl_->triangles.cbegin() + impl_->corner_triangle[nearest]);
   impl_->tree.traversal(to_point(query), search);
   return surface_point(search.point(), search.triangle(), impl_->triangles, query);
 }
@@ -218,17 +244,6 @@ std::optional<SurfacePoint> SurfaceLocator::first_hit(const Eigen::Vector3d& ori
 }
 
 // ---------------------------------------------------------------------------------------------
-
-namespace {
-struct Cloud {
-  std::vector<Eigen::Vector3d> points;
-  size_t kdtree_get_point_count() const { return points.size(); }
-  double kdtree_get_pt(size_t i, size_t dim) const { return points[i][static_cast<Eigen::Index>(dim)]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const { return false; }
-};
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, size_t>;
-}  // namespace
 
 struct PointIndex::Impl {
   Cloud cloud;
