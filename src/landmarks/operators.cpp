@@ -145,7 +145,7 @@ public:
 private:
   const Eigen::SparseMatrix<double>& laplacian_;
   const Eigen::VectorXd& mass_;
-  SparseCholesky cholesky_;
+  SparseCholesky cholesky_{SparseCholesky::Layout::Simplicial};  // solved against one vector at a time
   mutable Eigen::MatrixXd rhs_;
 };
 

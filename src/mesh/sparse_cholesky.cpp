@@ -76,13 +76,13 @@ struct SparseCholesky::Impl {
   int analyses = 0;
   bool ok = false;
 
-  Impl() {
+  explicit Impl(Layout layout) {
     cholmod_start(&common);
     // Nested dissection suits mesh graphs better than minimum degree: less fill.
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_METIS;
     common.postorder = 1;
-    common.supernodal = CHOLMOD_SUPERNODAL;
+    common.supernodal = layout == Layout::Supernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
     common.print = 0;
     // Larger supernodes than CHOLMOD's default (4, 16, 48 columns): a little more fill, but the
     // dense kernels run on bigger blocks (the NICP factorization: about 115 → 70 ms).
@@ -98,7 +98,7 @@ struct SparseCholesky::Impl {
   }
 };
 
-SparseCholesky::SparseCholesky() : impl_(std::make_unique<Impl>()) { single_threaded_blas(); }
+SparseCholesky::SparseCholesky(Layout layout) : impl_(std::make_unique<Impl>(layout)) { single_threaded_blas(); }
 SparseCholesky::~SparseCholesky() = default;
 
 bool SparseCholesky::factorize(const Eigen::SparseMatrix<double>& lower, int block) {

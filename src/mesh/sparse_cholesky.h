@@ -11,7 +11,12 @@ namespace cleftplate {
 
 class SparseCholesky {
 public:
-  SparseCholesky();
+  /// Supernodal: dense kernels on blocks of columns, for factorizations that are solved against a
+  /// few right-hand sides (and modified). Simplicial: one column at a time, for a factor that is
+  /// solved against many single vectors in turn (an eigen-solver's), where the supernodal solve's
+  /// small dense calls cost more than they give.
+  enum class Layout { Supernodal, Simplicial };
+  explicit SparseCholesky(Layout layout = Layout::Supernodal);
   ~SparseCholesky();
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;
