@@ -5,7 +5,7 @@
 //
 //   landmark_accuracy [--network FILE] [--scans N] [--triangles N] [--seeds held-out|validation] [--worst MM]
 //                     [--family heightfield|sculpted] [--warp STRENGTH] [--calibration FILE.csv]
-//                     [--only I] [--dump DIR] [--first I]
+//                     [--only I] [--dump DIR] [--first I] [--errors FILE.csv]
 //
 // --family: the jaw family of the phantoms (a network trained on one family, measured on the
 // other, shows what it learnt beyond one generator's look). --warp: every scan moved by a random
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
   double worst = 0;         // list the scans with a landmark error above this (0: none)
   PhantomFamily family = PhantomFamily::Heightfield;
   double warp = 0;
-  std::string calibration, dump;
+  std::string calibration, dump, errors_path;
   int only = -1, first = 0;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
@@ -86,12 +86,20 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--dump")) dump = argv[i + 1];
     else if (!std::strcmp(argv[i], "--only")) only = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--first")) first = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--errors")) errors_path = argv[i + 1];
     else {
       std::fprintf(stderr, "unknown option %s\n", argv[i]);
       return 2;
     }
   }
   std::FILE* calibration_file = calibration.empty() ? nullptr : std::fopen(calibration.c_str(), "w");
+  FILE* errors_file = nullptr;
+  if (!errors_path.empty() && !(errors_file = std::fopen(errors_path.c_str(), "w"))) {
+    std::fprintf(stderr, "cannot write %s\n", errors_path.c_str());
+    return 1;
+  }
+  // The phantom's canonical frame (DESIGN.md §2): +x the patient's right, +y anterior, +z occlusal.
+  if (errors_file) std::fprintf(errors_file, "scan,class,predicted,style,landmark,dx,dy,dz\n");
   if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,network_confidence,right,crest_contradicts,landmark_fit_mm\n");
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
@@ -178,12 +186,18 @@ int main(int argc, char** argv) {
         write_points(stem + ".json", Eigen::Matrix4d::Identity());
         write_points(stem + "-canonical.json", to_canonical);
       }
+      if (errors_file) {
+        const Eigen::Vector3d d = phantom.pose.inverse().topLeftCorner<3, 3>() * (it3->second - truth);
+        std::fprintf(errors_file, "%d,%s,%s,%s,%s,%.3f,%.3f,%.3f\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
+                     options.cast_base ? "cast" : "intraoral", name.c_str(), d.x(), d.y(), d.z());
+      }
       by_class1[cls].add(e1), by_class2[cls].add(e2), by_class3[cls].add(e3);
       by_landmark1[name].add(e1), by_landmark2[name].add(e2), by_landmark3[name].add(e3);
       all1.add(e1), all2.add(e2), all3.add(e3);
     }
   }
   if (calibration_file) std::fclose(calibration_file);
+  if (errors_file) std::fclose(errors_file);
   std::printf("\n%d held-out phantoms of the %s family, %d triangles%s; network %s\n", ran, family_name(family), triangles,
               warp > 0 ? ", warped" : "", network_path.c_str());
   std::printf("type+side accuracy (stage 2): %.1f%% (%d/%d); type accuracy (stage 1): %.1f%%; landmarks missing "
