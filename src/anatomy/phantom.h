@@ -18,7 +18,9 @@ namespace cleftplate {
 inline constexpr int kPhantomGeneratorVersion = 3;
 /// The same for the sculpted family (sculpted.h). 2: the posterior cut always behind both
 /// tuberosities (a slanted cut had left one of them on the base: 3 of 84 casts of seeds 100-111).
-inline constexpr int kSculptedGeneratorVersion = 2;
+/// 3: a unilateral cleft at the midline puts the incisal point (and the cleft's medial edge) on the
+/// greater segment's crest, not inside the cleft.
+inline constexpr int kSculptedGeneratorVersion = 3;
 
 /// The jaw families: the height-field model of jaw_model.h, and the implicit solid of sculpted.h
 /// (built on another principle, to measure generalisation from one to the other).

@@ -777,13 +777,28 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
   const double t_mid = crest_t_at({0.0, s.arch_depth});
   const Move none;
   const Move* front = s.diagnosis.type == CleftType::Bclp ? &s.premaxilla : &none;
+  // The incisal point: the crest on the midline, and on a unilateral cleft on the greater segment.
+  // A cleft at the midline (or beyond it) has carved the crest there: then the greater segment's
+  // intact crest nearest the midline, next to the cleft's medial edge (before version 3 the point
+  // inside the cleft, on its wall up to 9 mm above the crest, on 16 of 40 unilateral casts and
+  // scans).
+  double t_incisal = t_mid;
+  if (s.diagnosis.type == CleftType::Uclp) {
+    const CleftCut& cut = s.cuts[0];
+    constexpr double kIntactCrest = 0.3;  // mm of carving at most
+    const auto off_the_greater_segment = [&](double t) {
+      const Eigen::Vector2d xy = jaw.crest_point(t, front);
+      return jaw.carving(xy) > kIntactCrest || jaw.lateral_side(cut, xy) > 0;
+    };
+    while (t_incisal > 0.02 && off_the_greater_segment(t_incisal)) t_incisal -= 0.02;  // away from the cleft, on the left
+  }
   if (s.diagnosis.type == CleftType::Uclp || s.diagnosis.type == CleftType::Bclp) {
     for (size_t k = 0; k < s.cuts.size(); ++k) {
       const CleftCut& cut = s.cuts[k];
       const bool left = k == 0;
       const Move* lateral_segment = left ? &s.lesser : &s.right_lateral;
       const double towards_left = left ? 1 : -1;
-      const double medial = crest_end(cut, front, t_mid, 0.02 * towards_left, false);
+      const double medial = crest_end(cut, front, t_incisal, 0.02 * towards_left, false);
       const double lateral = crest_end(cut, lateral_segment, left ? L - 0.01 : 0.01, -0.02 * towards_left, true);
       landmarks[left ? kCleftLeftMedial : kCleftRightMedial] = on_surface(jaw.crest_point(medial, front));
       landmarks[left ? kCleftLeftLateral : kCleftRightLateral] = on_surface(jaw.crest_point(lateral, lateral_segment));
@@ -802,7 +817,7 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
     }
     landmarks[kIncisal] = on_surface(best);
   } else {
-    landmarks[kIncisal] = on_surface(jaw.crest_point(t_mid, nullptr));
+    landmarks[kIncisal] = on_surface(jaw.crest_point(t_incisal, nullptr));
   }
   if (s.diagnosis.type == CleftType::Cp || s.diagnosis.type == CleftType::Prs) {
     // Along the path from in front of the apex backwards, to where the carving cuts 1 mm deep into the vault.

@@ -105,6 +105,25 @@ TEST(SculptedPhantom, TuberositiesLieOnTheCrestOfEveryCast) {
     }
 }
 
+// The incisal point lies on the crest, of every type: a unilateral cleft at the midline (the real
+// casts' gaps lie 0.6-7.2 mm from it) leaves it on the greater segment's crest next to the cleft.
+// Before version 3 of the family it lay inside such a cleft, 2-9 mm up its wall, on 16 of these 40
+// unilateral casts and scans of each side (a right cleft is the mirror image of a left one).
+TEST(SculptedPhantom, IncisalPointLiesOnTheCrest) {
+  for (const CleftDiagnosis& diagnosis : kDiagnoses)
+    for (std::uint64_t seed = 100; seed < (diagnosis.side == Side::Left ? 140 : 106); ++seed) {
+      SCOPED_TRACE(label(diagnosis) + " seed " + std::to_string(seed));
+      const Phantom phantom = make_phantom(sculpted(diagnosis, seed, seed % 2 == 0, 8000));
+      // The crest is the lowest tissue (DESIGN.md §2: the tissue faces −z) within 2 mm across.
+      const Eigen::Vector3d p = phantom.landmarks.at(landmark::kIncisal);
+      double crest = p.z();
+      for (int v = 0; v < phantom.scan.num_vertices(); ++v)
+        if ((phantom.scan.vertex(v) - p).head<2>().norm() < 2.0 && region_at(phantom.scan, v) != static_cast<int>(Region::Outside))
+          crest = std::min(crest, phantom.scan.vertex(v).z());
+      EXPECT_LT(p.z() - crest, 1.0);  // mm
+    }
+}
+
 TEST(SculptedPhantom, CastIsAClosedSolidWithUndercutsOnAnIsotropicMesh) {
   double away = 0;
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
