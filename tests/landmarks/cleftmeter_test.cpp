@@ -55,10 +55,11 @@ TEST_P(CleftMeter, PointsMapOntoTheLandmarkNamesWithTheSidesFromTheScan) {
 INSTANTIATE_TEST_SUITE_P(Sides, CleftMeter, ::testing::Values(Side::Left, Side::Right),
                          [](const auto& info) { return info.param == Side::Left ? "left" : "right"; });
 
-// An intraoral scan of the second family whose surface centroid lies 0.2 mm from the plane of
-// its true incisal point and tuberosities: with tuberosities a few millimetres off, as stage 1
-// finds them, the centroid alone would put the patient's left on the right. The vault inside the
-// arch tells superior at every tilt.
+// An intraoral scan of the second family, with its incisal point lifted along superior until the
+// plane of it and the true tuberosities passes through the surface centroid (as an incisal point
+// placed up a cleft's wall does; the truth of seed 900000016 lay there itself until version 3 of
+// the family): with tuberosities a few millimetres off, as stage 1 finds them, the centroid alone
+// would put the patient's left on the right. The vault inside the arch tells superior at every tilt.
 TEST(PatientLeft, TheVaultTellsSuperiorWhereTheCentroidLiesOnTheCrestPlane) {
   PhantomOptions options;
   options.family = PhantomFamily::Sculpted;
@@ -68,13 +69,19 @@ TEST(PatientLeft, TheVaultTellsSuperiorWhereTheCentroidLiesOnTheCrestPlane) {
   options.random_pose = true;
   const Phantom phantom = make_phantom(options);
   const Landmarks& truth = phantom.landmarks;
-  const Eigen::Vector3d incisal = truth.at(landmark::kIncisal), left_t = truth.at(landmark::kTuberosityLeft),
-                        right_t = truth.at(landmark::kTuberosityRight);
+  const Eigen::Vector3d left_t = truth.at(landmark::kTuberosityLeft), right_t = truth.at(landmark::kTuberosityRight);
   const Eigen::Vector3d superior = phantom.pose.topLeftCorner<3, 3>() * Eigen::Vector3d::UnitZ();
   const Eigen::VectorXd mass = lumped_mass(phantom.scan);
   const Eigen::Vector3d centroid = (phantom.scan.vertices.transpose() * mass) / mass.sum();
+  // The plane's normal (A − I − s u) × (B − I − s u) = n₀ − s (A − B) × u, and its offset from the
+  // centroid is linear in s: zero at the lift below.
+  const Eigen::Vector3d truth_incisal = truth.at(landmark::kIncisal);
+  const Eigen::Vector3d n0 = (left_t - truth_incisal).cross(right_t - truth_incisal), m = (left_t - right_t).cross(superior);
+  const double lift = n0.dot(centroid - truth_incisal) / (n0.dot(superior) + m.dot(centroid - truth_incisal));
+  ASSERT_LT(std::abs(lift), 12.0);  // mm: within a cleft's wall
+  const Eigen::Vector3d incisal = truth_incisal + lift * superior;
   const Eigen::Vector3d plane_normal = (left_t - incisal).cross(right_t - incisal).normalized();
-  ASSERT_LT(std::abs(plane_normal.dot(centroid - incisal)), 1.0) << "not the hard case this test is about";
+  ASSERT_LT(std::abs(plane_normal.dot(centroid - incisal)), 1e-6) << "not the hard case this test is about";
   for (const double lift_left : {-3.0, 0.0, 3.0})
     for (const double lift_right : {-3.0, 0.0, 3.0}) {
       const Eigen::Vector3d a = left_t + lift_left * superior, b = right_t + lift_right * superior;

@@ -177,10 +177,11 @@ RegisteredCast registered_cp_cast() {
   return registered_cast(options);
 }
 
-/// The sculpted uclp cast of the registration guard's test: with the truth landmarks its shell,
-/// built from two sides and a rim, intersects itself.
+/// A sculpted uclp cast whose shell, built from two sides and a rim with the truth landmarks,
+/// intersects itself (seed 21, the registration guard's, did until version 3 of the family moved
+/// its incisal point out of the cleft).
 RegisteredCast registered_folding_cast() {
-  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 21);
+  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 22);
   options.family = PhantomFamily::Sculpted;
   return registered_cast(options);
 }
