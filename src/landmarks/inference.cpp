@@ -275,6 +275,20 @@ std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, co
   return moved;
 }
 
+std::vector<std::string> settle_onto_the_crest(Landmarks& landmarks, const Eigen::Matrix4d& scan_to_template,
+                                               const Eigen::MatrixXd& vertices) {
+  std::vector<std::string> moved;
+  for (const char* name : {landmark::kIncisal, landmark::kCleftLeftMedial, landmark::kCleftRightMedial}) {
+    const auto it = landmarks.find(name);
+    if (it == landmarks.end() || height_above_crest(it->second, vertices, scan_to_template) <= kAboveCrest) continue;
+    if (const std::optional<Eigen::Vector3d> crest = crest_below(it->second, vertices, scan_to_template)) {
+      it->second = *crest;
+      moved.push_back(name);
+    }
+  }
+  return moved;
+}
+
 std::vector<std::string> keep_cleft_points_in_order(Landmarks& landmarks,
                                                     const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates) {
   std::vector<std::string> moved;
@@ -548,6 +562,10 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   prediction.timings.stage2 = seconds_since(start2);
 
   const auto finish = [&] {
+    for (const std::string& name : settle_onto_the_crest(prediction.landmarks, prediction.scan_to_template, operators.mesh.vertices)) {
+      prediction.landmarks.at(name) = prediction.all_landmarks.at(name) = on_scan(locator, prediction.landmarks.at(name));
+      prediction.replaced_points.push_back(name);
+    }
     fit_to_template(prediction.landmarks, prediction.diagnosis, &prediction.landmark_fit_residual);
     return prediction;
   };

@@ -78,6 +78,14 @@ std::vector<std::string> keep_crest_points_on_the_crest(Landmarks& landmarks, co
                                                         const Eigen::MatrixXd& vertices, const CleftDiagnosis& diagnosis,
                                                         const std::map<std::string, std::vector<Eigen::Vector3d>>& candidates);
 
+/// The incisal point and a cleft's medial edges are crest points, and a cleft beside them leaves a
+/// wall above them that the network (trained where phantoms had their incisal point up such a wall)
+/// now and then climbs. One that stands over 5 mm above the lowest tissue within 4 mm across the
+/// axis (`scan_to_template`: stage 1's frame, `vertices`: the scan's) comes down onto the crest
+/// beneath it, the lowest tissue within 2 mm. Returns the names of those moved (onto a vertex).
+std::vector<std::string> settle_onto_the_crest(Landmarks& landmarks, const Eigen::Matrix4d& scan_to_template,
+                                               const Eigen::MatrixXd& vertices);
+
 /// The order of the arch at a cleft of the ridge: its lateral point lies on the lateral segment,
 /// nearer that side's canine than the incisal point, and its medial point nearer the incisal
 /// point than the canine. Stage 2 now and then puts a bilateral cleft's lateral point on the

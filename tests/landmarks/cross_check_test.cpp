@@ -10,6 +10,7 @@
 #include "support/shapes.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <functional>
 
@@ -208,6 +209,56 @@ TEST(CrestCheck, ATuberosityNearTheMidlineTakesACandidateOrTheCrestWhereTheOther
     for (const char* name : kCrestLandmarks)
       if (name != kTuberosityLeft) EXPECT_EQ(landmarks.at(name), truth.at(name)) << name;
   }
+}
+
+// The incisal point and a cleft's medial edges come down onto the crest from up a cleft's wall,
+// and the true points of both families, every cleft of the ridge, casts and scans, stay where they
+// are (on these 24 phantoms each stands at most 2.95 mm above the lowest tissue within 4 mm around
+// it, against the 5 mm that calls a point off the crest).
+TEST(CrestCheck, AnIncisalPointUpACleftsWallComesDownOntoTheCrest) {
+  using namespace landmark;
+  double highest = 0;
+  for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted})
+    for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}})
+      for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+        PhantomOptions options;
+        options.family = family;
+        options.diagnosis = diagnosis;
+        options.seed = seed;
+        options.cast_base = seed % 2 == 0;
+        options.random_pose = true;
+        options.triangles = 30000;
+        const Phantom phantom = make_phantom(options);
+        SCOPED_TRACE(std::string(family_name(family)) + " " + type_name(diagnosis.type) + " seed " + std::to_string(seed));
+        Landmarks crest;
+        for (const char* name : kCrestLandmarks) crest[name] = phantom.landmarks.at(name);
+        const Eigen::Matrix4d to_template = fit_to_template(crest, diagnosis);
+        const Landmarks truth = phantom.landmarks;
+        Landmarks landmarks = truth;
+        EXPECT_TRUE(settle_onto_the_crest(landmarks, to_template, phantom.scan.vertices).empty());
+        EXPECT_EQ(landmarks, truth);
+        const Eigen::Vector3d superior = phantom.pose.topLeftCorner<3, 3>() * Eigen::Vector3d::UnitZ();
+        for (const char* name : {kIncisal, kCleftLeftMedial}) {
+          // How far the true point stands above the lowest tissue within 4 mm across the axis.
+          const Eigen::Vector3d p = truth.at(name);
+          double lowest = superior.dot(p);
+          for (int v = 0; v < phantom.scan.num_vertices(); ++v) {
+            const Eigen::Vector3d d = phantom.scan.vertex(v) - p;
+            if ((d - superior.dot(d) * superior).norm() < 4.0) lowest = std::min(lowest, superior.dot(phantom.scan.vertex(v)));
+          }
+          highest = std::max(highest, superior.dot(p) - lowest);
+          // 7 mm up from its place, it comes down to within 3 mm of it (the lowest tissue within 2 mm
+          // across, beside a cleft's edge the intact crest); the other points stay.
+          landmarks = truth;
+          landmarks[name] = p + 7.0 * superior;
+          EXPECT_EQ(settle_onto_the_crest(landmarks, to_template, phantom.scan.vertices), std::vector<std::string>{name}) << name;
+          EXPECT_LT((landmarks.at(name) - p).norm(), 3.0) << name;
+          for (const auto& [other, q] : truth)
+            if (other != name) EXPECT_EQ(landmarks.at(other), q) << other;
+        }
+      }
+  EXPECT_LT(highest, 4.0);
+  std::printf("[ crest ] true incisal and medial cleft points: at most %.2f mm above the lowest tissue within 4 mm\n", highest);
 }
 
 }  // namespace
