@@ -564,7 +564,8 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   const auto finish = [&] {
     for (const std::string& name : settle_onto_the_crest(prediction.landmarks, prediction.scan_to_template, operators.mesh.vertices)) {
       prediction.landmarks.at(name) = prediction.all_landmarks.at(name) = on_scan(locator, prediction.landmarks.at(name));
-      prediction.replaced_points.push_back(name);
+      auto& replaced = prediction.replaced_points;
+      if (std::find(replaced.begin(), replaced.end(), name) == replaced.end()) replaced.push_back(name);
     }
     fit_to_template(prediction.landmarks, prediction.diagnosis, &prediction.landmark_fit_residual);
     return prediction;

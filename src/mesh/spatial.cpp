@@ -83,7 +83,8 @@ SurfaceLocator::SurfaceLocator(const Mesh& mesh) : impl_(std::make_unique<Impl>(
       impl_->corners.points.push_back(mesh.vertex(v));
       impl_->corner_triangle.push_back(triangle_of[static_cast<size_t>(v)]);
     }
-  impl_->corner_tree = std::make_unique<KdTree>(3, impl_->corners, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  if (!impl_->corners.points.empty())
+    impl_->corner_tree = std::make_unique<KdTree>(3, impl_->corners, nanoflann::KDTreeSingleIndexAdaptorParams(16));
 }
 
 SurfaceLocator::~SurfaceLocator() = default;

@@ -281,8 +281,9 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       r.landmark_sources[name] = "network";
     }
   }
-  // A landmark the arch checks took from another candidate than the network's first (off the
-  // crest, out of the arch's order, a tuberosity near the midline): the likeliest to need a look.
+  // A landmark the arch checks took from another candidate than the network's first, or brought
+  // down onto the crest (off the crest, out of the arch's order, a tuberosity near the midline):
+  // the likeliest to need a look.
   if (r.prediction)
     for (const auto& name : r.prediction->replaced_points) {
       const auto source = r.landmark_sources.find(name);
