@@ -98,7 +98,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cannot write %s\n", errors_path.c_str());
     return 1;
   }
-  // The phantom's canonical frame (DESIGN.md §2): +x the patient's right, +y anterior, +z occlusal.
+  // The phantom's canonical frame (DESIGN.md §2): +x the patient's right, +y anterior, +z superior.
   if (errors_file) std::fprintf(errors_file, "scan,class,predicted,style,landmark,dx,dy,dz\n");
   if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,network_confidence,right,crest_contradicts,landmark_fit_mm\n");
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);

@@ -107,8 +107,9 @@ TEST(SculptedPhantom, TuberositiesLieOnTheCrestOfEveryCast) {
 
 // The incisal point lies on the crest, of every type: a unilateral cleft at the midline (the real
 // casts' gaps lie 0.6-7.2 mm from it) leaves it on the greater segment's crest next to the cleft.
-// Before version 3 of the family it lay inside such a cleft, 2-9 mm up its wall, on 16 of these 40
-// unilateral casts and scans of each side (a right cleft is the mirror image of a left one).
+// Before version 3 of the family it lay inside such a cleft, 2-9 mm up its wall: on 16 of these 40
+// left unilateral phantoms at 20k triangles, and without the fix this test fails on 17 phantoms
+// (a right cleft is the mirror image of a left one, so fewer right seeds are tried).
 TEST(SculptedPhantom, IncisalPointLiesOnTheCrest) {
   for (const CleftDiagnosis& diagnosis : kDiagnoses)
     for (std::uint64_t seed = 100; seed < (diagnosis.side == Side::Left ? 140 : 106); ++seed) {
