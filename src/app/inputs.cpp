@@ -36,7 +36,7 @@ ScanInput load_scan(const std::string& scan_path, const std::string& units_name,
   // A CleftMeter point file's sides come from the scan, both in the file's own units.
   const bool cleftmeter = is_cleftmeter_file(landmark_path);
   if (!landmark_path.empty() && cleftmeter) input.landmarks = read_cleftmeter(landmark_path, input.scan).landmarks;
-  to_millimetres(input.scan, units, scan_path);
+  scan_to_millimetres(input.scan, units, scan_path);
   clean(input.scan);
   input.millimetres_per_unit = millimetres_per_unit(units);
   if (!landmark_path.empty() && cleftmeter)

@@ -11,6 +11,7 @@
 #include <httplib.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -54,7 +55,15 @@ nlohmann::json json_body(const httplib::Request& req) {
   return body;
 }
 
+/// The `units` a request may name, as the command line's `--units`.
+constexpr std::array<const char*, 6> kUnitNames = {"auto", "mm", "m", "um", "cm", "in"};
 
+std::string checked_units(const nlohmann::json& units) {
+  if (units.is_string())
+    for (const char* name : kUnitNames)
+      if (units.get<std::string>() == name) return name;
+  throw RequestError(400, "'units' cannot be " + units.dump() + ": use auto, mm, m, um, cm or in");
+}
 
 /// The design parameters the GUI may set, checked, with every default filled in.
 nlohmann::json checked_parameters(const nlohmann::json& asked) {
@@ -77,7 +86,7 @@ nlohmann::json checked_parameters(const nlohmann::json& asked) {
   one_of("type", {"auto", "uclp", "bclp", "cp", "prs"});
   one_of("side", {"auto", "left", "right"});
   one_of("stent_side", {"cleft", "left", "right"});
-  one_of("units", {"auto", "mm", "m", "um"});
+  p["units"] = checked_units(p["units"]);
   const double extension = p["buccal_extension"].get<double>(), thickness = p["thickness"].get<double>();
   if (!(extension >= 0 && extension <= 3)) throw RequestError(400, "the buccal extension must be 0-3 mm");
   if (!(thickness >= 1.5 && thickness <= 3)) throw RequestError(400, "the thickness must be 1.5-3 mm");
@@ -417,11 +426,15 @@ void DesignServer::Impl::routes() {
   http.Post(R"(/api/scans/(\d+)/landmarks)", guarded([this](const httplib::Request& req, httplib::Response& res) {
     const auto scan = store.find_scan(id_of(req));
     if (!scan) throw RequestError(404, "no scan " + req.matches[1].str());
-    const std::filesystem::path cached = scan->path.parent_path() / ("landmarks-" + network_id + ".json");
+    // The body may name the scan's units (as a design's parameters do); none: auto.
+    const std::string units =
+        req.body.empty() ? "auto" : checked_units(json_body(req).value("units", nlohmann::json("auto")));
+    const std::filesystem::path cached =
+        scan->path.parent_path() / ("landmarks-" + network_id + (units == "auto" ? "" : "-" + units) + ".json");
     if (!std::filesystem::exists(cached)) {
       nlohmann::json answer;
       try {
-        const ScanInput input = load_scan(scan->path.string(), "auto", "");
+        const ScanInput input = load_scan(scan->path.string(), units, "");
         const LandmarkNetwork network = LandmarkNetwork::load(options.network.empty() ? default_network_path() : options.network);
         const LandmarkPrediction prediction = network.predict(input.scan);
         answer = prediction_json(prediction, input.millimetres_per_unit);

@@ -11,7 +11,9 @@ Units parse_units(const std::string& text) {
   if (text == "mm") return Units::Millimetres;
   if (text == "m") return Units::Metres;
   if (text == "um") return Units::Micrometres;
-  throw InputError("unknown units '" + text + "': use mm, m or um");
+  if (text == "cm") return Units::Centimetres;
+  if (text == "in") return Units::Inches;
+  throw InputError("unknown units '" + text + "': use mm, m, um, cm or in");
 }
 
 const char* units_name(Units units) {
@@ -20,20 +22,39 @@ const char* units_name(Units units) {
     case Units::Millimetres: return "mm";
     case Units::Metres: return "m";
     case Units::Micrometres: return "um";
+    case Units::Centimetres: return "cm";
+    case Units::Inches: return "in";
   }
   return "mm";
 }
 
 double millimetres_per_unit(Units units) {
-  return units == Units::Metres ? 1000.0 : units == Units::Micrometres ? 0.001 : 1.0;
+  switch (units) {
+    case Units::Metres: return 1000.0;
+    case Units::Micrometres: return 0.001;
+    case Units::Centimetres: return 10.0;
+    case Units::Inches: return 25.4;
+    case Units::Auto:
+    case Units::Millimetres: return 1.0;
+  }
+  return 1.0;
 }
+
+namespace {
+
+std::string extent_text(const Mesh& mesh) {
+  char size[64];
+  std::snprintf(size, sizeof size, "%.4g", bounding_box(mesh).extent().maxCoeff());
+  return size;
+}
+
+}  // namespace
 
 void to_millimetres(Mesh& mesh, Units units, const std::string& source) {
   const double scale = millimetres_per_unit(units);
   if (units == Units::Auto) {
     const double extent = bounding_box(mesh).extent().maxCoeff();
-    char size[64];
-    std::snprintf(size, sizeof size, "%.4g", extent);
+    const std::string size = extent_text(mesh);
     // A newborn jaw spans 20–80 mm; these bounds leave room for any part of one, or a plate.
     if (extent < 1.0)
       throw InputError(source + ": the mesh is only " + size +
@@ -43,6 +64,18 @@ void to_millimetres(Mesh& mesh, Units units, const std::string& source) {
                        " units across; if it is in micrometres, pass --units um (or --units mm to keep it as it is)");
   }
   if (scale != 1) mesh.vertices *= scale;
+}
+
+void scan_to_millimetres(Mesh& mesh, Units units, const std::string& source) {
+  if (units == Units::Auto) {
+    const double extent = bounding_box(mesh).extent().maxCoeff();
+    if (extent >= 1.0 && extent < kSmallestJawExtent)
+      throw InputError(source + ": the mesh is only " + extent_text(mesh) +
+                       " units across, too small for a jaw in millimetres (a newborn's arch spans 20-80 mm); "
+                       "if it is in centimetres, pass --units cm, in inches --units in "
+                       "(or --units mm to keep it as it is)");
+  }
+  to_millimetres(mesh, units, source);
 }
 
 }  // namespace cleftplate

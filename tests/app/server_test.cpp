@@ -327,6 +327,34 @@ TEST(Server, BadRequestsGetAClientErrorAndABrokenScanFailsOnlyItsJob) {
   post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"landmarks", {{"incisal", {1, 2}}}}}}}, 400);
   post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"landmarks", {{"incisal", {1, "a", 3}}}}}}}, 400);
   post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"landmark_review", {{"incisal", 3}}}}}}, 400);
+  post_json(c, jaw_designs, {{"scan_id", jaw}, {"parameters", {{"units", "yd"}}}}, 400);
+
+  // The same jaw in inches: the review says why it is not read (the units, and how to name
+  // them); told the units, the network reads it, its landmarks in inches.
+  {
+    PhantomOptions options;
+    options.diagnosis = {CleftType::Uclp, Side::Left};
+    options.seed = 12;
+    options.noise = 0.03;
+    options.triangles = 30000;
+    Mesh inches = make_phantom(options).scan;
+    inches.vertices /= 25.4;
+    r = upload(c, case_id, serialize_mesh(inches, MeshFormat::Stl), "jaw-inches.stl");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 201) << r->body;
+  }
+  const std::string inches_landmarks = "/api/scans/" + json::parse(r->body)["id"].dump() + "/landmarks";
+  const json unread = post_json(c, inches_landmarks, json::object(), 200);
+  EXPECT_EQ(unread["jaw"], false);
+  EXPECT_NE(unread["why"].get<std::string>().find("--units in"), std::string::npos) << unread.dump();
+  post_json(c, inches_landmarks, {{"units", "feet"}}, 400);
+  const json read = post_json(c, inches_landmarks, {{"units", "in"}}, 200);
+  const json millimetres = post_json(c, "/api/scans/" + std::to_string(jaw) + "/landmarks", json::object(), 200);
+  ASSERT_EQ(read["jaw"], true) << read.dump();
+  EXPECT_EQ(read["cleft"], millimetres["cleft"]);
+  for (const auto& [name, point] : millimetres["landmarks"].items())
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(read["landmarks"][name][k].get<double>() * 25.4, point[k].get<double>(), 0.05) << name;
 
   // A mesh that reads but is no jaw: accepted as a scan, its design fails with the reason.
   r = upload(c, case_id, serialize_mesh(testing::icosphere(20, 5), MeshFormat::Stl), "ball.stl");

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The web GUI in a real browser (tests/web/gui_test.mjs), against `cleftplate serve`: upload a
-# phantom, set the buccal extension to 1 mm, design, see the checks green, download the STL.
+# phantom, set the buccal extension to 1 mm, design, see the checks green, download the STL; the
+# review of a scan in inches, of a bilateral cast and of a cleft palate.
 # The screenshot is kept in ARTIFACTS (gui.png).
 set -u
 cleftplate=$1
@@ -12,9 +13,11 @@ source "$here/serve_common.sh"
 # Two more scans for the pictures of the landmark review: a bilateral cast and a cleft palate.
 "$cleftplate" phantom --type bclp --cast-base --seed 6 --triangles 30000 --pose random -o "$work/bclp.stl" >/dev/null
 "$cleftplate" phantom --type cp --seed 7 --triangles 30000 --pose random -o "$work/cp.stl" >/dev/null
+# And the first scan in inches, which the review asks the units of.
+python3 "$here/scale_stl.py" "$work/scan.stl" "$(python3 -c "print(1 / 25.4)")" "$work/inches.stl"
 start_server "$work/server.log" --data-dir "$work/data"
 expect "the server starts and prints its address" '[ -n "$url" ]'
-node "$here/../web/gui_test.mjs" "$url" "$work/scan.stl" "$work/browser" "$work/bclp.stl" "$work/cp.stl"; status=$?
+node "$here/../web/gui_test.mjs" "$url" "$work/scan.stl" "$work/browser" "$work/inches.stl" "$work/bclp.stl" "$work/cp.stl"; status=$?
 expect "the browser test passes" '[ $status -eq 0 ]'
 "$cleftplate" check "$work/browser/plate.stl" >"$work/check.txt"; status=$?
 expect "the downloaded plate parses and is printable" '[ $status -eq 0 ] && grep -q "printable" "$work/check.txt"'

@@ -32,6 +32,23 @@ expect "every landmark within 4.5 mm (worst $worst mm)" 'python3 -c "import sys;
 expect "without -o the JSON goes to standard output, the same landmarks" \
   '[ $status -eq 0 ] && python3 -c "import json,sys; a=json.load(open(\"$work/stdout.json\")); b=json.load(open(\"$work/predicted.json\")); sys.exit(0 if a[\"landmarks\"]==b[\"landmarks\"] else 1)"'
 
+# A scan in inches (some lab scanners write them): refused as it is, with the way through named;
+# with --units in, the same jaw, its landmarks in inches.
+python3 "$(dirname "$0")/scale_stl.py" "$work/scan.stl" "$(python3 -c "print(1 / 25.4)")" "$work/inches.stl"
+"$cleftplate" landmarks "$work/inches.stl" -o "$work/inches.json" 2>"$work/err"; status=$?
+expect "a jaw in inches is refused, naming --units in" \
+  '[ $status -eq 1 ] && grep -q -- "--units in" "$work/err" && [ ! -e "$work/inches.json" ]'
+"$cleftplate" landmarks "$work/inches.stl" --units in -o "$work/inches.json" >/dev/null; status=$?
+expect "with --units in the jaw is read" '[ $status -eq 0 ]'
+python3 - "$work/predicted.json" "$work/inches.json" <<'PY'; status=$?
+import json, math, sys
+mm, inches = (json.load(open(p)) for p in sys.argv[1:])
+assert inches["cleft"] == mm["cleft"], inches["cleft"]
+assert set(inches["landmarks"]) == set(mm["landmarks"])
+worst = max(math.dist([c * 25.4 for c in inches["landmarks"][k]], mm["landmarks"][k]) for k in mm["landmarks"])
+assert worst < 0.05, worst
+PY
+expect "the same diagnosis, the landmarks in inches within 0.05 mm of the millimetre file's" '[ $status -eq 0 ]'
 # Bad inputs: exit 1, one error line, nothing written.
 "$cleftplate" landmarks "$work/scan.stl" --network "$work/missing.pt" -o "$work/bad.json" 2>"$work/err"; status=$?
 expect "a missing network is refused" '[ $status -eq 1 ] && [ $(grep -c "^error:" "$work/err") -eq 1 ] && [ ! -e "$work/bad.json" ]'

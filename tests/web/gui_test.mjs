@@ -2,14 +2,14 @@
 // creates a case, uploads a phantom scan (chosen, then dropped), sets the buccal extension to 1 mm, designs, waits for
 // the progress bar, sees the checks green and downloads the STL.
 //
-//   node gui_test.mjs URL SCAN OUTDIR [SCAN…]   (OUTDIR gets gui.png, the downloaded plate.stl and
-//                                               review-NAME.png of the landmark review of each SCAN)
+//   node gui_test.mjs URL SCAN OUTDIR INCHES [SCAN…]   (OUTDIR gets gui.png, the downloaded plate.stl
+//       and review-NAME.png of the landmark review of each SCAN; INCHES is SCAN in inches)
 import path from 'node:path';
 import fs from 'node:fs';
 import { check, runInBrowser } from './browser.mjs';
 
-const [url, scan, outdir, ...reviewScans] = process.argv.slice(2);
-if (!url || !scan || !outdir) { console.error('usage: node gui_test.mjs URL SCAN OUTDIR'); process.exit(2); }
+const [url, scan, outdir, inches, ...reviewScans] = process.argv.slice(2);
+if (!url || !scan || !outdir || !inches) { console.error('usage: node gui_test.mjs URL SCAN OUTDIR INCHES [SCAN…]'); process.exit(2); }
 
 
 await runInBrowser(outdir, 'gui-failed.png', async page => {
@@ -116,8 +116,26 @@ await runInBrowser(outdir, 'gui-failed.png', async page => {
   const triangles = bytes.readUInt32LE(80);
   check(bytes.length === 84 + 50 * triangles && triangles > 1000, `the downloaded STL is binary with ${triangles} triangles`);
   check(download.suggestedFilename() === 'GUI-001-v1-plate.stl', 'the download is named after the case and version');
-  // The review of other types (pictures for the record): the network's landmarks of each.
+  // The same scan in inches: the review says its size does not fit millimetres; told the
+  // units, the network reads it.
   await page.selectOption('#param-type', 'auto');
+  const uploaded = await page.locator('#scan-select option').count();
+  await page.setInputFiles('#scan-input', inches);
+  await page.waitForFunction(n => document.querySelectorAll('#scan-select option').length > n, uploaded, { timeout: 60000 });
+  await page.waitForFunction(() => window.cleftplateReview.scanId === Number(document.getElementById('scan-select').value),
+                             null, { timeout: 60000 });
+  const banner = await page.textContent('#review-banner');
+  check(await page.isVisible('#review-banner') && banner.includes('Scan units') && banner.includes('units across'),
+        'a scan in inches: the review asks for its units: ' + banner);
+  await page.selectOption('#param-units', 'in');
+  await page.waitForFunction(() => window.cleftplateReview.units === 'in' &&
+                                   document.querySelectorAll('#landmark-list li[data-state="network"]').length === 7,
+                             null, { timeout: 60000 });
+  check(await page.isHidden('#review-banner'), 'told the units, the network reads it and the banner goes');
+  check((await page.textContent('#review-state')).includes('uclp left'), 'as the same uclp left: ' + await page.textContent('#review-state'));
+  await page.selectOption('#param-units', 'auto');
+
+  // The review of other types (pictures for the record): the network's landmarks of each.
   for (const other of reviewScans) {
     const count = await page.locator('#scan-select option').count();
     await page.setInputFiles('#scan-input', other);

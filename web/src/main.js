@@ -207,25 +207,30 @@ function reviewDiagnosis() {
 
 async function reviewLandmarks(scanId) {
   $('review').hidden = false;
-  // The scan under review already (shown again): its review goes on, edits and all.
-  if (review.scanId === scanId && review.prediction) {
+  const units = $('param-units').value;
+  // The scan under review already (shown again, or in other units after edits by hand): its review
+  // goes on, edits and all.
+  if (review.scanId === scanId && review.prediction && (review.units === units || reviewEdited())) {
     if (review.prediction.view) viewer.orient(review.prediction.view);
     renderReview();
     return;
   }
-  if (review.pending === scanId) return;
-  review.pending = scanId;
+  const request = `${scanId}|${units}`;
+  if (review.pending === request) return;
+  review.pending = request;
   $('review-state').textContent = 'the network is looking…';
   $('landmark-list').replaceChildren();
   let prediction;
   try {
-    prediction = await api(`scans/${scanId}/landmarks`, { method: 'POST' });
+    prediction = await api(`scans/${scanId}/landmarks`, {
+      method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ units }),
+    });
   } catch (e) {
     prediction = { jaw: false, why: e.message, landmarks: {} };
   }
-  if (review.pending === scanId) review.pending = null;
-  if (state.scanId !== scanId) return;
-  Object.assign(review, { scanId, prediction, points: {}, sources: {}, moved: {}, when: {}, selected: null, undo: [], redo: [] });
+  if (review.pending === request) review.pending = null;
+  if (state.scanId !== scanId || $('param-units').value !== units) return;
+  Object.assign(review, { scanId, units, prediction, points: {}, sources: {}, moved: {}, when: {}, selected: null, undo: [], redo: [] });
   // A jaw whose type is unclear keeps the network's landmarks for review; a refused scan has none.
   const candidates = prediction.jaw || prediction.unsure ? (prediction.all_landmarks || prediction.landmarks || {}) : {};
   const now = new Date().toISOString();
@@ -237,7 +242,10 @@ async function reviewLandmarks(scanId) {
   if (prediction.view) viewer.orient(prediction.view);  // the palate from below, as in dental CAD
   const banner = $('review-banner');
   banner.hidden = prediction.jaw;
-  banner.textContent = prediction.jaw ? '' : prediction.unsure
+  banner.textContent = prediction.jaw ? '' : /--units/.test(prediction.why || '')
+    ? `This scan's size does not fit the units chosen (${prediction.why.replace(/^[^:]*: /, '').replace(/;.*/, '')}). ` +
+      'Choose its units under Scan units: the network looks at it again.'
+    : prediction.unsure
     ? `The network is unsure of this scan (${prediction.why}). Set the type and side, and check every landmark.`
     : `The network does not recognise this scan (${prediction.why}). ` +
       'Set the type and place every landmark: select it in the list, then click on the scan.';
@@ -341,6 +349,12 @@ $('landmark-redo').addEventListener('click', () => {
   restore(review.redo.pop());
 });
 for (const id of ['param-type', 'param-side']) $(id).addEventListener('change', () => { if (review.prediction) renderReview(); });
+// Other units are another scan to the network: a review with nothing placed or moved by hand yet
+// starts again (a clinician's edits are kept, with the units they were made in).
+function reviewEdited() { return Object.values(review.sources).some(source => source === 'clinician'); }
+$('param-units').addEventListener('change', () => {
+  if (state.scanId && review.scanId === state.scanId && !reviewEdited()) reviewLandmarks(state.scanId);
+});
 window.cleftplateView = { screenOf: p => viewer.screenOf(p) };  // for automation: where a point shows
 
 // ---- parameters and designs ----
