@@ -74,7 +74,11 @@ int main(int argc, char** argv) {
   double warp = 0;
   std::string calibration, dump, errors_path;
   int only = -1, first = 0;
-  for (int i = 1; i + 1 < argc; i += 2) {
+  for (int i = 1; i < argc; i += 2) {
+    if (i + 1 == argc) {  // a lone flag (--help, say) would otherwise run the default evaluation
+      std::fprintf(stderr, "%s: every option takes a value; the options are in this program's header comment\n", argv[i]);
+      return 2;
+    }
     if (!std::strcmp(argv[i], "--network")) network_path = argv[i + 1];
     else if (!std::strcmp(argv[i], "--scans")) scans = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--triangles")) triangles = std::atoi(argv[i + 1]);
