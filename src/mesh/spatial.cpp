@@ -271,9 +271,9 @@ std::vector<PointIndex::Neighbour> PointIndex::nearest(const Eigen::Vector3d& qu
   return result;
 }
 
-std::vector<PointIndex::Neighbour> PointIndex::within(const Eigen::Vector3d& query, double radius) const {
+std::vector<PointIndex::Neighbour> PointIndex::within(const Eigen::Vector3d& query, double radius, bool nearest_first) const {
   std::vector<std::pair<size_t, double>> matches;
-  impl_->tree->radiusSearch(query.data(), radius * radius, matches, nanoflann::SearchParams(32, 0, true));
+  impl_->tree->radiusSearch(query.data(), radius * radius, matches, nanoflann::SearchParams(32, 0, nearest_first));
   std::vector<Neighbour> result(matches.size());
   for (size_t i = 0; i < matches.size(); ++i)
     result[i] = {static_cast<int>(matches[i].first), std::sqrt(matches[i].second)};

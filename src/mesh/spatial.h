@@ -65,8 +65,9 @@ public:
   };
   /// The k nearest points, nearest first (fewer when there are fewer points).
   std::vector<Neighbour> nearest(const Eigen::Vector3d& query, int k) const;
-  /// All points within `radius`, nearest first.
-  std::vector<Neighbour> within(const Eigen::Vector3d& query, double radius) const;
+  /// All points within `radius`, nearest first, or in no particular order (but the same for the
+  /// same query) without `nearest_first`, which saves sorting them.
+  std::vector<Neighbour> within(const Eigen::Vector3d& query, double radius, bool nearest_first = true) const;
 
 private:
   struct Impl;

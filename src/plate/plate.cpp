@@ -196,7 +196,8 @@ struct Tissue {
       }
     std::vector<std::atomic<char>> flag(scan.num_vertices());
     tbb::parallel_for(0, m.num_vertices(), [&](int v) {
-      for (const auto& hit : points.within(m.vertex(v), longest[v] + reach)) flag[hit.index].store(1, std::memory_order_relaxed);
+      for (const auto& hit : points.within(m.vertex(v), longest[v] + reach, /*nearest_first=*/false))
+        flag[hit.index].store(1, std::memory_order_relaxed);
     });
     std::vector<int> near;
     for (int p = 0; p < scan.num_vertices(); ++p)

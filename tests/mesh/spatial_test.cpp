@@ -98,6 +98,15 @@ TEST(PointIndex, NearestAndRadiusMatchBruteForce) {
   EXPECT_NEAR(brute[nearest[0].index], sorted[0], 1e-12);
   const auto within = index.within(query, 2.0);
   EXPECT_EQ(static_cast<long>(within.size()), std::count_if(brute.begin(), brute.end(), [](double d) { return d <= 2.0; }));
+  for (size_t k = 1; k < within.size(); ++k) EXPECT_LE(within[k - 1].distance, within[k].distance);
+  // In any order: the same points.
+  auto unordered = index.within(query, 2.0, /*nearest_first=*/false);
+  ASSERT_EQ(unordered.size(), within.size());
+  std::vector<int> a, b;
+  for (size_t k = 0; k < within.size(); ++k) a.push_back(within[k].index), b.push_back(unordered[k].index);
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  EXPECT_EQ(a, b);
 }
 
 }  // namespace
