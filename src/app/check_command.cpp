@@ -53,9 +53,7 @@ Command add_check_command(CLI::App& app) {
                                                 "self-intersections, volume, thickness.");
   check->add_option("MESH", args->mesh, "mesh file (.stl, .ply, .obj, .off)")->required();
   check->add_flag("--json", args->json, "print the report as JSON");
-  check
-      ->add_option("--units", args->units, "units of the file: auto (mm, refusing implausible sizes), mm, m, um, cm, in")
-      ->check(CLI::IsMember({"auto", "mm", "m", "um", "cm", "in"}));
+  add_units_option(check, args->units, "file");
   check->add_option("--min-thickness", args->min_thickness, "thinnest acceptable wall in mm (p5 of the area); 0 = none")
       ->check(CLI::NonNegativeNumber);
   check->footer("Exit status: 0 printable, 3 not printable, 1 unreadable input, 2 usage error.");

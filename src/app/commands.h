@@ -71,6 +71,8 @@ struct DesignArguments {
   nlohmann::json landmark_review;  // the GUI's record of who placed each landmark; copied into the report
 };
 void add_design_options(CLI::App* cmd, DesignArguments& args);
+/// `--units`, one of unit_names(), of the command's scan or mesh (`what`).
+void add_units_option(CLI::App* cmd, std::string& units, const char* what);
 /// Designs one plate and writes OUTPUT/plate.stl, report.json, report.html (and view.json, the 3D
 /// view's data, `with_view`); returns the report. `landmark_path` "" = the network's landmarks.
 /// Throws InputError for unusable input.

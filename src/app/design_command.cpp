@@ -64,9 +64,7 @@ void add_design_options(CLI::App* cmd, DesignArguments& args) {
   cmd->add_option("--stent-bulb", args.stent_bulb, "nasal stent: bulb diameter, mm");
   cmd->add_flag("--no-angle-filter", args.no_angle_filter, "switch off NICP's angular constraint");
   cmd->add_option("--angle-threshold", args.angle_threshold, "NICP angular constraint threshold")->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--units", args.units,
-                  "units of the scan: auto (mm, refusing sizes that only make sense in other units), mm, m, um, cm, in")
-      ->check(CLI::IsMember({"auto", "mm", "m", "um", "cm", "in"}));
+  add_units_option(cmd, args.units, "scan");
   cmd->add_option("--network", args.network, "landmark network weights (default: the shipped ones)");
 }
 

@@ -27,6 +27,13 @@ Landmarks read_landmarks_in_mm(const std::string& landmark_path, double millimet
   return landmarks;
 }
 
+void add_units_option(CLI::App* cmd, std::string& units, const char* what) {
+  cmd->add_option("--units", units,
+                  std::string("units of the ") + what +
+                      ": auto (mm, refusing sizes that only make sense in other units), mm, m, um, cm, in")
+      ->check(CLI::IsMember(unit_names()));
+}
+
 ScanInput load_scan(const std::string& scan_path, const std::string& units_name, const std::string& landmark_path) {
   ScanInput input;
   input.scan = read_mesh(scan_path);

@@ -73,9 +73,7 @@ Command add_landmarks_command(CLI::App& app) {
   cmd->add_option("SCAN", args->scan, "scan file (STL, PLY, OBJ, OFF)")->required();
   cmd->add_option("-o,--output", args->output, "landmark file to write (JSON); default: standard output");
   cmd->add_option("--network", args->network, "weights written by 'cleftplate train' (default: the shipped ones)");
-  cmd->add_option("--units", args->units,
-                  "units of the scan: auto (mm, refusing sizes that only make sense in other units), mm, m, um, cm, in")
-      ->check(CLI::IsMember({"auto", "mm", "m", "um", "cm", "in"}));
+  add_units_option(cmd, args->units, "scan");
   return [args]() {
     const LandmarkNetwork network = LandmarkNetwork::load(args->network.empty() ? default_network_path() : args->network);
     const ScanInput input = load_scan(args->scan, args->units, "");

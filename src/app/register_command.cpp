@@ -48,9 +48,7 @@ Command add_register_command(CLI::App& app) {
   cmd->add_flag("--no-angle-filter", args->no_angle_filter, "switch off the angular constraint of NICP");
   cmd->add_option("--angle-threshold", args->angle_threshold, "angular constraint: |cos| below this is rejected")
       ->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--units", args->units,
-                  "units of the scan: auto (mm, refusing sizes that only make sense in other units), mm, m, um, cm, in")
-      ->check(CLI::IsMember({"auto", "mm", "m", "um", "cm", "in"}));
+  add_units_option(cmd, args->units, "scan");
   cmd->add_option("-o,--output", args->output, "registered template (.ply keeps the region labels)")->required();
   return [args]() {
     format_from_path(args->output);

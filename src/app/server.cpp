@@ -7,11 +7,11 @@
 #include "pipeline/design.h"
 #include "mesh/error.h"
 #include "mesh/io.h"
+#include "mesh/units.h"
 
 #include <httplib.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -55,13 +55,11 @@ nlohmann::json json_body(const httplib::Request& req) {
   return body;
 }
 
-/// The `units` a request may name, as the command line's `--units`.
-constexpr std::array<const char*, 6> kUnitNames = {"auto", "mm", "m", "um", "cm", "in"};
-
+/// The `units` a request names: one of the command line's `--units`.
 std::string checked_units(const nlohmann::json& units) {
-  if (units.is_string())
-    for (const char* name : kUnitNames)
-      if (units.get<std::string>() == name) return name;
+  const auto& names = unit_names();
+  if (units.is_string() && std::find(names.begin(), names.end(), units.get<std::string>()) != names.end())
+    return units.get<std::string>();
   throw RequestError(400, "'units' cannot be " + units.dump() + ": use auto, mm, m, um, cm or in");
 }
 

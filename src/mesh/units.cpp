@@ -6,14 +6,23 @@
 
 namespace cleftplate {
 
+namespace {
+constexpr Units kAll[] = {Units::Auto, Units::Millimetres, Units::Metres, Units::Micrometres, Units::Centimetres, Units::Inches};
+}  // namespace
+
 Units parse_units(const std::string& text) {
-  if (text == "auto") return Units::Auto;
-  if (text == "mm") return Units::Millimetres;
-  if (text == "m") return Units::Metres;
-  if (text == "um") return Units::Micrometres;
-  if (text == "cm") return Units::Centimetres;
-  if (text == "in") return Units::Inches;
+  for (const Units units : kAll)
+    if (text == units_name(units)) return units;
   throw InputError("unknown units '" + text + "': use mm, m, um, cm or in");
+}
+
+const std::vector<std::string>& unit_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> all;
+    for (const Units units : kAll) all.push_back(units_name(units));
+    return all;
+  }();
+  return names;
 }
 
 const char* units_name(Units units) {
@@ -42,9 +51,9 @@ double millimetres_per_unit(Units units) {
 
 namespace {
 
-std::string extent_text(const Mesh& mesh) {
+std::string extent_text(double extent) {
   char size[64];
-  std::snprintf(size, sizeof size, "%.4g", bounding_box(mesh).extent().maxCoeff());
+  std::snprintf(size, sizeof size, "%.4g", extent);
   return size;
 }
 
@@ -54,7 +63,7 @@ void to_millimetres(Mesh& mesh, Units units, const std::string& source) {
   const double scale = millimetres_per_unit(units);
   if (units == Units::Auto) {
     const double extent = bounding_box(mesh).extent().maxCoeff();
-    const std::string size = extent_text(mesh);
+    const std::string size = extent_text(extent);
     // A newborn jaw spans 20–80 mm; these bounds leave room for any part of one, or a plate.
     if (extent < 1.0)
       throw InputError(source + ": the mesh is only " + size +
@@ -70,7 +79,7 @@ void scan_to_millimetres(Mesh& mesh, Units units, const std::string& source) {
   if (units == Units::Auto) {
     const double extent = bounding_box(mesh).extent().maxCoeff();
     if (extent >= 1.0 && extent < kSmallestJawExtent)
-      throw InputError(source + ": the mesh is only " + extent_text(mesh) +
+      throw InputError(source + ": the mesh is only " + extent_text(extent) +
                        " units across, too small for a jaw in millimetres (a newborn's arch spans 20-80 mm); "
                        "if it is in centimetres, pass --units cm, in inches --units in "
                        "(or --units mm to keep it as it is)");

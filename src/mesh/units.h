@@ -3,6 +3,7 @@
 #include "mesh/mesh.h"
 
 #include <string>
+#include <vector>
 
 namespace cleftplate {
 
@@ -15,8 +16,10 @@ enum class Units {
   Inches,       // scale by 25.4
 };
 
-/// Parses "auto", "mm", "m", "um", "cm" or "in"; throws InputError otherwise.
+/// Parses one of unit_names(); throws InputError otherwise.
 Units parse_units(const std::string& text);
+/// "auto", "mm", "m", "um", "cm", "in": what `--units` (and the GUI's `units`) may say.
+const std::vector<std::string>& unit_names();
 const char* units_name(Units units);
 
 /// Millimetres per unit: 1000 for metres, 0.001 for micrometres, 10 for centimetres, 25.4 for
