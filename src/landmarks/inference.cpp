@@ -62,6 +62,11 @@ struct PeakFinder {
 
 constexpr int kCrestPeakCandidates = 3;   // peaks of each stage-1 crest map tried
 constexpr double kArchFitResidual = 3.0;   // mm: above this RMS the strongest peaks are no arch
+// mm: final crest points that fit the template worse than this are read again in the frame turned
+// half round (192 held-out sculpted scans read right: p95 4.3 mm, largest 5.0 mm)
+constexpr double kTurnedFrameResidual = 5.0;
+// mm, template frame: inside the arch, between the tuberosities and the incisal point
+const Eigen::Vector3d kArchCentre(0, 10, 0);
 constexpr double kDistinctPeaks = 4.0;     // mm: candidates closer than this are one point of the crest
 
 /// The mass-weighted mean over the vertices of each channel: the global (per-scan) outputs.
@@ -525,59 +530,82 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   }
   prediction.timings.stage1 = seconds_since(start);
 
-  // Stage 2: xyz in the template frame.
-  const auto start2 = Clock::now();
-  const Eigen::MatrixXd out2 = stages.stage2(operators, stage2_features(operators, prediction.scan_to_template));
-  const Eigen::MatrixXd maps2 = spatial_log_softmax(out2.leftCols(kLandmarkCount), operators.mass);
-  const Eigen::VectorXd presence =
-      (1.0 + (-pooled(out2.middleCols(kLandmarkCount, kLandmarkCount), operators.mass)).array().exp()).inverse().matrix();
-  const std::vector<double> class_p =
-      probabilities(pooled(out2.middleCols(2 * kLandmarkCount, kDiagnosisClasses), operators.mass));
-  const int class_index = argmax(class_p);
-  prediction.diagnosis = diagnosis_of_class(class_index);
-  prediction.confidence = class_p[class_index];
-  std::copy(class_p.begin(), class_p.end(), prediction.class_probabilities.begin());
-  const auto& names = all_landmark_names();
-  for (int c = 0; c < kLandmarkCount; ++c) prediction.presence[names[c]] = presence[c];
-  // Each map's peak; for the crest and ridge-cleft points, candidates besides it for the checks of
-  // the arch: stage 1's point of that name, then the map's next peaks.
-  std::map<std::string, std::vector<Eigen::Vector3d>> candidates;
-  for (int c = 0; c < kLandmarkCount; ++c) {
-    const Eigen::VectorXd map = maps2.col(c);
-    std::vector<Eigen::Vector3d> found{peaks.find(map, {}, 0)};
-    prediction.all_landmarks[names[c]] = on_scan(locator, found[0]);
-    if (names[c] == landmark::kCleftApex) continue;
-    while (static_cast<int>(found.size()) < kCandidatePeaks) found.push_back(peaks.find(map, found, 10.0));
-    std::vector<Eigen::Vector3d>& others = candidates[names[c]];
-    if (prediction.coarse_landmarks.count(names[c])) others.push_back(prediction.coarse_landmarks.at(names[c]));
-    for (size_t k = 1; k < found.size(); ++k) others.push_back(on_scan(locator, found[k]));
-  }
-  prediction.replaced_points =
-      keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.scan_to_template, operators.mesh.vertices,
-                                     coarse_diagnosis_of(prediction.coarse_type, coarse), candidates);
-  for (const std::string& name : keep_cleft_points_in_order(prediction.all_landmarks, candidates))
-    prediction.replaced_points.push_back(name);
-  for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);
-  prediction.stage2_landmarks = prediction.landmarks;
-  prediction.timings.stage2 = seconds_since(start2);
-
-  const auto finish = [&] {
-    for (const std::string& name : settle_onto_the_crest(prediction.landmarks, prediction.scan_to_template, operators.mesh.vertices)) {
-      prediction.landmarks.at(name) = prediction.all_landmarks.at(name) = on_scan(locator, prediction.landmarks.at(name));
-      auto& replaced = prediction.replaced_points;
-      if (std::find(replaced.begin(), replaced.end(), name) == replaced.end()) replaced.push_back(name);
+  // Stage 2 and after, in the frame of `prediction` (stage 1's result).
+  const auto stage2_and_after = [&](LandmarkPrediction prediction) {
+    // Stage 2: xyz in the template frame.
+    const auto start2 = Clock::now();
+    const Eigen::MatrixXd out2 = stages.stage2(operators, stage2_features(operators, prediction.scan_to_template));
+    const Eigen::MatrixXd maps2 = spatial_log_softmax(out2.leftCols(kLandmarkCount), operators.mass);
+    const Eigen::VectorXd presence =
+        (1.0 + (-pooled(out2.middleCols(kLandmarkCount, kLandmarkCount), operators.mass)).array().exp()).inverse().matrix();
+    const std::vector<double> class_p =
+        probabilities(pooled(out2.middleCols(2 * kLandmarkCount, kDiagnosisClasses), operators.mass));
+    const int class_index = argmax(class_p);
+    prediction.diagnosis = diagnosis_of_class(class_index);
+    prediction.confidence = class_p[class_index];
+    std::copy(class_p.begin(), class_p.end(), prediction.class_probabilities.begin());
+    const auto& names = all_landmark_names();
+    for (int c = 0; c < kLandmarkCount; ++c) prediction.presence[names[c]] = presence[c];
+    // Each map's peak; for the crest and ridge-cleft points, candidates besides it for the checks of
+    // the arch: stage 1's point of that name, then the map's next peaks.
+    std::map<std::string, std::vector<Eigen::Vector3d>> candidates;
+    for (int c = 0; c < kLandmarkCount; ++c) {
+      const Eigen::VectorXd map = maps2.col(c);
+      std::vector<Eigen::Vector3d> found{peaks.find(map, {}, 0)};
+      prediction.all_landmarks[names[c]] = on_scan(locator, found[0]);
+      if (names[c] == landmark::kCleftApex) continue;
+      while (static_cast<int>(found.size()) < kCandidatePeaks) found.push_back(peaks.find(map, found, 10.0));
+      std::vector<Eigen::Vector3d>& others = candidates[names[c]];
+      if (prediction.coarse_landmarks.count(names[c])) others.push_back(prediction.coarse_landmarks.at(names[c]));
+      for (size_t k = 1; k < found.size(); ++k) others.push_back(on_scan(locator, found[k]));
     }
-    fit_to_template(prediction.landmarks, prediction.diagnosis, &prediction.landmark_fit_residual);
-    return prediction;
+    prediction.replaced_points =
+        keep_crest_points_on_the_crest(prediction.all_landmarks, prediction.scan_to_template, operators.mesh.vertices,
+                                       coarse_diagnosis_of(prediction.coarse_type, coarse), candidates);
+    for (const std::string& name : keep_cleft_points_in_order(prediction.all_landmarks, candidates))
+      prediction.replaced_points.push_back(name);
+    for (const auto& name : landmark_names(prediction.diagnosis)) prediction.landmarks[name] = prediction.all_landmarks.at(name);
+    prediction.stage2_landmarks = prediction.landmarks;
+    prediction.timings.stage2 = seconds_since(start2);
+
+    const auto finish = [&] {
+      for (const std::string& name : settle_onto_the_crest(prediction.landmarks, prediction.scan_to_template, operators.mesh.vertices)) {
+        prediction.landmarks.at(name) = prediction.all_landmarks.at(name) = on_scan(locator, prediction.landmarks.at(name));
+        auto& replaced = prediction.replaced_points;
+        if (std::find(replaced.begin(), replaced.end(), name) == replaced.end()) replaced.push_back(name);
+      }
+      fit_to_template(prediction.landmarks, prediction.diagnosis, &prediction.landmark_fit_residual);
+      return prediction;
+    };
+    // The local stage, on the diagnosis's landmarks (the others of all_landmarks stay stage 2's).
+    if (!stages.has_local_stage()) return finish();
+    const auto start3 = Clock::now();
+    std::vector<std::string> refined;
+    for (const auto& [name, point] : prediction.landmarks) refined.push_back(name);
+    refine_landmarks(stages, scan ? *scan : operators.mesh, locator, refined, prediction);
+    prediction.timings.local = seconds_since(start3);
+    return finish();
   };
-  // The local stage, on the diagnosis's landmarks (the others of all_landmarks stay stage 2's).
-  if (!stages.has_local_stage()) return finish();
-  const auto start3 = Clock::now();
-  std::vector<std::string> refined;
-  for (const auto& [name, point] : prediction.landmarks) refined.push_back(name);
-  refine_landmarks(stages, scan ? *scan : operators.mesh, locator, refined, prediction);
-  prediction.timings.local = seconds_since(start3);
-  return finish();
+  LandmarkPrediction result = stage2_and_after(prediction);
+  // A square arch, strongly warped, fits the template back to front about as well as the right
+  // way round: stage 1's frame is then turned half round the vertical, and stage 2's points,
+  // read in it, make no arch (tuberosities in front of the canines). Where the final crest
+  // points fit the template that badly, stage 2 and after run again in the frame turned half
+  // round about the arch's centre; that reading is kept where its crest points fit the template
+  // as a jaw's do (within the same bound, so better than the first reading's).
+  if (result.landmark_fit_residual > kTurnedFrameResidual) {
+    LandmarkPrediction turned = prediction;
+    Eigen::Matrix4d half_turn = Eigen::Matrix4d::Identity();
+    half_turn(0, 0) = half_turn(1, 1) = -1;
+    half_turn.block<3, 1>(0, 3) = 2 * kArchCentre;
+    turned.scan_to_template = half_turn * prediction.scan_to_template;
+    LandmarkPrediction other = stage2_and_after(turned);
+    if (other.landmark_fit_residual < kTurnedFrameResidual) {
+      other.turned_frame = true;
+      result = std::move(other);
+    }
+  }
+  return result;
 }
 
 

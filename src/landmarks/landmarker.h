@@ -76,6 +76,7 @@ struct LandmarkPrediction {
   // The final crest landmarks (tuberosities, canines, incisal) rigidly onto the diagnosis's
   // template, RMS, mm: a jaw's are a few mm from the template's, a shape that is no jaw's more.
   double landmark_fit_residual = 0;
+  bool turned_frame = false;  // read again in stage 1's frame turned half round (run_landmark_stages)
   StageTimings timings;
 };
 

@@ -372,6 +372,24 @@ TEST(ShippedNetwork, KeepsCrestPointsOnTheCrest) {
   }
 }
 
+// A bilateral intraoral scan of the second family whose arch stage 1 fits back to front: read in
+// that frame, every landmark came out 28-36 mm off, crest points that fit no arch (final fit
+// 11.9 mm; held-out sculpted scan 362 of bench/landmark_accuracy --first 200). Read again in the
+// frame turned half round, the reading that fits the template better is kept: the right one.
+TEST(ShippedNetwork, ReadsAnArchFittedBackToFrontAgainTurnedHalfRound) {
+  set_single_threaded_kernels();
+  const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
+  const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(362), 362, 60000, 60000, PhantomFamily::Sculpted));
+  const LandmarkPrediction p = network.predict(phantom.scan);
+  EXPECT_TRUE(p.turned_frame);
+  ASSERT_EQ(class_name(class_of_diagnosis(p.diagnosis)), "bclp");
+  for (const auto& [name, truth] : phantom.landmarks) {
+    ASSERT_TRUE(p.landmarks.count(name)) << name;
+    EXPECT_LT((p.landmarks.at(name) - truth).norm(), 3.0) << name;  // mm
+  }
+  EXPECT_LT(p.landmark_fit_residual, 5.0);
+}
+
 // The crest's gaps overrule a diagnosis that has no cleft where a gap is. A second-family uclp
 // cast, read (in this made-up prediction) as an isolated cleft palate with the true crest
 // landmarks, becomes uclp-left: the class of the network's with a cleft at the gap, its cleft
