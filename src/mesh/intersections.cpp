@@ -4,6 +4,8 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/box_intersection_d.h>
 #include <CGAL/intersections.h>
+#include <CGAL/Random.h>
+#include <CGAL/algorithm.h>
 
 #include <algorithm>
 #include <mutex>
@@ -69,12 +71,25 @@ SelfIntersections find_self_intersections(const Mesh& mesh) {
 
   // The boxes are split among threads; the pairs are sorted below, so the result does not
   // depend on the order in which the threads find them.
+  //
+  // The search moves the boxes about (it partitions and sorts them, and the parallel search copies
+  // them): it moves pointers to them instead, shuffled once (with a fixed seed) so that the
+  // threads' parts hold trees of about one size. Below kCutoff boxes it compares all pairs.
+  constexpr std::ptrdiff_t kCutoff = 2000;
+  std::vector<const Box*> handles;
+  handles.reserve(boxes.size());
+  for (const Box& b : boxes) handles.push_back(&b);
+  CGAL::Random random(0);
+  CGAL::cpp98::random_shuffle(handles.begin(), handles.end(), random);
   std::mutex found;
-  CGAL::box_self_intersection_d<CGAL::Parallel_tag>(boxes.begin(), boxes.end(), [&](const Box& a, const Box& b) {
-    if (!intersect(a.info(), b.info())) return;
-    const std::lock_guard<std::mutex> lock(found);
-    result.pairs.emplace_back(std::min(a.info(), b.info()), std::max(a.info(), b.info()));
-  });
+  CGAL::box_self_intersection_d<CGAL::Parallel_tag>(
+      handles.begin(), handles.end(),
+      [&](const Box* a, const Box* b) {
+        if (!intersect(a->info(), b->info())) return;
+        const std::lock_guard<std::mutex> lock(found);
+        result.pairs.emplace_back(std::min(a->info(), b->info()), std::max(a->info(), b->info()));
+      },
+      kCutoff);
   std::sort(result.pairs.begin(), result.pairs.end());
   result.pairs.erase(std::unique(result.pairs.begin(), result.pairs.end()), result.pairs.end());
   return result;

@@ -69,6 +69,10 @@ constexpr double kInsideReach = 3.0;  // mm: a seated vertex this deep inside th
 // intaglio where that bends at radius r (0.01 mm at a 2 mm crest).
 constexpr double kVolumeSpacing = 0.4;
 constexpr double kClearOfTissue = 1e-3;  // mm: the volume's tissue side is lifted this far clear of the tissue
+// mm: thin tissue left standing through the bridge by less than this is cleared. A lift moves the
+// point under a triangle by a share of the corner's rise only, so clearing to nothing takes a pass
+// for each third of the depth left, on and on.
+constexpr double kClearedWithin = 1e-3;
 constexpr double kFoldedFromOffset = 0.3;  // a plate triangle turned this far (cos) from its offset direction has folded
 constexpr double kSpike = 3.0;
 // mm: a hollow that the tissue side bridges by less than this is the tissue's noise, and is
@@ -243,14 +247,14 @@ struct Shell {
   std::vector<double> bulges(const std::vector<int>& loop, const Vertices& intaglio, const Vertices& polished) const {
     const int k = static_cast<int>(loop.size());
     std::vector<double> fraction(k, 1.0);
-    for (int i = 0; i < k; ++i) {
+    tbb::parallel_for(0, k, [&](int i) {
       for (double f : {1.0, 0.75, 0.5, 0.25, 0.125}) {
         fraction[i] = f;
         bool clear = true;
         for (int s = 1; s < segments && clear; ++s) clear = tissue->oral_distance(rim_point(loop, i, s, intaglio, polished, f)) >= 0;
         if (clear) break;
       }
-    }
+    });
     std::vector<double> smooth(k);
     for (int i = 0; i < k; ++i) {
       smooth[i] = fraction[i];
@@ -1087,7 +1091,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     const std::vector<int> near =
         tissue.points_near(submesh_by_triangles(surface, bridge_triangles), kReach);
     for (int round = 0; round < 3; ++round) {
-      lift_clear(cleared, surface, near, tissue, kReach, 0.0, faired, all_bridge, 12);
+      lift_clear(cleared, surface, near, tissue, kReach, kClearedWithin, faired, all_bridge, 12);
       // Bridge vertices that the repairs left inside the tissue come out onto it.
       tbb::parallel_for(0, n, [&](int v) {
         if (faired[v]) cleared.row(v) = tissue.onto_tissue(cleared.row(v).transpose(), kReach, true).transpose();
