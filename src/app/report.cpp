@@ -1,5 +1,8 @@
 #include "app/report.h"
 
+#include <charconv>
+#include <system_error>
+
 #include "app/render.h"
 #include "landmarks/operators.h"
 #include "mesh/geometry.h"
@@ -58,27 +61,41 @@ std::string escape(const std::string& text) {
   return out;
 }
 
+/// Appends `value` as printf's "%.<precision>f" would write it (std::to_chars rounds the same way, from
+/// the exact binary value, several times faster).
+void append_fixed(std::string& out, double value, int precision) {
+  char text[64];
+  const auto [end, error] = std::to_chars(text, text + sizeof text, value, std::chars_format::fixed, precision);
+  if (error != std::errc()) throw std::runtime_error("a number too long for the report");
+  out.append(text, end);
+}
+
+void append_integer(std::string& out, int value) {
+  char text[16];
+  const auto [end, error] = std::to_chars(text, text + sizeof text, value);
+  out.append(text, end);
+}
+
 /// {"v": [x, y, z, …], "f": [a, b, c, …]} with 0.01 mm precision (small pages, exact enough to view).
 void append_mesh(std::string& out, const Mesh& mesh, const std::vector<double>* values = nullptr) {
-  char number[48];
   out += "{\"v\":[";
   for (int v = 0; v < mesh.num_vertices(); ++v)
     for (int k = 0; k < 3; ++k) {
-      std::snprintf(number, sizeof number, "%s%.2f", v || k ? "," : "", mesh.vertices(v, k));
-      out += number;
+      if (v || k) out += ',';
+      append_fixed(out, mesh.vertices(v, k), 2);
     }
   out += "],\"f\":[";
   for (int t = 0; t < mesh.num_triangles(); ++t)
     for (int k = 0; k < 3; ++k) {
-      std::snprintf(number, sizeof number, "%s%d", t || k ? "," : "", mesh.triangles(t, k));
-      out += number;
+      if (t || k) out += ',';
+      append_integer(out, mesh.triangles(t, k));
     }
   out += "]";
   if (values) {
     out += ",\"value\":[";
     for (size_t i = 0; i < values->size(); ++i) {
-      std::snprintf(number, sizeof number, "%s%.3f", i ? "," : "", (*values)[i]);
-      out += number;
+      if (i) out += ',';
+      append_fixed(out, (*values)[i], 3);
     }
     out += "]";
   }
