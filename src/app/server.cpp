@@ -60,7 +60,7 @@ std::string checked_units(const nlohmann::json& units) {
   const auto& names = unit_names();
   if (units.is_string() && std::find(names.begin(), names.end(), units.get<std::string>()) != names.end())
     return units.get<std::string>();
-  throw RequestError(400, "'units' cannot be " + units.dump() + ": use auto, mm, m, um, cm or in");
+  throw RequestError(400, "'units' cannot be " + units.dump() + ": use " + unit_list());
 }
 
 /// The design parameters the GUI may set, checked, with every default filled in.

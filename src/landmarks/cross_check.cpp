@@ -14,7 +14,6 @@ constexpr double kDegree = M_PI / 180;
 // the left one, seen from a centre inside the arch; the alveolar clefts lie between 15° and 165°.
 constexpr double kFirst = -25, kLast = 205;
 constexpr double kGapFirst = 15, kGapLast = 165;
-const Eigen::Vector2d kCentre(0, 10);  // mm, template frame (origin between the tuberosities)
 // A notch rises at least this far above the crest beside it (real notches: 1.2 mm and deeper);
 // the lateral sulcus and the lobes of a segment stay under it.
 constexpr double kMinDepth = 1.0;
@@ -41,7 +40,7 @@ RidgeCheck check_ridge(const Mesh& scan, const Eigen::Matrix4d& scan_to_template
   RidgeCheck check;
   const int bins = static_cast<int>(kLast - kFirst);
   const auto polar = [&](const Eigen::Vector3d& q) {
-    const Eigen::Vector2d d = q.head<2>() - kCentre;
+    const Eigen::Vector2d d = q.head<2>() - kArchCentre.head<2>();
     double angle = std::atan2(d.y(), d.x()) / kDegree;
     if (angle < kFirst) angle += 360;
     return std::pair{angle, d.norm()};

@@ -13,6 +13,11 @@
 
 namespace cleftplate {
 
+/// mm, template frame (origin between the tuberosities): a point inside the arch, between the
+/// tuberosities and the incisal point. The crest's angles are measured about it, and a reading of
+/// the arch back to front is turned half round about it.
+inline const Eigen::Vector3d kArchCentre(0, 10, 0);
+
 struct RidgeGap {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // between the crest ends beside it, scan coordinates
   Side side = Side::None;  // the patient's

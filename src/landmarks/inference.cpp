@@ -2,6 +2,7 @@
 #include "landmarks/inference.h"
 
 #include "anatomy/jaw_model.h"
+#include "landmarks/cross_check.h"
 #include "mesh/error.h"
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
@@ -65,8 +66,6 @@ constexpr double kArchFitResidual = 3.0;   // mm: above this RMS the strongest p
 // mm: final crest points that fit the template worse than this are read again in the frame turned
 // half round (192 held-out sculpted scans read right: p95 4.3 mm, largest 5.0 mm)
 constexpr double kTurnedFrameResidual = 5.0;
-// mm, template frame: inside the arch, between the tuberosities and the incisal point
-const Eigen::Vector3d kArchCentre(0, 10, 0);
 constexpr double kDistinctPeaks = 4.0;     // mm: candidates closer than this are one point of the crest
 
 /// The mass-weighted mean over the vertices of each channel: the global (per-scan) outputs.
@@ -600,10 +599,14 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
     half_turn.block<3, 1>(0, 3) = 2 * kArchCentre;
     turned.scan_to_template = half_turn * prediction.scan_to_template;
     LandmarkPrediction other = stage2_and_after(turned);
+    // Both readings took their time, whichever is kept.
+    const double stage2 = result.timings.stage2 + other.timings.stage2, local = result.timings.local + other.timings.local;
     if (other.landmark_fit_residual < kTurnedFrameResidual) {
       other.turned_frame = true;
       result = std::move(other);
     }
+    result.timings.stage2 = stage2;
+    result.timings.local = local;
   }
   return result;
 }

@@ -13,7 +13,7 @@ constexpr Units kAll[] = {Units::Auto, Units::Millimetres, Units::Metres, Units:
 Units parse_units(const std::string& text) {
   for (const Units units : kAll)
     if (text == units_name(units)) return units;
-  throw InputError("unknown units '" + text + "': use mm, m, um, cm or in");
+  throw InputError("unknown units '" + text + "': use " + unit_list());
 }
 
 const std::vector<std::string>& unit_names() {
@@ -23,6 +23,16 @@ const std::vector<std::string>& unit_names() {
     return all;
   }();
   return names;
+}
+
+std::string unit_list() {
+  const auto& names = unit_names();
+  std::string list;
+  for (size_t k = 0; k < names.size(); ++k) {
+    if (k > 0) list += k + 1 == names.size() ? " or " : ", ";
+    list += names[k];
+  }
+  return list;
 }
 
 const char* units_name(Units units) {

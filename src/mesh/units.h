@@ -20,6 +20,8 @@ enum class Units {
 Units parse_units(const std::string& text);
 /// "auto", "mm", "m", "um", "cm", "in": what `--units` (and the GUI's `units`) may say.
 const std::vector<std::string>& unit_names();
+/// unit_names() as a sentence's list: "auto, mm, m, um, cm or in".
+std::string unit_list();
 const char* units_name(Units units);
 
 /// Millimetres per unit: 1000 for metres, 0.001 for micrometres, 10 for centimetres, 25.4 for
