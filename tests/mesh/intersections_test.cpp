@@ -42,5 +42,31 @@ TEST(SelfIntersections, FoldedSheetAndDegenerateTriangle) {
   EXPECT_EQ(find_self_intersections(fold).degenerate_triangles, 1);
 }
 
+TEST(SelfIntersections, NeedlesThroughALargeSheetMeetTheTrianglesTheyPierce) {
+  // 20,000 triangles: past the size below which the search compares all pairs, so the tree's own
+  // search runs. Three thin upright triangles, each through a sheet triangle's centroid, meet
+  // that triangle and no other.
+  const Mesh sheet = testing::grid(100, 0.5);
+  const int m = sheet.num_triangles();
+  ASSERT_EQ(m, 20000);
+  Mesh needles;
+  needles.vertices.resize(9, 3);
+  needles.triangles.resize(3, 3);
+  std::vector<std::pair<int, int>> expected;
+  int k = 0;
+  for (const int pierced : {137, 9871, 19990}) {
+    const Eigen::Vector3d c =
+        (sheet.vertex(sheet.triangles(pierced, 0)) + sheet.vertex(sheet.triangles(pierced, 1)) + sheet.vertex(sheet.triangles(pierced, 2))) / 3;
+    needles.vertices.row(3 * k) << c.x(), c.y(), -1;
+    needles.vertices.row(3 * k + 1) << c.x(), c.y(), 1;
+    needles.vertices.row(3 * k + 2) << c.x() + 0.002, c.y() + 0.001, 1;
+    needles.triangles.row(k) << 3 * k, 3 * k + 1, 3 * k + 2;
+    expected.emplace_back(pierced, m + k);
+    ++k;
+  }
+  EXPECT_TRUE(find_self_intersections(sheet).pairs.empty());
+  EXPECT_EQ(find_self_intersections(testing::concatenate(sheet, needles)).pairs, expected);
+}
+
 }  // namespace
 }  // namespace cleftplate
