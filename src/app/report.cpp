@@ -1,8 +1,5 @@
 #include "app/report.h"
 
-#include <charconv>
-#include <system_error>
-
 #include "app/render.h"
 #include "landmarks/operators.h"
 #include "mesh/geometry.h"
@@ -11,12 +8,14 @@
 #include <tbb/parallel_for.h>
 
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <system_error>
 
 #ifndef CLEFTPLATE_WEB_DIR
 #define CLEFTPLATE_WEB_DIR "web"
