@@ -26,7 +26,9 @@ public:
   /// are reused when `lower` has the same pattern. Returns false when the matrix is not positive
   /// definite. `block` > 1: the unknowns come in blocks of that many consecutive ones that share
   /// one pattern (an affine map per vertex, say); the ordering is then found on the blocks' graph.
-  bool factorize(const Eigen::SparseMatrix<double>& lower, int block = 1);
+  /// `last` > 0 (a multiple of `block`): the last `last` unknowns are eliminated last, in their
+  /// order, so that the factorization ends with their Schur complement (trailing_schur_complement).
+  bool factorize(const Eigen::SparseMatrix<double>& lower, int block = 1, int last = 0);
   /// Turns the factorization of A into one of A + C Cᵀ (add) or A − C Cᵀ (subtract), at a cost
   /// that grows with C's columns and their reach in the factor, not with the whole factor. C has
   /// A's row count. Returns false when the result is not positive definite.
@@ -35,6 +37,47 @@ public:
   Eigen::MatrixXd solve(const Eigen::MatrixXd& b) const;
   /// How many symbolic analyses were made (1 while the pattern never changed).
   int analyses() const;
+  /// The two halves of solve, for a factorization P K Pᵀ = L D Lᵀ (D = I when it is L Lᵀ):
+  /// y = (L D)⁻¹ P b, then x = Pᵀ L⁻ᵀ y. The unknowns kept last are y's last rows, in their order.
+  Eigen::MatrixXd solve_forward(const Eigen::MatrixXd& b) const;
+  Eigen::MatrixXd solve_backward(const Eigen::MatrixXd& y) const;
+  /// After a factorization with `last` unknowns S kept last (and any modifications since): the
+  /// factor's trailing block, L_SS (dense, lower) and D_S. L_SS D_S L_SSᵀ is the Schur complement
+  /// K_SS − K_SR K_RR⁻¹ K_RS of the other unknowns R.
+  struct TrailingBlock {
+    Eigen::MatrixXd l;
+    Eigen::VectorXd d;
+  };
+  TrailingBlock trailing_block() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The same interface, with the work on two cores: the unknowns are split by a small separator S
+/// (a vertex separator of the blocks' graph, found by METIS) into two halves A and B that do not
+/// touch. Each half is factorized with S last, both at once; K's factorization is then completed
+/// by the dense Schur complement C = K_SS − K_SA K_AA⁻¹ K_AS − K_SB K_BB⁻¹ K_BS, and modified
+/// and solved half by half. A matrix too small to gain, or without a small balanced separator,
+/// is factorized whole. The results are those of one factorization, to round-off.
+class SplitCholesky {
+public:
+  SplitCholesky();
+  ~SplitCholesky();
+  SplitCholesky(const SplitCholesky&) = delete;
+  SplitCholesky& operator=(const SplitCholesky&) = delete;
+
+  /// As SparseCholesky::factorize.
+  bool factorize(const Eigen::SparseMatrix<double>& lower, int block = 1);
+  /// As SparseCholesky::modify. Each column of C must lie within one half and the separator (as a
+  /// term of one block does): a column that reaches into both halves is refused (invalid_argument).
+  bool modify(const Eigen::SparseMatrix<double>& c, bool add);
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& b) const;
+  /// How many times a pattern was analysed (1 while it never changed).
+  int analyses() const;
+  /// Whether the last analysis split the unknowns (else one factorization holds them all).
+  bool split() const;
 
 private:
   struct Impl;

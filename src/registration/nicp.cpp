@@ -136,7 +136,7 @@ NicpResult nicp(const NicpProblem& problem, const NicpOptions& options) {
 
   NicpResult result;
   result.timings.setup = seconds_since(setup_start);
-  SparseCholesky cholesky;
+  SplitCholesky cholesky;
   std::vector<Match> matches(n);
   std::vector<SurfacePoint> hits(n);
   bool orientation_decided = false;

@@ -110,5 +110,90 @@ TEST(SparseCholesky, ReportsAMatrixThatIsNotPositiveDefinite) {
   EXPECT_FALSE(cholesky.modify(c, false));
 }
 
+/// The rank-one terms √w v_i v_iᵀ (4 rows of vertex i each) as the columns of C.
+Eigen::SparseMatrix<double> vertex_terms(Eigen::Index rows, const std::vector<int>& vertices, const std::vector<Eigen::Vector4d>& v,
+                                         double weight) {
+  std::vector<Eigen::Triplet<double>> entries;
+  for (size_t c = 0; c < vertices.size(); ++c)
+    for (int r = 0; r < 4; ++r) entries.emplace_back(4 * vertices[c] + r, static_cast<int>(c), std::sqrt(weight) * v[vertices[c]][r]);
+  Eigen::SparseMatrix<double> c(rows, static_cast<Eigen::Index>(vertices.size()));
+  c.setFromTriplets(entries.begin(), entries.end());
+  return c;
+}
+
+TEST(SplitCholesky, TwoHalvesAndTheirSeparatorSolveAsOneFactorizationDoes) {
+  const Mesh sphere = testing::icosphere(5.0, 4);  // 2562 vertices: 10,248 unknowns
+  std::vector<Eigen::Vector4d> v;
+  const Eigen::SparseMatrix<double> k = block_system(sphere, v);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(k.rows(), 3);
+  SplitCholesky split;
+  ASSERT_TRUE(split.factorize(k, 4));
+  EXPECT_TRUE(split.split());
+  SparseCholesky whole;
+  ASSERT_TRUE(whole.factorize(k, 4));
+  const Eigen::MatrixXd x = split.solve(b);
+  EXPECT_LT(relative_residual(k, x, b), 1e-12);
+  EXPECT_LT((x - whole.solve(b)).cwiseAbs().maxCoeff(), 1e-10 * x.cwiseAbs().maxCoeff());
+  // Other values, the same pattern: no new analysis.
+  const Eigen::SparseMatrix<double> k2 = 3.0 * k;
+  ASSERT_TRUE(split.factorize(k2, 4));
+  EXPECT_LT(relative_residual(k2, split.solve(b), b), 1e-12);
+  EXPECT_EQ(split.analyses(), 1);
+}
+
+TEST(SplitCholesky, ModificationsInEitherHalfAndInTheSeparatorGiveTheModifiedMatrix) {
+  const Mesh sphere = testing::icosphere(5.0, 4);
+  std::vector<Eigen::Vector4d> v;
+  const Eigen::SparseMatrix<double> k = block_system(sphere, v);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(k.rows(), 3);
+  SplitCholesky split;
+  ASSERT_TRUE(split.factorize(k, 4));
+  ASSERT_TRUE(split.split());
+  // Every 7th vertex loses its term and every 11th gains 2 more: on a sphere split in two by a
+  // ring of vertices, these reach both halves and the ring.
+  std::vector<int> removed, added;
+  for (int i = 0; i < sphere.num_vertices(); i += 7) removed.push_back(i);
+  for (int i = 3; i < sphere.num_vertices(); i += 11) added.push_back(i);
+  const Eigen::SparseMatrix<double> lose = vertex_terms(k.rows(), removed, v, 1.0), gain = vertex_terms(k.rows(), added, v, 2.0);
+  ASSERT_TRUE(split.modify(lose, false));
+  ASSERT_TRUE(split.modify(gain, true));
+  const Eigen::SparseMatrix<double> modified_full = full(k) - lose * Eigen::SparseMatrix<double>(lose.transpose()) +
+                                                    gain * Eigen::SparseMatrix<double>(gain.transpose());
+  const Eigen::SparseMatrix<double> modified = modified_full.triangularView<Eigen::Lower>();
+  const Eigen::MatrixXd x = split.solve(b);
+  EXPECT_LT(relative_residual(modified, x, b), 1e-11);
+  SparseCholesky fresh;
+  ASSERT_TRUE(fresh.factorize(modified, 4));
+  EXPECT_LT((fresh.solve(b) - x).cwiseAbs().maxCoeff(), 1e-9 * x.cwiseAbs().maxCoeff());
+  // Taking away far more than the matrix holds, anywhere, is reported.
+  for (int vertex : {0, 1000, 2561}) {
+    SplitCholesky again;
+    ASSERT_TRUE(again.factorize(k, 4));
+    Eigen::SparseMatrix<double> c(k.rows(), 1);
+    c.insert(4 * vertex, 0) = 100;
+    EXPECT_FALSE(again.modify(c, false)) << "vertex " << vertex;
+  }
+  // A term that couples the two halves cannot be split: refused, whatever the halves are.
+  Eigen::SparseMatrix<double> across(k.rows(), 1);
+  for (int i = 0; i < sphere.num_vertices(); ++i) across.insert(4 * i, 0) = 0.01;
+  EXPECT_THROW(split.modify(across, true), std::invalid_argument);
+}
+
+TEST(SplitCholesky, ASmallOrIndefiniteMatrix) {
+  const Mesh small = testing::icosphere(5.0, 2);  // 162 vertices: factorized whole
+  std::vector<Eigen::Vector4d> v;
+  const Eigen::SparseMatrix<double> k = block_system(small, v);
+  const Eigen::MatrixXd b = Eigen::MatrixXd::Random(k.rows(), 2);
+  SplitCholesky split;
+  ASSERT_TRUE(split.factorize(k, 4));
+  EXPECT_FALSE(split.split());
+  EXPECT_LT(relative_residual(k, split.solve(b), b), 1e-12);
+  const Mesh large = testing::icosphere(5.0, 4);
+  Eigen::SparseMatrix<double> indefinite = block_system(large, v);
+  indefinite.coeffRef(8, 8) = -50;
+  EXPECT_FALSE(split.factorize(indefinite, 4));
+  EXPECT_THROW(split.solve(b), std::logic_error);
+}
+
 }  // namespace
 }  // namespace cleftplate
