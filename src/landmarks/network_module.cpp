@@ -5,6 +5,8 @@
 
 #include <dlfcn.h>
 #include <malloc.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -118,12 +120,33 @@ void set_single_threaded_kernels() {
   }
 }
 
+namespace {
+void heap_on_huge_pages() {
+  // Where the kernel gives transparent huge pages to regions that ask (its "madvise" mode), the
+  // heap asks for them: a page fault then maps 2 MB, not 4 kB. A design of a 50k-triangle scan
+  // touches some 90 MB for the first time (about 22,000 faults at 4 kB, half of them in the heap),
+  // and on a virtual machine a fault can cost 10 µs. The heap is grown first, by 256 MB of address
+  // space (not of memory: pages are made when touched), so that the advice covers what a design
+  // uses.
+  constexpr size_t kAdvised = size_t{256} << 20, kHuge = size_t{2} << 20;
+  mallopt(M_TOP_PAD, static_cast<int>(kAdvised));
+  void* volatile grown = malloc(16 << 20);  // volatile: kept, to move the heap's end
+  const auto from = (reinterpret_cast<uintptr_t>(grown) + kHuge - 1) / kHuge * kHuge;
+  const auto end = reinterpret_cast<uintptr_t>(sbrk(0));
+  free(grown);
+  mallopt(M_TOP_PAD, 64 << 20);
+  // Not the heap's end (glibc fell back to mapping the main arena): nothing to advise.
+  if (end > from && end - from <= 2 * kAdvised) madvise(reinterpret_cast<void*>(from), end - from, MADV_HUGEPAGE);
+}
+}  // namespace
+
 void keep_freed_memory() {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // blocks below 32 MB come from the heap, not from mmap
   mallopt(M_TRIM_THRESHOLD, 1 << 30);   // the heap's top is trimmed only beyond 1 GB
   // A thread's arena grows in 64 MB heaps, and glibc unmaps a heap as soon as it is empty,
   // whatever the trim threshold; a top pad of a whole heap keeps them mapped.
   mallopt(M_TOP_PAD, 64 << 20);
+  heap_on_huge_pages();
 }
 
 }  // namespace cleftplate
