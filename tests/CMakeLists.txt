@@ -15,6 +15,7 @@ add_executable(cleftplate_tests
   mesh/spatial_test.cpp
   mesh/intersections_test.cpp
   mesh/units_test.cpp
+  app/render_test.cpp
   plate/printability_test.cpp
   anatomy/phantom_test.cpp
   anatomy/sculpted_test.cpp

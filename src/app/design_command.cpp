@@ -134,13 +134,24 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   const double to_mm = input.millimetres_per_unit;
   const Landmarks given_landmarks =
       prepared && !landmark_path.empty() ? read_landmarks_in_mm(landmark_path, to_mm) : input.landmarks;
-  // The views' copy of the scan needs nothing else: made on the side while the design runs.
-  std::future<Mesh> display = std::async(prepared ? std::launch::deferred : std::launch::async, [&scan, to_mm, prepared] {
-    if (prepared) return prepared->display;
-    Mesh copy = display_copy(scan);
-    copy.vertices /= to_mm;
-    return copy;
-  });
+  // The views' copy of the scan needs nothing else, and its part of the view data nothing more:
+  // made on the side while the design runs.
+  struct Displayed {
+    Mesh mesh;
+    std::string view;
+  };
+  std::shared_future<Displayed> display =
+      std::async(prepared ? std::launch::deferred : std::launch::async, [&scan, to_mm, prepared] {
+        Displayed d;
+        if (prepared) {
+          d.mesh = prepared->display;
+        } else {
+          d.mesh = display_copy(scan);
+          d.mesh.vertices /= to_mm;
+        }
+        d.view = display_view_json(d.mesh);
+        return d;
+      }).share();
   const double load_s = seconds_since(stage);
   char line[512];
   std::snprintf(line, sizeof line, "[0/4] loaded %s: %d triangles in %.2f s", scan_path.c_str(), input.triangles, load_s);
@@ -166,6 +177,14 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   options.plate.block_out = !args.follow_hollows;
   options.nasal_stent = stent;
   options.progress = progress;
+  // The pictures' scan, drawn while the registration runs (on the core it leaves).
+  std::future<ScanPictures> scan_drawn;
+  // Their frame leaves room for the plate: its thickness and the buccal extension beyond the scan.
+  const double picture_margin = (args.thickness + std::abs(args.buccal_extension) + 1.0) / to_mm;
+  options.on_frame = [&](const Eigen::Matrix3d& rotation) {
+    scan_drawn = std::async(std::launch::async,
+                            [display, rotation, picture_margin] { return scan_pictures(display.get().mesh, rotation, picture_margin); });
+  };
   nlohmann::json earlier = nullptr;
   if (!earlier_state.empty()) {
     earlier = nlohmann::json::parse(read_file(earlier_state));  // written by an earlier design_one: a failure here is internal
@@ -269,13 +288,17 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   meshes.intaglio = &intaglio;
   for (const auto& [name, p] : result.landmarks) meshes.landmarks[name] = p / to_mm;
   meshes.scan_to_canonical = result.scan_to_canonical.rotation;
-  const Mesh scan_display = display.get();
-  meshes.scan_display = &scan_display;
+  const Displayed& displayed = display.get();
+  meshes.scan_display = &displayed.mesh;
+  meshes.scan_view = &displayed.view;
+  meshes.picture_margin = picture_margin;
   const SurfaceLocator& locator = result.scan_index->locator();
   meshes.distance_to_scan = [&](const Eigen::Vector3d& p) { return locator.closest(p * to_mm).distance / to_mm; };
   // The view data and the page's pictures at once: each takes about as long.
   std::string view, pictures;
-  tbb::parallel_invoke([&] { view = view_json(report, meshes); }, [&] { pictures = report_pictures(meshes); });
+  const std::optional<ScanPictures> drawn = scan_drawn.valid() ? std::optional<ScanPictures>(scan_drawn.get()) : std::nullopt;
+  tbb::parallel_invoke([&] { view = view_json(report, meshes); },
+                       [&] { pictures = report_pictures(meshes, drawn ? &*drawn : nullptr); });
   if (with_view) write_file_atomically(output + "/view.json", view);
   write_file_atomically(output + "/report.html", report_html(report, view, pictures));
   return report;

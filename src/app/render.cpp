@@ -42,6 +42,7 @@ struct Frame {
   Camera cam;
   double scale = 1, cx = 0, cy = 0;
   int width = 0, height = 0;
+  double lo_x = 1e300, hi_x = -1e300, lo_y = 1e300, hi_y = -1e300;  // the fitted meshes' extent
   Eigen::Vector3d project(const Eigen::Vector3d& p) const {  // pixel x, pixel y, depth
     return {width / 2.0 + scale * (p.dot(cam.right) - cx), height / 2.0 - scale * (p.dot(cam.up) - cy), p.dot(cam.forward)};
   }
@@ -52,7 +53,7 @@ Frame fit(const std::vector<const Mesh*>& meshes, const RenderOptions& options) 
   frame.cam = camera(options.view);
   frame.width = options.width;
   frame.height = options.height;
-  double lo_x = 1e300, hi_x = -1e300, lo_y = 1e300, hi_y = -1e300;
+  double &lo_x = frame.lo_x, &hi_x = frame.hi_x, &lo_y = frame.lo_y, &hi_y = frame.hi_y;
   for (const Mesh* mesh : meshes)
     for (int i = 0; i < mesh->num_vertices(); ++i) {
       const Eigen::Vector3d p = mesh->vertex(i);
@@ -61,6 +62,10 @@ Frame fit(const std::vector<const Mesh*>& meshes, const RenderOptions& options) 
       lo_y = std::min(lo_y, p.dot(frame.cam.up));
       hi_y = std::max(hi_y, p.dot(frame.cam.up));
     }
+  lo_x -= options.margin;
+  hi_x += options.margin;
+  lo_y -= options.margin;
+  hi_y += options.margin;
   frame.cx = 0.5 * (lo_x + hi_x);
   frame.cy = 0.5 * (lo_y + hi_y);
   frame.scale = 0.92 * std::min(options.width / std::max(hi_x - lo_x, 1e-9), options.height / std::max(hi_y - lo_y, 1e-9));
@@ -106,16 +111,16 @@ void draw_mesh(Canvas& canvas, const Frame& frame, const Mesh& mesh,
   }
 }
 
-void draw_markers(Canvas& canvas, const Frame& frame, const std::vector<Eigen::Vector3d>& markers) {
+void draw_markers(Image& image, const Frame& frame, const std::vector<Eigen::Vector3d>& markers) {
   for (const auto& m : markers) {
     const Eigen::Vector3d s = frame.project(m);
     for (int dy = -6; dy <= 6; ++dy)
       for (int dx = -6; dx <= 6; ++dx) {
         const int x = static_cast<int>(s.x()) + dx, y = static_cast<int>(s.y()) + dy;
-        if (x < 0 || y < 0 || x >= canvas.image.width || y >= canvas.image.height) continue;
+        if (x < 0 || y < 0 || x >= image.width || y >= image.height) continue;
         const int r2 = dx * dx + dy * dy;
         if (r2 > 36) continue;
-        canvas.image.pixels[static_cast<size_t>(y) * canvas.image.width + x] =
+        image.pixels[static_cast<size_t>(y) * image.width + x] =
             r2 > 16 ? std::array<unsigned char, 3>{20, 20, 20} : std::array<unsigned char, 3>{230, 30, 40};
       }
   }
@@ -160,16 +165,54 @@ std::array<unsigned char, 3> region_colour(int region) {
   }
 }
 
+struct Picture::State {
+  Frame frame;
+  Canvas canvas;
+  std::vector<Eigen::Vector3d> markers;
+  State(const std::vector<const Mesh*>& framed, const RenderOptions& options)
+      : frame(fit(framed, options)), canvas(options.width, options.height), markers(options.markers) {}
+};
+
+Picture::Picture(const std::vector<const Mesh*>& framed, const RenderOptions& options)
+    : state_(std::make_unique<State>(framed, options)) {}
+Picture::~Picture() = default;
+Picture::Picture(const Picture& other) : state_(std::make_unique<State>(*other.state_)) {}
+Picture& Picture::operator=(const Picture& other) {
+  if (this != &other) state_ = std::make_unique<State>(*other.state_);
+  return *this;
+}
+Picture::Picture(Picture&&) noexcept = default;
+Picture& Picture::operator=(Picture&&) noexcept = default;
+
+void Picture::draw(const Mesh& mesh, const std::vector<std::array<unsigned char, 3>>& vertex_colours) {
+  draw_mesh(state_->canvas, state_->frame, mesh, vertex_colours);
+}
+
+void Picture::draw(const Mesh& mesh, const std::array<unsigned char, 3>& colour) {
+  draw(mesh, std::vector<std::array<unsigned char, 3>>(mesh.num_vertices(), colour));
+}
+
+bool Picture::frames(const Mesh& mesh) const {
+  const Frame& f = state_->frame;
+  for (int i = 0; i < mesh.num_vertices(); ++i) {
+    const Eigen::Vector3d p = mesh.vertex(i);
+    const double x = p.dot(f.cam.right), y = p.dot(f.cam.up);
+    if (x < f.lo_x || x > f.hi_x || y < f.lo_y || y > f.hi_y) return false;
+  }
+  return true;
+}
+
+Image Picture::image() const {
+  Image image = state_->canvas.image;
+  draw_markers(image, state_->frame, state_->markers);
+  return image;
+}
+
 Image render_overlay(const std::vector<const Mesh*>& meshes, const std::vector<std::array<unsigned char, 3>>& colours,
                      const RenderOptions& options) {
-  const Frame frame = fit(meshes, options);
-  Canvas canvas(options.width, options.height);
-  for (size_t m = 0; m < meshes.size(); ++m) {
-    std::vector<std::array<unsigned char, 3>> per_vertex(meshes[m]->num_vertices(), colours[m]);
-    draw_mesh(canvas, frame, *meshes[m], per_vertex);
-  }
-  draw_markers(canvas, frame, options.markers);
-  return canvas.image;
+  Picture picture(meshes, options);
+  for (size_t m = 0; m < meshes.size(); ++m) picture.draw(*meshes[m], colours[m]);
+  return picture.image();
 }
 
 Image render(const Mesh& mesh, const RenderOptions& options) {
@@ -179,11 +222,9 @@ Image render(const Mesh& mesh, const RenderOptions& options) {
     if (const auto* region = mesh.property("region"))
       for (int i = 0; i < mesh.num_vertices(); ++i) colours[i] = region_colour(static_cast<int>(region->values[i]));
   }
-  const Frame frame = fit({&mesh}, options);
-  Canvas canvas(options.width, options.height);
-  draw_mesh(canvas, frame, mesh, colours);
-  draw_markers(canvas, frame, options.markers);
-  return canvas.image;
+  Picture picture({&mesh}, options);
+  picture.draw(mesh, colours);
+  return picture.image();
 }
 
 std::string encode_png(const Image& image) {

@@ -264,6 +264,12 @@ nlohmann::json oral_view(const Eigen::Matrix3d& scan_to_canonical) {
   return m;
 }
 
+std::string display_view_json(const Mesh& scan_display) {
+  std::string data;
+  append_mesh(data, scan_display);
+  return data;
+}
+
 std::string scan_view_json(const Mesh& scan) {
   std::string data = "{\"scan\":";
   append_scan(data, scan);
@@ -275,7 +281,8 @@ std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) 
   const std::vector<double> thickness = vertex_thickness(*meshes.plate);
   const std::vector<double> distance = distance_to(*meshes.intaglio, meshes);
   std::string data = "{\"scan\":";
-  append_mesh(data, meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan));
+  if (meshes.scan_view) data += *meshes.scan_view;
+  else append_mesh(data, meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan));
   data += ",\"plate\":";
   append_mesh(data, *meshes.plate, &thickness);
   data += ",\"intaglio\":";
@@ -288,22 +295,68 @@ std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) 
   return data;
 }
 
-std::string report_pictures(const ReportMeshes& meshes) {
-  // The pictures assume the canonical frame: the meshes are turned into it first.
-  Mesh scan_view = meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), plate_view = *meshes.plate;
+namespace {
+
+constexpr std::array<View, 2> kPictureViews = {View::Below, View::Side};
+constexpr std::array<unsigned char, 3> kScanColour = {215, 195, 180}, kPlateColour = {90, 140, 220};
+
+RenderOptions picture_options(View view, double margin) {
+  RenderOptions options;
+  options.view = view;
+  options.width = options.height = 700;
+  options.margin = margin;
+  return options;
+}
+
+/// The pictures assume the canonical frame: a mesh is turned into it first.
+Mesh turned(const Mesh& mesh, const Eigen::Matrix3d& scan_to_canonical) {
+  Mesh view = mesh;
   Eigen::Matrix4d turn = Eigen::Matrix4d::Identity();
-  turn.topLeftCorner<3, 3>() = meshes.scan_to_canonical;
-  transform(scan_view, turn);
-  transform(plate_view, turn);
-  const std::array<View, 2> views = {View::Below, View::Side};
+  turn.topLeftCorner<3, 3>() = scan_to_canonical;
+  transform(view, turn);
+  return view;
+}
+
+}  // namespace
+
+ScanPictures scan_pictures(const Mesh& scan_display, const Eigen::Matrix3d& scan_to_canonical, double margin) {
+  const Mesh scan_view = turned(scan_display, scan_to_canonical);
+  ScanPictures drawn;
+  for (View view : kPictureViews) {
+    drawn.views.emplace_back(std::vector<const Mesh*>{&scan_view}, picture_options(view, margin));
+    drawn.views.back().draw(scan_view, kScanColour);
+  }
+  return drawn;
+}
+
+std::string report_pictures(const ReportMeshes& meshes, const ScanPictures* drawn) {
+  const Mesh plate_view = turned(*meshes.plate, meshes.scan_to_canonical);
+  std::optional<ScanPictures> own;  // the scan's pictures, drawn here when not given
+  if (!drawn) {
+    own = scan_pictures(meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), meshes.scan_to_canonical,
+                        meshes.picture_margin);
+    drawn = &*own;
+  }
+  std::optional<Mesh> scan_view;  // turned here only where the plate reaches beyond the scan's frame
+  std::array<bool, 2> framed{};
+  for (size_t k = 0; k < kPictureViews.size(); ++k) {
+    framed[k] = drawn->views[k].frames(plate_view);
+    if (!framed[k] && !scan_view)
+      scan_view = turned(meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), meshes.scan_to_canonical);
+  }
   std::array<std::string, 2> pictures;
   tbb::parallel_for(0, 2, [&](int k) {
-    RenderOptions options;
-    options.view = views[k];
-    options.width = options.height = 700;
-    const Image image = render_overlay({&scan_view, &plate_view}, {{215, 195, 180}, {90, 140, 220}}, options);
-    pictures[k] = std::string("<img alt=\"plate on scan, ") + (views[k] == View::Below ? "from below" : "from the side") +
-                  "\" src=\"data:image/png;base64," + base64(encode_png(image)) + "\">";
+    const View view = kPictureViews[static_cast<size_t>(k)];
+    std::optional<Picture> picture;
+    if (framed[static_cast<size_t>(k)]) {
+      picture.emplace(drawn->views[static_cast<size_t>(k)]);
+    } else {
+      picture.emplace(std::vector<const Mesh*>{&*scan_view, &plate_view}, picture_options(view, meshes.picture_margin));
+      picture->draw(*scan_view, kScanColour);
+    }
+    picture->draw(plate_view, kPlateColour);
+    pictures[static_cast<size_t>(k)] = std::string("<img alt=\"plate on scan, ") + (view == View::Below ? "from below" : "from the side") +
+                                       "\" src=\"data:image/png;base64," + base64(encode_png(picture->image())) + "\">";
   });
   return "<h2>The plate on the scan</h2><div class=\"pictures\">" + pictures[0] + pictures[1] + "</div>";
 }

@@ -318,6 +318,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
       }
     r.scan_to_canonical = weighted_procrustes(source, target, std::vector<double>(source.size(), 1.0), false);
   }
+  if (options.on_frame) options.on_frame(r.scan_to_canonical.rotation);
 
   // Registration.
   stage = Clock::now();

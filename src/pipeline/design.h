@@ -46,6 +46,9 @@ struct DesignOptions {
   PlateOptions plate;
   std::optional<NasalStentRequest> nasal_stent;
   std::function<void(const std::string&)> progress;  // one line per stage
+  // Called once the views' frame is known (after the landmarks, before the registration) with its
+  // rotation (scan_to_canonical): a caller may start on what needs only the scan and that frame.
+  std::function<void(const Eigen::Matrix3d&)> on_frame;
   std::shared_ptr<const ScanIndex> scan_index;  // the scan's, when built already (a server's cache)
   std::shared_ptr<PlateMemo> plate_memo;        // what an earlier plate of this scan left (a server's cache)
   std::optional<EarlierDesign> earlier;  // reuse the landmarks and the registration of that design
