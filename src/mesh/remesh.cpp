@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <unordered_set>
 
 namespace cleftplate {
@@ -65,6 +66,18 @@ Mesh isotropic_remesh(const Mesh& mesh, double target_edge_length, int iteration
 
 int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
   const double cos_limit = std::cos(options.max_normal_change_degrees * M_PI / 180);
+  // Whether the quad a b c d (edge a→b, opposite corners c and d) may flip depends on those four
+  // points alone, which never move: a quad refused once is refused without a second look (later
+  // passes meet mostly the quads of the earlier ones).
+  struct Quad {
+    std::uint64_t edge, opposite;
+    bool operator==(const Quad& q) const { return edge == q.edge && opposite == q.opposite; }
+  };
+  struct QuadHash {
+    size_t operator()(const Quad& q) const { return std::hash<std::uint64_t>()(q.edge * 0x9E3779B97F4A7C15ull ^ q.opposite); }
+  };
+  std::unordered_set<Quad, QuadHash> refused;
+  auto pair_key = [](int u, int v) { return (std::uint64_t(std::uint32_t(u)) << 32) | std::uint32_t(v); };
   int total = 0;
   for (int pass = 0; pass < options.max_passes; ++pass) {
     const EdgeTopology topology = edge_topology(mesh);
@@ -90,14 +103,22 @@ int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
       const int d = mesh.triangles(t2, k2);
       if (mesh.triangles(t2, (k2 + 1) % 3) != b) continue;  // inconsistent orientation: leave it
       if (c == d || exists(c, d)) continue;
+      const Quad quad{pair_key(a, b), pair_key(c, d)};
+      if (refused.count(quad)) continue;
       const Eigen::Vector3d pa = mesh.vertex(a), pb = mesh.vertex(b), pc = mesh.vertex(c), pd = mesh.vertex(d);
-      if (angle_at(pc, pa, pb) + angle_at(pd, pb, pa) <= M_PI + 1e-9) continue;
-      // New triangles (a, d, c) and (b, c, d) must keep the surface's orientation.
-      const Eigen::Vector3d n1 = normal(pa, pb, pc).normalized(), n2 = normal(pb, pa, pd).normalized();
-      const Eigen::Vector3d m1 = normal(pa, pd, pc), m2 = normal(pb, pc, pd);
-      if (m1.norm() < 1e-12 || m2.norm() < 1e-12) continue;
-      const Eigen::Vector3d u1 = m1.normalized(), u2 = m2.normalized();
-      if (std::min({u1.dot(n1), u1.dot(n2), u2.dot(n1), u2.dot(n2)}) < cos_limit) continue;
+      auto may_flip = [&] {
+        if (angle_at(pc, pa, pb) + angle_at(pd, pb, pa) <= M_PI + 1e-9) return false;
+        // New triangles (a, d, c) and (b, c, d) must keep the surface's orientation.
+        const Eigen::Vector3d n1 = normal(pa, pb, pc).normalized(), n2 = normal(pb, pa, pd).normalized();
+        const Eigen::Vector3d m1 = normal(pa, pd, pc), m2 = normal(pb, pc, pd);
+        if (m1.norm() < 1e-12 || m2.norm() < 1e-12) return false;
+        const Eigen::Vector3d u1 = m1.normalized(), u2 = m2.normalized();
+        return std::min({u1.dot(n1), u1.dot(n2), u2.dot(n1), u2.dot(n2)}) >= cos_limit;
+      };
+      if (!may_flip()) {
+        refused.insert(quad);
+        continue;
+      }
       mesh.triangles.row(t1) << a, d, c;
       mesh.triangles.row(t2) << b, c, d;
       touched[t1] = touched[t2] = 1;

@@ -14,16 +14,31 @@ EdgeTopology edge_topology(const Mesh& mesh) {
     int triangle;
     int corner;  // the corner opposite the edge
   };
-  std::vector<HalfEdge> half(3 * static_cast<size_t>(m));
+  // In the order of (key, triangle): counted into buckets by the edge's smaller vertex, then each
+  // bucket (a vertex's few edges) sorted. A whole sort of the 3m keys took several times longer.
+  std::uint32_t top = 0;
   for (int t = 0; t < m; ++t)
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t a = mesh.triangles(t, (k + 1) % 3), b = mesh.triangles(t, (k + 2) % 3);
-      const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
-      half[3 * size_t(t) + k] = {key, t, k};
-    }
-  std::sort(half.begin(), half.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    return x.key != y.key ? x.key < y.key : x.triangle < y.triangle;
-  });
+    for (int k = 0; k < 3; ++k) top = std::max(top, static_cast<std::uint32_t>(mesh.triangles(t, k)));
+  std::vector<int> bucket_start(m > 0 ? top + 2 : 1, 0);
+  auto smaller = [&](int t, int k) {
+    return std::min(static_cast<std::uint32_t>(mesh.triangles(t, (k + 1) % 3)), static_cast<std::uint32_t>(mesh.triangles(t, (k + 2) % 3)));
+  };
+  for (int t = 0; t < m; ++t)
+    for (int k = 0; k < 3; ++k) ++bucket_start[smaller(t, k) + 1];
+  for (size_t v = 1; v < bucket_start.size(); ++v) bucket_start[v] += bucket_start[v - 1];
+  std::vector<HalfEdge> half(3 * static_cast<size_t>(m));
+  {
+    std::vector<int> next(bucket_start.begin(), bucket_start.end() - 1);
+    for (int t = 0; t < m; ++t)
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = mesh.triangles(t, (k + 1) % 3), b = mesh.triangles(t, (k + 2) % 3);
+        const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
+        half[static_cast<size_t>(next[std::min(a, b)]++)] = {key, t, k};
+      }
+  }
+  const auto before = [](const HalfEdge& x, const HalfEdge& y) { return x.key != y.key ? x.key < y.key : x.triangle < y.triangle; };
+  for (size_t v = 0; v + 1 < bucket_start.size(); ++v)
+    std::sort(half.begin() + bucket_start[v], half.begin() + bucket_start[v + 1], before);
   EdgeTopology topology;
   topology.triangle_edges.resize(m);
   topology.edges.reserve(half.size() / 2 + 1);
