@@ -245,20 +245,7 @@ Eigen::MatrixXd SparseCholesky::solve_backward(const Eigen::MatrixXd& y) const {
 Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& b) const {
   Impl& d = *impl_;
   if (!d.ok) throw std::logic_error("SparseCholesky::solve without a successful factorization");
-  Eigen::MatrixXd rhs = b;
-  cholmod_dense view_b{};
-  view_b.nrow = static_cast<size_t>(rhs.rows());
-  view_b.ncol = static_cast<size_t>(rhs.cols());
-  view_b.nzmax = static_cast<size_t>(rhs.size());
-  view_b.d = static_cast<size_t>(rhs.rows());
-  view_b.x = rhs.data();
-  view_b.xtype = CHOLMOD_REAL;
-  view_b.dtype = CHOLMOD_DOUBLE;
-  cholmod_dense* x = cholmod_solve(CHOLMOD_A, d.factor, &view_b, &d.common);
-  if (!x) throw std::runtime_error("CHOLMOD could not solve (out of memory?)");
-  Eigen::MatrixXd result = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(x->x), rhs.rows(), rhs.cols());
-  cholmod_free_dense(&x, &d.common);
-  return result;
+  return cholmod_solves(d.factor, d.common, {CHOLMOD_A}, b);
 }
 
 int SparseCholesky::analyses() const { return impl_->analyses; }

@@ -45,6 +45,14 @@ double relative_residual(const Eigen::SparseMatrix<double>& lower, const Eigen::
   return (full(lower) * x - b).norm() / b.norm();
 }
 
+/// The lower triangle of K − L Lᵀ + G Gᵀ.
+Eigen::SparseMatrix<double> modified_lower(const Eigen::SparseMatrix<double>& k, const Eigen::SparseMatrix<double>& lose,
+                                           const Eigen::SparseMatrix<double>& gain) {
+  const Eigen::SparseMatrix<double> modified = full(k) - lose * Eigen::SparseMatrix<double>(lose.transpose()) +
+                                               gain * Eigen::SparseMatrix<double>(gain.transpose());
+  return modified.triangularView<Eigen::Lower>();
+}
+
 TEST(SparseCholesky, SolvesAndKeepsItsAnalysisInBothOrderings) {
   const Mesh sphere = testing::icosphere(5.0, 3);
   std::vector<Eigen::Vector4d> v;
@@ -82,9 +90,7 @@ TEST(SparseCholesky, RankUpdatesGiveTheFactorizationOfTheModifiedMatrix) {
   gain.setFromTriplets(gained.begin(), gained.end());
   ASSERT_TRUE(cholesky.modify(lose, false));
   ASSERT_TRUE(cholesky.modify(gain, true));
-  const Eigen::SparseMatrix<double> modified_full = full(k) - lose * Eigen::SparseMatrix<double>(lose.transpose()) +
-                                                    gain * Eigen::SparseMatrix<double>(gain.transpose());
-  const Eigen::SparseMatrix<double> modified = modified_full.triangularView<Eigen::Lower>();
+  const Eigen::SparseMatrix<double> modified = modified_lower(k, lose, gain);
   const Eigen::MatrixXd x = cholesky.solve(b);
   EXPECT_LT(relative_residual(modified, x, b), 1e-11);
   SparseCholesky fresh;
@@ -157,9 +163,7 @@ TEST(SplitCholesky, ModificationsInEitherHalfAndInTheSeparatorGiveTheModifiedMat
   const Eigen::SparseMatrix<double> lose = vertex_terms(k.rows(), removed, v, 1.0), gain = vertex_terms(k.rows(), added, v, 2.0);
   ASSERT_TRUE(split.modify(lose, false));
   ASSERT_TRUE(split.modify(gain, true));
-  const Eigen::SparseMatrix<double> modified_full = full(k) - lose * Eigen::SparseMatrix<double>(lose.transpose()) +
-                                                    gain * Eigen::SparseMatrix<double>(gain.transpose());
-  const Eigen::SparseMatrix<double> modified = modified_full.triangularView<Eigen::Lower>();
+  const Eigen::SparseMatrix<double> modified = modified_lower(k, lose, gain);
   const Eigen::MatrixXd x = split.solve(b);
   EXPECT_LT(relative_residual(modified, x, b), 1e-11);
   SparseCholesky fresh;
