@@ -276,13 +276,23 @@ std::string scan_view_json(const Mesh& scan) {
   return data + "}";
 }
 
+namespace {
+/// The scan as the views draw it: `meshes.scan_display`, or its display copy made here once.
+const Mesh& displayed_scan(const ReportMeshes& meshes, std::optional<Mesh>& made) {
+  if (meshes.scan_display) return *meshes.scan_display;
+  if (!made) made = display_copy(*meshes.scan);
+  return *made;
+}
+}  // namespace
+
 std::string view_json(const nlohmann::json& report, const ReportMeshes& meshes) {
   const double thickness_wanted = report["parameters"]["thickness_mm"].get<double>();
   const std::vector<double> thickness = vertex_thickness(*meshes.plate);
   const std::vector<double> distance = distance_to(*meshes.intaglio, meshes);
   std::string data = "{\"scan\":";
+  std::optional<Mesh> made;
   if (meshes.scan_view) data += *meshes.scan_view;
-  else append_mesh(data, meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan));
+  else append_mesh(data, displayed_scan(meshes, made));
   data += ",\"plate\":";
   append_mesh(data, *meshes.plate, &thickness);
   data += ",\"intaglio\":";
@@ -331,18 +341,17 @@ ScanPictures scan_pictures(const Mesh& scan_display, const Eigen::Matrix3d& scan
 
 std::string report_pictures(const ReportMeshes& meshes, const ScanPictures* drawn) {
   const Mesh plate_view = turned(*meshes.plate, meshes.scan_to_canonical);
+  std::optional<Mesh> made;
   std::optional<ScanPictures> own;  // the scan's pictures, drawn here when not given
   if (!drawn) {
-    own = scan_pictures(meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), meshes.scan_to_canonical,
-                        meshes.picture_margin);
+    own = scan_pictures(displayed_scan(meshes, made), meshes.scan_to_canonical, meshes.picture_margin);
     drawn = &*own;
   }
   std::optional<Mesh> scan_view;  // turned here only where the plate reaches beyond the scan's frame
   std::array<bool, 2> framed{};
   for (size_t k = 0; k < kPictureViews.size(); ++k) {
     framed[k] = drawn->views[k].frames(plate_view);
-    if (!framed[k] && !scan_view)
-      scan_view = turned(meshes.scan_display ? *meshes.scan_display : display_copy(*meshes.scan), meshes.scan_to_canonical);
+    if (!framed[k] && !scan_view) scan_view = turned(displayed_scan(meshes, made), meshes.scan_to_canonical);
   }
   std::array<std::string, 2> pictures;
   tbb::parallel_for(0, 2, [&](int k) {

@@ -86,7 +86,7 @@ int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
     auto exists = [&](int u, int v) {
       const std::array<int, 2> key{std::min(u, v), std::max(u, v)};
       return std::binary_search(topology.edges.begin(), topology.edges.end(), key) ||
-             made.count((std::uint64_t(key[0]) << 32) | std::uint32_t(key[1]));
+             made.count(pair_key(key[0], key[1]));
     };
     std::vector<char> touched(mesh.num_triangles(), 0);
     int flips = 0;
@@ -122,7 +122,7 @@ int delaunay_flips(Mesh& mesh, const FlipOptions& options) {
       mesh.triangles.row(t1) << a, d, c;
       mesh.triangles.row(t2) << b, c, d;
       touched[t1] = touched[t2] = 1;
-      made.insert((std::uint64_t(std::min(c, d)) << 32) | std::uint32_t(std::max(c, d)));
+      made.insert(pair_key(std::min(c, d), std::max(c, d)));
       ++flips;
     }
     total += flips;

@@ -53,18 +53,40 @@ std::mutex& metis_mutex() {
   return mutex;
 }
 
+/// The graph of a lower triangle's blocks of `block` consecutive unknowns that share one pattern:
+/// its own lower triangle with the diagonal, or (`both_triangles`) both without it, as METIS's
+/// bisector takes it.
+Eigen::SparseMatrix<double> block_graph(const Eigen::SparseMatrix<double>& lower, int block, bool both_triangles) {
+  const int blocks = static_cast<int>(lower.rows()) / block;
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int j = 0; j < lower.outerSize(); j += block)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(lower, j); it; ++it) {
+      if (it.row() % block != 0) continue;
+      const int row = static_cast<int>(it.row()) / block, column = j / block;
+      if (!both_triangles) {
+        entries.emplace_back(row, column, 1.0);
+      } else if (row != column) {
+        entries.emplace_back(row, column, 1.0);
+        entries.emplace_back(column, row, 1.0);
+      }
+    }
+  Eigen::SparseMatrix<double> graph(blocks, blocks);
+  graph.setFromTriplets(entries.begin(), entries.end());
+  graph.makeCompressed();
+  return graph;
+}
+
+bool same_pattern(const Eigen::SparseMatrix<double>& m, const std::vector<int>& outer, const std::vector<int>& inner) {
+  return std::equal(m.outerIndexPtr(), m.outerIndexPtr() + m.outerSize() + 1, outer.begin(), outer.end()) &&
+         std::equal(m.innerIndexPtr(), m.innerIndexPtr() + m.nonZeros(), inner.begin(), inner.end());
+}
+
 /// A fill-reducing ordering of a matrix whose unknowns come in blocks of `block` consecutive ones
 /// with one pattern: METIS on the graph of the blocks, each block then kept together. Ordering
 /// the block graph (block² times fewer edges) is much faster than ordering the matrix, and as good.
 std::vector<int> block_ordering(const Eigen::SparseMatrix<double>& lower, int block, cholmod_common& common) {
   const int blocks = static_cast<int>(lower.rows()) / block;
-  std::vector<Eigen::Triplet<double>> entries;
-  for (int j = 0; j < lower.outerSize(); j += block)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(lower, j); it; ++it)
-      if (it.row() % block == 0) entries.emplace_back(static_cast<int>(it.row()) / block, j / block, 1.0);
-  Eigen::SparseMatrix<double> graph(blocks, blocks);
-  graph.setFromTriplets(entries.begin(), entries.end());
-  graph.makeCompressed();
+  const Eigen::SparseMatrix<double> graph = block_graph(lower, block, false);
   cholmod_sparse a = view(graph, -1);
   std::vector<int> order(static_cast<size_t>(blocks));
   if (!cholmod_metis(&a, nullptr, 0, 1, order.data(), &common))
@@ -118,9 +140,7 @@ bool SparseCholesky::factorize(const Eigen::SparseMatrix<double>& lower, int blo
   Impl& d = *impl_;
   if (last < 0 || last > m.rows() || (last > 0 && (block < 1 || last % block != 0 || m.rows() % block != 0)))
     throw std::invalid_argument("SparseCholesky::factorize: the unknowns kept last must be whole blocks");
-  const bool same = m.rows() == d.size && last == d.last &&
-                    std::equal(m.outerIndexPtr(), m.outerIndexPtr() + m.outerSize() + 1, d.outer.begin(), d.outer.end()) &&
-                    std::equal(m.innerIndexPtr(), m.innerIndexPtr() + m.nonZeros(), d.inner.begin(), d.inner.end());
+  const bool same = m.rows() == d.size && last == d.last && same_pattern(m, d.outer, d.inner);
   cholmod_sparse a = view(m, -1);
   if (!same) {
     // METIS keeps its random state in globals: two orderings computed at once in two threads would
@@ -342,17 +362,7 @@ void SplitCholesky::Impl::analyse(const Eigen::SparseMatrix<double>& m) {
   ++analyses;
   if (m.rows() < kSplitFrom || m.rows() % block != 0) return;
   const int blocks = static_cast<int>(m.rows()) / block;
-  // The blocks' graph, both triangles, without the diagonal (as METIS takes it).
-  std::vector<Eigen::Triplet<double>> entries;
-  for (int j = 0; j < m.outerSize(); j += block)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(m, j); it; ++it)
-      if (it.row() % block == 0 && it.row() != j) {
-        entries.emplace_back(static_cast<int>(it.row()) / block, j / block, 1.0);
-        entries.emplace_back(j / block, static_cast<int>(it.row()) / block, 1.0);
-      }
-  Eigen::SparseMatrix<double> graph(blocks, blocks);
-  graph.setFromTriplets(entries.begin(), entries.end());
-  graph.makeCompressed();
+  const Eigen::SparseMatrix<double> graph = block_graph(m, block, true);
   std::vector<int> block_part(static_cast<size_t>(blocks));
   {
     cholmod_common common{};
@@ -383,20 +393,23 @@ void SplitCholesky::Impl::analyse(const Eigen::SparseMatrix<double>& m) {
     }
   const int s = separator_size();
   // Each half's pattern: its own unknowns, then the separator's; a nonzero of K between the halves
-  // would mean the separator does not separate (it cannot, from the graph): then whole.
+  // would mean the separator does not separate (it cannot, from the graph): then whole. Each
+  // entry holds the index of K's nonzero it comes from, to find where it lands once compressed
+  // (no two land on one place).
   std::array<std::vector<Eigen::Triplet<double>>, 2> half_entries;
   separator_entries.clear();
   auto local = [&](int u, int h) { return part[static_cast<size_t>(u)] == 2 ? static_cast<int>(own[static_cast<size_t>(h)].size()) + index[static_cast<size_t>(u)] : index[static_cast<size_t>(u)]; };
+  int nonzero = 0;
   for (int j = 0; j < m.outerSize(); ++j)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(m, j); it; ++it) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(m, j); it; ++it, ++nonzero) {
       const int i = static_cast<int>(it.row()), pi = part[static_cast<size_t>(i)], pj = part[static_cast<size_t>(j)];
       if (pi != 2 && pj != 2 && pi != pj) return;
       for (int h = 0; h < 2; ++h) {
         if ((pi != 2 && pi != h) || (pj != 2 && pj != h)) continue;
         const int a = local(i, h), b = local(j, h);
-        half_entries[static_cast<size_t>(h)].emplace_back(std::max(a, b), std::min(a, b), 0.0);
+        half_entries[static_cast<size_t>(h)].emplace_back(std::max(a, b), std::min(a, b), static_cast<double>(nonzero));
       }
-      if (pi == 2 && pj == 2) separator_entries.push_back({index[static_cast<size_t>(i)], index[static_cast<size_t>(j)], 0});
+      if (pi == 2 && pj == 2) separator_entries.push_back({index[static_cast<size_t>(i)], index[static_cast<size_t>(j)], nonzero});
     }
   for (int h = 0; h < 2; ++h) {
     const int n = static_cast<int>(own[static_cast<size_t>(h)].size()) + s;
@@ -406,22 +419,8 @@ void SplitCholesky::Impl::analyse(const Eigen::SparseMatrix<double>& m) {
     sub.makeCompressed();
     std::vector<int>& where = position[static_cast<size_t>(h)];
     where.assign(static_cast<size_t>(m.nonZeros()), -1);
+    for (int k = 0; k < static_cast<int>(sub.nonZeros()); ++k) where[static_cast<size_t>(sub.valuePtr()[k])] = k;
   }
-  // Where each nonzero of K lands in each half (the pattern is fixed: found once).
-  int nonzero = 0, within = 0;
-  for (int j = 0; j < m.outerSize(); ++j)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(m, j); it; ++it, ++nonzero) {
-      const int i = static_cast<int>(it.row()), pi = part[static_cast<size_t>(i)], pj = part[static_cast<size_t>(j)];
-      for (int h = 0; h < 2; ++h) {
-        if ((pi != 2 && pi != h) || (pj != 2 && pj != h)) continue;
-        const int a = local(i, h), b = local(j, h), row = std::max(a, b), column = std::min(a, b);
-        const Eigen::SparseMatrix<double>& sub = matrix[static_cast<size_t>(h)];
-        const int* begin = sub.innerIndexPtr() + sub.outerIndexPtr()[column];
-        const int* end = sub.innerIndexPtr() + sub.outerIndexPtr()[column + 1];
-        position[static_cast<size_t>(h)][static_cast<size_t>(nonzero)] = static_cast<int>(std::lower_bound(begin, end, row) - sub.innerIndexPtr());
-      }
-      if (pi == 2 && pj == 2) separator_entries[static_cast<size_t>(within++)][2] = nonzero;
-    }
   split = true;
 }
 
@@ -432,9 +431,7 @@ bool SplitCholesky::factorize(const Eigen::SparseMatrix<double>& lower, int bloc
   Eigen::SparseMatrix<double> m = lower.triangularView<Eigen::Lower>();
   m.makeCompressed();
   Impl& d = *impl_;
-  const bool same = m.rows() == d.size && block == d.block &&
-                    std::equal(m.outerIndexPtr(), m.outerIndexPtr() + m.outerSize() + 1, d.outer.begin(), d.outer.end()) &&
-                    std::equal(m.innerIndexPtr(), m.innerIndexPtr() + m.nonZeros(), d.inner.begin(), d.inner.end());
+  const bool same = m.rows() == d.size && block == d.block && same_pattern(m, d.outer, d.inner);
   if (!same) {
     d.block = block;
     d.analyse(m);
