@@ -928,8 +928,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   };
   // Hollows of the tissue tighter than the plate's thickness are blocked out: where the tissue
   // side rests on the tissue (not over a hole or beyond the scan's edge, where the template's
-  // shape stands), off the bridge, away from the outline (where the rim stands) and where folds
-  // were relaxed.
+  // shape stands) and on the bridge (whose corners with the cleft's margins are as tight), away
+  // from the outline (where the rim stands) and where folds were relaxed.
   std::vector<char> near_rim(on_boundary.begin(), on_boundary.end());
   grow(near_rim, neighbours, rings(2));
   std::vector<double> block_out_rise(n, 0.0);
@@ -938,7 +938,11 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     const std::vector<char>& scan_edge = index->parts().edge;
     std::vector<char> movable(n, 0);
     tbb::parallel_for(0, n, [&](int v) {
-      if (faired[v] || relaxed[v] || near_rim[v]) return;
+      if (relaxed[v] || near_rim[v]) return;
+      if (faired[v]) {
+        movable[v] = 1;
+        return;
+      }
       const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
       if (hit.distance > kReach) return;
       for (int c = 0; c < 3; ++c)

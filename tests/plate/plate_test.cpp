@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 namespace cleftplate {
 namespace {
@@ -264,6 +265,48 @@ IntoTheHollow into_the_hollow(const HollowedCast& c, const Plate& plate, double 
   }
   r.thickness_within = total > 0 ? within / total : 0;
   return r;
+}
+
+/// The share of the area of the bridge and of the tissue side within `reach` of it whose ray into
+/// the plate (as `check` casts them) meets the other side within the thickness ± 10%.
+double thickness_within_at_the_bridge(const Plate& plate, double thickness, double reach) {
+  const Mesh& intaglio = plate.intaglio;
+  const auto* bridge = intaglio.property("bridge");
+  std::vector<Eigen::Vector3d> on_bridge;
+  for (int v = 0; v < intaglio.num_vertices(); ++v)
+    if (bridge->values[v] != 0) on_bridge.push_back(intaglio.vertex(v));
+  const SurfaceLocator solid(plate.solid);
+  const Vertices normals = triangle_normals(intaglio);
+  const Eigen::VectorXd areas = triangle_areas(intaglio);
+  double within = 0, total = 0;
+  for (int f = 0; f < intaglio.num_triangles(); ++f) {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) centroid += intaglio.vertex(intaglio.triangles(f, k)) / 3.0;
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& b : on_bridge) nearest = std::min(nearest, (b - centroid).norm());
+    if (nearest > reach) continue;
+    const auto hit = solid.first_hit(centroid, normals.row(f).transpose(), -1, 1e-4);
+    total += areas[f];
+    if (hit && std::abs(hit->distance - thickness) <= 0.1 * thickness) within += areas[f];
+  }
+  return total > 0 ? within / total : 0;
+}
+
+TEST(Plate, TheBridgeMeetsTheCleftsMarginsWithoutATightCorner) {
+  // Where the bridge meets a cleft's margin, the tissue side turns from the palate's shelf up the
+  // cleft's wall and across: a corner tighter than the thickness, in which the rays into the plate
+  // cross it long. The bridge is blocked out too, so the corner is rounded at the thickness.
+  // Before it was (the bridge left as faired), these three gave 91.4%, 84.8% and 87.2%.
+  for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None},
+                                         CleftDiagnosis{CleftType::Prs, Side::None}}) {
+    const auto [phantom, t, registered] = registered_cast(testing::noisy_cast(diagnosis, 17, 40000));
+    const Plate plate = make_plate(t, registered.registered, phantom.scan);
+    const double within = thickness_within_at_the_bridge(plate, 2.0, 2.0);
+    std::printf("[ plate ] %s: on the bridge and within 2 mm of it, thickness within ±10%% over %.1f%%\n",
+                testing::diagnosis_label(diagnosis).c_str(), 100 * within);
+    EXPECT_GE(within, 0.90) << testing::diagnosis_label(diagnosis);
+    EXPECT_TRUE(plate.checks.printable) << testing::diagnosis_label(diagnosis);
+  }
 }
 
 TEST(Plate, APitTighterThanTheThicknessIsBlockedOutAndAWideHollowIsFollowed) {
