@@ -10,8 +10,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
-#include <limits>
+#include <functional>
 
 namespace cleftplate {
 namespace {
@@ -235,46 +236,10 @@ HollowedCast hollowed_cp_cast(double radius, double depth) {
   return c;
 }
 
-/// How far the plate's tissue side goes below the original scan within `radius` of the hollow's
-/// centre, and the share of the tissue side's area there whose ray into the plate (as `check`
-/// casts them) meets the other side within 2 mm ± 10%.
-struct IntoTheHollow {
-  double deepest = 0;
-  double thickness_within = 0;
-};
-
-IntoTheHollow into_the_hollow(const HollowedCast& c, const Plate& plate, double radius) {
-  IntoTheHollow r;
-  const SurfaceLocator original(c.original), solid(plate.solid);
-  for (int v = 0; v < plate.intaglio.num_vertices(); ++v) {
-    const Eigen::Vector3d p = plate.intaglio.vertex(v);
-    if ((p - c.centre).norm() > radius) continue;
-    const SurfacePoint hit = original.closest(p);
-    r.deepest = std::max(r.deepest, (hit.point - p).dot(c.oral));
-  }
-  const Vertices normals = triangle_normals(plate.intaglio);
-  const Eigen::VectorXd areas = triangle_areas(plate.intaglio);
-  double within = 0, total = 0;
-  for (int f = 0; f < plate.intaglio.num_triangles(); ++f) {
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    for (int k = 0; k < 3; ++k) centroid += plate.intaglio.vertex(plate.intaglio.triangles(f, k)) / 3.0;
-    if ((centroid - c.centre).norm() > radius) continue;
-    const auto hit = solid.first_hit(centroid, normals.row(f).transpose(), -1, 1e-4);
-    total += areas[f];
-    if (hit && std::abs(hit->distance - 2.0) <= 0.2) within += areas[f];
-  }
-  r.thickness_within = total > 0 ? within / total : 0;
-  return r;
-}
-
-/// The share of the area of the bridge and of the tissue side within `reach` of it whose ray into
-/// the plate (as `check` casts them) meets the other side within the thickness ± 10%.
-double thickness_within_at_the_bridge(const Plate& plate, double thickness, double reach) {
+/// The share of the area of the tissue side's triangles whose centre `counts` whose ray into the
+/// plate (as `check` casts them) meets the other side within `thickness` ± 10%.
+double thickness_within_where(const Plate& plate, double thickness, const std::function<bool(const Eigen::Vector3d&)>& counts) {
   const Mesh& intaglio = plate.intaglio;
-  const auto* bridge = intaglio.property("bridge");
-  std::vector<Eigen::Vector3d> on_bridge;
-  for (int v = 0; v < intaglio.num_vertices(); ++v)
-    if (bridge->values[v] != 0) on_bridge.push_back(intaglio.vertex(v));
   const SurfaceLocator solid(plate.solid);
   const Vertices normals = triangle_normals(intaglio);
   const Eigen::VectorXd areas = triangle_areas(intaglio);
@@ -282,14 +247,43 @@ double thickness_within_at_the_bridge(const Plate& plate, double thickness, doub
   for (int f = 0; f < intaglio.num_triangles(); ++f) {
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (int k = 0; k < 3; ++k) centroid += intaglio.vertex(intaglio.triangles(f, k)) / 3.0;
-    double nearest = std::numeric_limits<double>::infinity();
-    for (const auto& b : on_bridge) nearest = std::min(nearest, (b - centroid).norm());
-    if (nearest > reach) continue;
+    if (!counts(centroid)) continue;
     const auto hit = solid.first_hit(centroid, normals.row(f).transpose(), -1, 1e-4);
     total += areas[f];
     if (hit && std::abs(hit->distance - thickness) <= 0.1 * thickness) within += areas[f];
   }
   return total > 0 ? within / total : 0;
+}
+
+/// How far the plate's tissue side goes below the original scan within `radius` of the hollow's
+/// centre, and the share of the tissue side's area there within 2 mm ± 10% (thickness_within_where).
+struct IntoTheHollow {
+  double deepest = 0;
+  double thickness_within = 0;
+};
+
+IntoTheHollow into_the_hollow(const HollowedCast& c, const Plate& plate, double radius) {
+  IntoTheHollow r;
+  const SurfaceLocator original(c.original);
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v) {
+    const Eigen::Vector3d p = plate.intaglio.vertex(v);
+    if ((p - c.centre).norm() > radius) continue;
+    const SurfacePoint hit = original.closest(p);
+    r.deepest = std::max(r.deepest, (hit.point - p).dot(c.oral));
+  }
+  r.thickness_within = thickness_within_where(plate, 2.0, [&](const Eigen::Vector3d& p) { return (p - c.centre).norm() <= radius; });
+  return r;
+}
+
+/// The same share over the bridge and the tissue side within `reach` of it.
+double thickness_within_at_the_bridge(const Plate& plate, double thickness, double reach) {
+  const auto* bridge = plate.intaglio.property("bridge");
+  std::vector<Eigen::Vector3d> on_bridge;
+  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
+    if (bridge->values[v] != 0) on_bridge.push_back(plate.intaglio.vertex(v));
+  return thickness_within_where(plate, thickness, [&](const Eigen::Vector3d& p) {
+    return std::any_of(on_bridge.begin(), on_bridge.end(), [&](const Eigen::Vector3d& b) { return (b - p).norm() <= reach; });
+  });
 }
 
 TEST(Plate, TheBridgeMeetsTheCleftsMarginsWithoutATightCorner) {
