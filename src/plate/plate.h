@@ -48,8 +48,9 @@ struct PlateOptions {
   int polished_smoothing = 10;     // iterations of curvature-selective smoothing of the polished side
   double bridge_clearance = 0.1;   // mm: the cleft bridge keeps this far on the oral side of the tissue
   // Hollows of the tissue tighter than a ball of the plate's thickness (pits, plaster bubbles,
-  // grooves, the tight corners of a vault) are blocked out: the tissue side bridges them, so that
-  // the plate keeps its thickness there and presses nothing into a pit. Off: it follows them.
+  // grooves, the tight corners of a vault, and the bridge's corners with the cleft's margins) are
+  // blocked out: the tissue side bridges them, so that the plate keeps its thickness there and
+  // presses nothing into a pit. Off: it follows them.
   bool block_out = true;
   // When the shell built from its two sides and the rim still intersects itself after the
   // repairs, it is made as a volume about its mid-surface instead (solidify.h).
