@@ -53,6 +53,17 @@ Eigen::SparseMatrix<double> modified_lower(const Eigen::SparseMatrix<double>& k,
   return modified.triangularView<Eigen::Lower>();
 }
 
+/// The rank-one terms √w v_i v_iᵀ (4 rows of vertex i each) as the columns of C.
+Eigen::SparseMatrix<double> vertex_terms(Eigen::Index rows, const std::vector<int>& vertices, const std::vector<Eigen::Vector4d>& v,
+                                         double weight) {
+  std::vector<Eigen::Triplet<double>> entries;
+  for (size_t c = 0; c < vertices.size(); ++c)
+    for (int r = 0; r < 4; ++r) entries.emplace_back(4 * vertices[c] + r, static_cast<int>(c), std::sqrt(weight) * v[vertices[c]][r]);
+  Eigen::SparseMatrix<double> c(rows, static_cast<Eigen::Index>(vertices.size()));
+  c.setFromTriplets(entries.begin(), entries.end());
+  return c;
+}
+
 TEST(SparseCholesky, SolvesAndKeepsItsAnalysisInBothOrderings) {
   const Mesh sphere = testing::icosphere(5.0, 3);
   std::vector<Eigen::Vector4d> v;
@@ -79,15 +90,7 @@ TEST(SparseCholesky, RankUpdatesGiveTheFactorizationOfTheModifiedMatrix) {
   ASSERT_TRUE(cholesky.factorize(k, 4));
   // Remove v_i v_iᵀ at some vertices, add 3 v_j v_jᵀ at others.
   const std::vector<int> removed = {0, 7, 40, 41, 100}, added = {3, 50, 51, 160};
-  std::vector<Eigen::Triplet<double>> lost, gained, change;
-  for (size_t c = 0; c < removed.size(); ++c)
-    for (int r = 0; r < 4; ++r) lost.emplace_back(4 * removed[c] + r, static_cast<int>(c), v[removed[c]][r]);
-  for (size_t c = 0; c < added.size(); ++c)
-    for (int r = 0; r < 4; ++r) gained.emplace_back(4 * added[c] + r, static_cast<int>(c), std::sqrt(3.0) * v[added[c]][r]);
-  Eigen::SparseMatrix<double> lose(k.rows(), static_cast<Eigen::Index>(removed.size()));
-  lose.setFromTriplets(lost.begin(), lost.end());
-  Eigen::SparseMatrix<double> gain(k.rows(), static_cast<Eigen::Index>(added.size()));
-  gain.setFromTriplets(gained.begin(), gained.end());
+  const Eigen::SparseMatrix<double> lose = vertex_terms(k.rows(), removed, v, 1.0), gain = vertex_terms(k.rows(), added, v, 3.0);
   ASSERT_TRUE(cholesky.modify(lose, false));
   ASSERT_TRUE(cholesky.modify(gain, true));
   const Eigen::SparseMatrix<double> modified = modified_lower(k, lose, gain);
@@ -114,17 +117,6 @@ TEST(SparseCholesky, ReportsAMatrixThatIsNotPositiveDefinite) {
   Eigen::SparseMatrix<double> c(k.rows(), 1);
   c.insert(12, 0) = 100;
   EXPECT_FALSE(cholesky.modify(c, false));
-}
-
-/// The rank-one terms √w v_i v_iᵀ (4 rows of vertex i each) as the columns of C.
-Eigen::SparseMatrix<double> vertex_terms(Eigen::Index rows, const std::vector<int>& vertices, const std::vector<Eigen::Vector4d>& v,
-                                         double weight) {
-  std::vector<Eigen::Triplet<double>> entries;
-  for (size_t c = 0; c < vertices.size(); ++c)
-    for (int r = 0; r < 4; ++r) entries.emplace_back(4 * vertices[c] + r, static_cast<int>(c), std::sqrt(weight) * v[vertices[c]][r]);
-  Eigen::SparseMatrix<double> c(rows, static_cast<Eigen::Index>(vertices.size()));
-  c.setFromTriplets(entries.begin(), entries.end());
-  return c;
 }
 
 TEST(SplitCholesky, TwoHalvesAndTheirSeparatorSolveAsOneFactorizationDoes) {
