@@ -30,7 +30,9 @@
 //   plate's own bridge (the cleft region and where the plate's repairs widened it), and
 //   bridge_widened_mm2: the area of that widening;
 // - crest_coverage: the share of the ridge's scan points beneath the intaglio;
-// - landmark_residual, set_aside: the landmark agreement check (register.h); cut_away_mm2.
+// - landmark_residual, set_aside: the landmark agreement check (register.h); cut_away_mm2;
+// - holes: how many holes go through the plate (the genus of its closed surface, 1 − χ/2 for one
+//   piece); a plate made as a volume has one wherever it left out a part wider than its thickness.
 #include "anatomy/template.h"
 #include "mesh/geometry.h"
 #include "mesh/intersections.h"
@@ -77,6 +79,7 @@ struct Row {
   std::string set_aside;
   bool volume = false;
   double cut_away = 0;
+  int holes = 0;
 };
 
 double quantile(std::vector<double> v, double q) {
@@ -222,6 +225,7 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
     row.penetration_p99 = quantile(inside, 0.99);
   }
   row.coverage = testing::region_coverage(phantom, plate.intaglio, Region::Ridge);
+  row.holes = 1 - (plate.solid.num_vertices() - edge_topology(plate.solid).num_edges() + plate.solid.num_triangles()) / 2;
   return row;
 }
 
@@ -245,7 +249,7 @@ int main(int argc, char** argv) {
   FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
   std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
                     "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside,volume,cut_away_mm2,thickness_attainable,"
-                    "spike_off_bridge,bridge_widened_mm2\n");
+                    "spike_off_bridge,bridge_widened_mm2,holes\n");
   std::vector<Row> rows;
   int k = 0;
   for (const PhantomFamily family : {PhantomFamily::Sculpted, PhantomFamily::Heightfield}) {
@@ -257,10 +261,10 @@ int main(int argc, char** argv) {
           if (single >= 0 && seed != single) continue;
           const Row r = run(family, diagnosis, style, seed, triangles, dump, plate_options);
           rows.push_back(r);
-          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f\n", r.family.c_str(),
+          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f,%d\n", r.family.c_str(),
                        r.type.c_str(), r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
                        r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str(),
-                       r.volume, r.cut_away, r.thickness_attainable, r.spike_off_bridge, r.bridge_widened);
+                       r.volume, r.cut_away, r.thickness_attainable, r.spike_off_bridge, r.bridge_widened, r.holes);
           std::fflush(csv);
         }
   }

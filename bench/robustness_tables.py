@@ -42,7 +42,10 @@ def summary(rows):
         "off_over_3": sum(num(r, "spike_off_bridge") > 3.0 for r in rows),
         "widened": sum(num(r, "bridge_widened_mm2") > 0 for r in rows),
         "covered_worst": min(num(r, "crest_coverage") for r in rows),
+        "covered_median": statistics.median(num(r, "crest_coverage") for r in rows),
         "seconds_median": statistics.median(num(r, "seconds") for r in rows),
+        # Older files have no holes column.
+        "holed": sum(int(r["holes"]) > 0 for r in rows) if all("holes" in r for r in rows) else None,
     }
 
 
@@ -52,14 +55,16 @@ def line(label, s):
             f"{s['attainable_95']} | {100 * s['shortfall_median']:.1f} ({100 * s['shortfall_worst']:.1f}) | "
             f"{s['ridge_worst']:.3f} | {s['depth_worst']:.3f} | "
             f"{s['spike_worst']:.2f} ({s['spikes_over_3']}) | {s['off_worst']:.2f} ({s['off_over_3']}) | {s['widened']} | "
-            f"{100 * s['covered_worst']:.1f}% | {s['seconds_median']:.1f} |")
+            f"{100 * s['covered_median']:.1f}% ({100 * s['covered_worst']:.1f}%) | "
+            f"{'–' if s['holed'] is None else s['holed']} | {s['seconds_median']:.1f} |")
 
 
 HEADER = ("| {} | scans | printable | made as a volume | thickness within ±10%: median (worst) | scans ≥ 95% | "
           "attainable: median (worst) | scans attainable ≥ 95% | short of attainable, points: median (worst) | "
           "ridge fit median, worst (mm) | p99 depth in tissue, worst (mm) | spike off the template's cleft, worst (mm) (scans over 3 mm) | "
           "stand-off off the plate's bridge, worst (mm) (scans over 3 mm) | scans with a widened bridge | "
-          "ridge covered, worst | seconds, median |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "ridge covered: median (worst) | plates with a hole through them | seconds, median |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main(paths):

@@ -75,6 +75,12 @@ constexpr double kClearOfTissue = 1e-3;  // mm: the volume's tissue side is lift
 constexpr double kClearedWithin = 1e-3;
 constexpr double kFoldedFromOffset = 0.3;  // a plate triangle turned this far (cos) from its offset direction has folded
 constexpr double kSpike = 3.0;
+// mm: the scan patch that stands in for a volume's left-out folds is smoothed over about this far.
+constexpr double kPatchSmoothingReach = 1.4;
+// A volume's left-out folds grow over the triangles beside them with a corner more than kHover mm
+// off the tissue, by up to kHoverRings rings.
+constexpr double kHover = 0.25;
+constexpr int kHoverRings = 4;
 // mm: a hollow that the tissue side bridges by less than this is the tissue's noise, and is
 // followed. The rise of a hollow bridged is its depth under the ball less this: it grows from 0.
 constexpr double kBlockOutNoise = 0.05;
@@ -231,6 +237,119 @@ struct Tissue {
 
 Tissue::Tissue(const ScanIndex::Parts& index)
     : scan(index.scan), locator(index.locator), normals(index.normals), points(index.points) {}
+
+/// The scan's triangles beneath the left-out triangles of `whole`, appended to `source` (the kept
+/// ones) as a second piece. A scan vertex is beneath them when its closest point of `whole` lies
+/// on a left-out triangle within kSpike, it is no point of the scan's edge, and it does not lie
+/// beneath `source` already; a triangle, when its three corners are. The piece is moved `relief`
+/// along the tissue's oral normal and smoothed (below); its vertices take the properties of the
+/// closest corner of `whole`, and are seam except where that corner lies on `whole`'s outline
+/// (`outline`, per vertex of `whole`).
+void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>& seam, const Mesh& whole,
+                           const std::vector<char>& left_out, const std::vector<char>& outline, const Tissue& tissue,
+                           const std::vector<char>& scan_edge, double relief, int smoothing) {
+  std::vector<int> removed;
+  for (int f = 0; f < whole.num_triangles(); ++f)
+    if (left_out[f]) removed.push_back(f);
+  const std::vector<int> near = tissue.points_near(submesh_by_triangles(whole, removed), kSpike);
+  const Mesh& scan = tissue.scan;
+  const SurfaceLocator on_whole(whole), on_kept(source);
+  const EdgeTopology kept_edges = edge_topology(source);
+  const std::vector<char> kept_outline = boundary_vertices(source);
+  // Beneath the kept piece: its closest point lies inside it, not on its outline.
+  auto beneath_kept = [&](const Eigen::Vector3d& p) {
+    const SurfacePoint hit = on_kept.closest(p);
+    if (hit.distance > kSpike) return false;
+    for (int k = 0; k < 3; ++k) {
+      if (hit.barycentric[k] < 1e-6 && kept_edges.is_boundary(kept_edges.triangle_edges[hit.triangle][k])) return false;
+      if (hit.barycentric[k] > 1 - 1e-6 && kept_outline[source.triangles(hit.triangle, k)]) return false;
+    }
+    return true;
+  };
+  // Per scan vertex: the corner of `whole` it takes after (-1: not in the patch).
+  std::vector<int> corner(scan.num_vertices(), -1);
+  tbb::parallel_for(size_t{0}, near.size(), [&](size_t k) {
+    const int p = near[k];
+    if (scan_edge[p]) return;
+    const SurfacePoint hit = on_whole.closest(scan.vertex(p));
+    if (hit.distance > kSpike || !left_out[hit.triangle]) return;
+    if (beneath_kept(scan.vertex(p))) return;
+    int c = 0;
+    for (int j = 1; j < 3; ++j)
+      if (hit.barycentric[j] > hit.barycentric[c]) c = j;
+    corner[p] = whole.triangles(hit.triangle, c);
+  });
+  std::vector<int> patch_vertex(scan.num_vertices(), -1), patch_triangles;
+  for (int f = 0; f < scan.num_triangles(); ++f) {
+    bool beneath = true;
+    for (int c = 0; c < 3 && beneath; ++c) beneath = corner[scan.triangles(f, c)] >= 0;
+    if (beneath) patch_triangles.push_back(f);
+  }
+  if (patch_triangles.empty()) return;
+  const int base = source.num_vertices();
+  std::vector<int> added;
+  for (int f : patch_triangles)
+    for (int c = 0; c < 3; ++c) {
+      const int p = scan.triangles(f, c);
+      if (patch_vertex[p] >= 0) continue;
+      patch_vertex[p] = base + static_cast<int>(added.size());
+      added.push_back(p);
+    }
+  const int m = static_cast<int>(added.size());
+  Vertices positions(base + m, 3), oral(base + m, 3);
+  positions.topRows(base) = source.vertices;
+  oral.topRows(base) = directions;
+  for (int k = 0; k < m; ++k) {
+    const int p = added[k];
+    oral.row(base + k) = tissue.facing * tissue.normals.row(p).normalized();
+    positions.row(base + k) = scan.vertices.row(p) + relief * oral.row(base + k);
+  }
+  Triangles triangles(source.num_triangles() + static_cast<int>(patch_triangles.size()), 3);
+  triangles.topRows(source.num_triangles()) = source.triangles;
+  for (size_t k = 0; k < patch_triangles.size(); ++k) {
+    const int f = patch_triangles[k];
+    // Facing the oral side, as the intaglio does.
+    const int second = tissue.facing > 0 ? 1 : 2, third = tissue.facing > 0 ? 2 : 1;
+    triangles.row(source.num_triangles() + static_cast<int>(k)) << patch_vertex[scan.triangles(f, 0)],
+        patch_vertex[scan.triangles(f, second)], patch_vertex[scan.triangles(f, third)];
+  }
+  for (VertexProperty& property : source.properties)
+    for (int k = 0; k < m; ++k) property.values.push_back(whole.property(property.name)->values[corner[added[k]]]);
+  source.vertices = std::move(positions);
+  source.triangles = std::move(triangles);
+  // The scan follows its texture and noise, which the plate's sides would copy (and its rays cross
+  // aslant): the patch is smoothed over about kPatchSmoothingReach, and its directions as the
+  // plate's offset directions are (`smoothing` iterations at the template's resolution, more on a
+  // finer scan). The volume keeps out of the tissue wherever the smoothed patch dips into it.
+  {
+    double length = 0;
+    for (int f : patch_triangles)
+      for (int c = 0; c < 3; ++c) length += (scan.vertex(scan.triangles(f, c)) - scan.vertex(scan.triangles(f, (c + 1) % 3))).norm();
+    const double edge = length / (3.0 * static_cast<double>(patch_triangles.size()));
+    std::vector<char> in_patch(base + m, 0);
+    std::fill(in_patch.begin() + base, in_patch.end(), 1);
+    const auto around = vertex_neighbours(source);
+    for (int k = 0, passes = static_cast<int>(std::lround(std::pow(kPatchSmoothingReach / edge, 2))); k < passes; ++k) {
+      const Vertices before = source.vertices;
+      for (int v = base; v < base + m; ++v) {
+        Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+        for (int w : around[v]) centroid += before.row(w);
+        source.vertices.row(v) = 0.5 * before.row(v) + 0.5 * centroid / static_cast<double>(around[v].size());
+      }
+    }
+    // Where the smoothed patch dips into the tissue (over a bump, a convex crest), it comes out
+    // onto it: the volume's tissue side is then the patch's smooth offset, not the scan's noise.
+    tbb::parallel_for(base, base + m, [&](int v) {
+      source.vertices.row(v) = tissue.onto_tissue(source.vertex(v), 0, true, kSpike).transpose();
+    });
+    const Vertices smoothed = vertex_normals(source, NormalWeighting::Area);
+    for (int v = base; v < base + m; ++v) oral.row(v) = smoothed.row(v);  // the patch faces the oral side
+    smooth_directions(oral, around,
+                      static_cast<int>(std::lround(smoothing * std::pow(kPlateReferenceEdge / edge, 2))), &in_patch);
+  }
+  directions = std::move(oral);
+  for (int k = 0; k < m; ++k) seam.push_back(!outline[corner[added[k]]]);
+}
 
 /// The closed shell from its two sides: the intaglio reversed (facing the tissue), the polished
 /// side, and along every outline loop a rounded rim (a half circle from one side to the other);
@@ -1143,7 +1262,9 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
     // Folded parts of the surface would give the volume a second sheet, and the plate a double
     // thickness: the triangles turned far from the offset directions, and a ring around them, are
-    // left out. The volume closes over gaps narrower than its thickness.
+    // left out, and the scan beneath them takes their place (the seam between the two is no
+    // outline). The volume closes over gaps narrower than its thickness.
+    std::vector<char> seam;
     {
       const Vertices normals = triangle_normals(source);
       std::vector<char> folded_corner(n, 0);
@@ -1154,14 +1275,40 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
           for (int c = 0; c < 3; ++c) folded_corner[source.triangles(f, c)] = 1;
       }
       std::vector<int> kept;
+      std::vector<char> left_out(source.num_triangles(), 0);
+      for (int f = 0; f < source.num_triangles(); ++f) left_out[f] = any_corner(source, f, folded_corner);
+      // Beside a fold the tissue side is often lifted off the tissue too: the scan's patch would
+      // lie under its edge, and the plate be twice as thick there. The left-out part grows over
+      // the triangles beside it with a corner off the tissue, off the bridge (kHoverRings rings).
+      {
+        std::vector<char> off(n, 0);
+        tbb::parallel_for(0, n, [&](int v) {
+          off[v] = !faired[v] && tissue.locator.closest(source.vertex(v)).distance > kHover + std::abs(options.relief);
+        });
+        for (int ring = 0; ring < kHoverRings; ++ring) {
+          std::vector<char> touching(n, 0);
+          for (int f = 0; f < source.num_triangles(); ++f)
+            if (left_out[f])
+              for (int c = 0; c < 3; ++c) touching[source.triangles(f, c)] = 1;
+          bool grew = false;
+          for (int f = 0; f < source.num_triangles(); ++f)
+            if (!left_out[f] && any_corner(source, f, touching) && any_corner(source, f, off)) left_out[f] = grew = true;
+          if (!grew) break;
+        }
+      }
       for (int f = 0; f < source.num_triangles(); ++f)
-        if (!any_corner(source, f, folded_corner)) kept.push_back(f);
+        if (!left_out[f]) kept.push_back(f);
       if (static_cast<int>(kept.size()) < source.num_triangles()) {
         std::vector<int> vertex_of;
-        source = submesh_by_triangles(source, kept, &vertex_of);
+        const Mesh whole = source;
+        source = submesh_by_triangles(whole, kept, &vertex_of);
         Vertices kept_directions(source.num_vertices(), 3);
         for (int v = 0; v < source.num_vertices(); ++v) kept_directions.row(v) = directions.row(vertex_of[v]);
         directions = kept_directions;
+        seam.assign(source.num_vertices(), 0);
+        for (int v = 0; v < source.num_vertices(); ++v) seam[v] = !on_boundary[vertex_of[v]];
+        append_tissue_beneath(source, directions, seam, whole, left_out, on_boundary, tissue, index->parts().edge,
+                              options.relief, options.normal_smoothing);
       }
     }
     // Out of the tissue: behind the scan as its normals face, where its closest point is no
@@ -1173,7 +1320,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         if (scan_edge[scan.triangles(hit.triangle, c)] && hit.barycentric[c] > 0.5) return -1.0;
       return -(p - hit.point).dot(tissue.facing * interpolated_normal(scan, tissue.normals, hit));
     };
-    SolidShell shell = solidify(source, directions, options.thickness, kVolumeSpacing, inside_tissue);
+    SolidShell shell = solidify(source, directions, options.thickness, kVolumeSpacing, inside_tissue, seam.empty() ? nullptr : &seam);
     // The lattice leaves the tissue side up to a few tenths of its spacing in the tissue where the
     // two fields meet: those vertices come out onto it along its normal, if the shell stays free
     // of self-intersections so.

@@ -15,7 +15,7 @@
 namespace cleftplate {
 
 SolidShell solidify(const Mesh& intaglio, const Vertices& directions, double thickness, double spacing,
-                    const std::function<double(const Eigen::Vector3d&)>& keep_out) {
+                    const std::function<double(const Eigen::Vector3d&)>& keep_out, const std::vector<char>* seam) {
   SolidShell shell;
   const double half = 0.5 * thickness;
   Mesh mid = intaglio;
@@ -74,7 +74,9 @@ SolidShell solidify(const Mesh& intaglio, const Vertices& directions, double thi
   // its outline (what lies nearest to the outline is rim).
   const Vertices mid_normals = triangle_normals(mid);
   const EdgeTopology topology = edge_topology(mid);
-  const std::vector<char> outline_vertex = boundary_vertices(mid);
+  std::vector<char> outline_vertex = boundary_vertices(mid);
+  auto on_seam = [&](int v) { return seam && (*seam)[v]; };
+  for (int v = 0; v < mid.num_vertices(); ++v) outline_vertex[v] = outline_vertex[v] && !on_seam(v);
   const SurfaceLocator on_intaglio(intaglio);
   const int m = shell.solid.num_vertices();
   std::vector<char> tissue_side(m, 0);
@@ -86,7 +88,8 @@ SolidShell solidify(const Mesh& intaglio, const Vertices& directions, double thi
     bool on_outline = false;
     for (int k = 0; k < 3; ++k) {
       // On the edge opposite corner k, or on corner k itself.
-      on_outline |= hit.barycentric[k] < 1e-6 && topology.is_boundary(topology.triangle_edges[hit.triangle][k]);
+      const bool seam_edge = on_seam(mid.triangles(hit.triangle, (k + 1) % 3)) && on_seam(mid.triangles(hit.triangle, (k + 2) % 3));
+      on_outline |= hit.barycentric[k] < 1e-6 && topology.is_boundary(topology.triangle_edges[hit.triangle][k]) && !seam_edge;
       on_outline |= hit.barycentric[k] > 1 - 1e-6 && outline_vertex[mid.triangles(hit.triangle, k)];
     }
     const SurfacePoint below = on_intaglio.closest(p);

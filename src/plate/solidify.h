@@ -25,7 +25,12 @@ struct SolidShell {
 /// `keep_out`, when given, is a second field, positive where the plate may not go (inside the
 /// tissue): the shell is the part of the volume where it is negative too (the larger of the two
 /// fields is marched), so the plate does not enter the tissue even where the intaglio did.
+///
+/// `seam`, when given, marks the intaglio's vertices where pieces of it meet and overlap (per
+/// vertex): a boundary edge between two seam vertices, and a seam vertex, are no part of the
+/// outline, so what lies nearest to them is tissue side, not rim.
 SolidShell solidify(const Mesh& intaglio, const Vertices& directions, double thickness, double spacing = 0.4,
-                    const std::function<double(const Eigen::Vector3d&)>& keep_out = {});
+                    const std::function<double(const Eigen::Vector3d&)>& keep_out = {},
+                    const std::vector<char>* seam = nullptr);
 
 }  // namespace cleftplate
