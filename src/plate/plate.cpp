@@ -240,14 +240,15 @@ Tissue::Tissue(const ScanIndex::Parts& index)
 
 /// The scan's triangles beneath the left-out triangles of `whole`, appended to `source` (the kept
 /// ones) as a second piece. A scan vertex is beneath them when its closest point of `whole` lies
-/// on a left-out triangle within kSpike, it is no point of the scan's edge, and it does not lie
-/// beneath `source` already; a triangle, when its three corners are. The piece is moved `relief`
+/// on a left-out triangle within kSpike that touches no `bridge` vertex (per vertex of `whole`),
+/// it is no point of the scan's edge, and it does not lie beneath `source` already; a triangle,
+/// when its three corners are. The piece is moved `relief`
 /// along the tissue's oral normal and smoothed (below); its vertices take the properties of the
 /// closest corner of `whole`, and are seam except where that corner lies on `whole`'s outline
 /// (`outline`, per vertex of `whole`).
 void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>& seam, const Mesh& whole,
                            const std::vector<char>& left_out, const std::vector<char>& outline, const Tissue& tissue,
-                           const std::vector<char>& scan_edge, double relief, int smoothing) {
+                           const std::vector<char>& scan_edge, double relief, int smoothing, const std::vector<char>& bridge) {
   std::vector<int> removed;
   for (int f = 0; f < whole.num_triangles(); ++f)
     if (left_out[f]) removed.push_back(f);
@@ -273,6 +274,8 @@ void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>
     if (scan_edge[p]) return;
     const SurfacePoint hit = on_whole.closest(scan.vertex(p));
     if (hit.distance > kSpike || !left_out[hit.triangle]) return;
+    // Beside the bridge the scan beneath may be the cleft's wall, which the plate keeps out of.
+    if (any_corner(whole, hit.triangle, bridge)) return;
     if (beneath_kept(scan.vertex(p))) return;
     int c = 0;
     for (int j = 1; j < 3; ++j)
@@ -1308,7 +1311,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         seam.assign(source.num_vertices(), 0);
         for (int v = 0; v < source.num_vertices(); ++v) seam[v] = !on_boundary[vertex_of[v]];
         append_tissue_beneath(source, directions, seam, whole, left_out, on_boundary, tissue, index->parts().edge,
-                              options.relief, options.normal_smoothing);
+                              options.relief, options.normal_smoothing, faired);
       }
     }
     // Out of the tissue: behind the scan as its normals face, where its closest point is no

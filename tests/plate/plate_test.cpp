@@ -481,15 +481,16 @@ TEST(PlateFromABadStart, ASecondFamilyCastWhoseShellFoldsIsMadeAsAVolume) {
 
 TEST(PlateFromABadStart, AVolumeTakesTheScanBeneathTheFoldsItLeavesOut) {
   // The folding cast's volume leaves out its folded parts, some wider than the thickness, most of
-  // them on the crest: the scan beneath them stands in, so that the plate covers the crest there.
-  // Without the scan's patch 86.3% of the ridge's scan points lie beneath the plate (with it,
-  // 93.8%); the share within ±10% of the thickness goes from 97.1% to 95.8%.
+  // them on the crest: the scan beneath them stands in (not beside the bridge, where it may be the
+  // cleft's wall), so that the plate covers the crest there. Without the scan's patch 86.3% of the
+  // ridge's scan points lie beneath the plate (with it, 89.5%); the share within ±10% of the
+  // thickness goes from 97.1% to 96.7%.
   const auto [phantom, t, r] = registered_folding_cast();
   const Plate plate = make_plate(t, r.registered, phantom.scan);
   ASSERT_TRUE(plate.from_volume);
   EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
-  EXPECT_GE(testing::region_coverage(phantom, plate.intaglio, Region::Ridge), 0.92);
-  EXPECT_GE(thickness_within(plate, 2.0, 0.1), 0.94);
+  EXPECT_GE(testing::region_coverage(phantom, plate.intaglio, Region::Ridge), 0.88);
+  EXPECT_GE(thickness_within(plate, 2.0, 0.1), 0.95);
   EXPECT_LE(farthest_off_the_scan(plate, phantom.scan), 3.0);
   const PlateFit fit = measure_fit(plate.intaglio, intaglio_vertices(plate, Region::Ridge), phantom.scan);
   EXPECT_LE(fit.max_penetration, 0.3);
