@@ -242,10 +242,9 @@ Tissue::Tissue(const ScanIndex::Parts& index)
 /// ones) as a second piece. A scan vertex is beneath them when its closest point of `whole` lies
 /// on a left-out triangle within kSpike that touches no `bridge` vertex (per vertex of `whole`),
 /// it is no point of the scan's edge, and it does not lie beneath `source` already; a triangle,
-/// when its three corners are. The piece is moved `relief`
-/// along the tissue's oral normal and smoothed (below); its vertices take the properties of the
-/// closest corner of `whole`, and are seam except where that corner lies on `whole`'s outline
-/// (`outline`, per vertex of `whole`).
+/// when its three corners are. The piece is moved `relief` along the tissue's oral normal and
+/// smoothed (below); its vertices take the properties of the closest corner of `whole`, and are
+/// seam except where that corner lies on `whole`'s outline (`outline`, per vertex of `whole`).
 void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>& seam, const Mesh& whole,
                            const std::vector<char>& left_out, const std::vector<char>& outline, const Tissue& tissue,
                            const std::vector<char>& scan_edge, double relief, int smoothing, const std::vector<char>& bridge) {
