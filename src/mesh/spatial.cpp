@@ -44,6 +44,18 @@ Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, c
   return n.normalized();
 }
 
+bool on_outline(const Mesh& mesh, const EdgeTopology& topology, const std::vector<char>& outline, const SurfacePoint& point) {
+  constexpr double kOn = 1e-6;
+  for (int k = 0; k < 3; ++k) {
+    // On the edge opposite corner k, or on corner k itself.
+    const int a = mesh.triangles(point.triangle, (k + 1) % 3), b = mesh.triangles(point.triangle, (k + 2) % 3);
+    if (point.barycentric[k] < kOn && topology.is_boundary(topology.triangle_edges[point.triangle][k]) && (outline[a] || outline[b]))
+      return true;
+    if (point.barycentric[k] > 1 - kOn && outline[mesh.triangles(point.triangle, k)]) return true;
+  }
+  return false;
+}
+
 namespace {
 struct Cloud {
   std::vector<Eigen::Vector3d> points;

@@ -2,6 +2,7 @@
 // Spatial queries behind the project's own small interface: closest point and ray casting on a
 // surface (CGAL AABB tree) and k nearest neighbours among points (nanoflann).
 #include "mesh/mesh.h"
+#include "mesh/topology.h"
 
 #include <Eigen/Core>
 
@@ -21,6 +22,11 @@ struct SurfacePoint {
 /// The unit normal at a surface point, interpolated from the per-vertex `normals` of `mesh` with
 /// the point's barycentric weights.
 Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, const SurfacePoint& point);
+
+/// Whether a surface point of `mesh` lies on its outline: at a corner that `outline` marks (per
+/// vertex), or on a boundary edge of its triangle with at least one end marked. With `outline` the
+/// mesh's boundary vertices, that is its whole boundary.
+bool on_outline(const Mesh& mesh, const EdgeTopology& topology, const std::vector<char>& outline, const SurfacePoint& point);
 
 /// Closest-point and ray queries on a triangle surface. Built once (O(m log m)); all queries
 /// are const and safe to run from many threads at once.

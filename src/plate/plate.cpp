@@ -259,12 +259,7 @@ void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>
   // Beneath the kept piece: its closest point lies inside it, not on its outline.
   auto beneath_kept = [&](const Eigen::Vector3d& p) {
     const SurfacePoint hit = on_kept.closest(p);
-    if (hit.distance > kSpike) return false;
-    for (int k = 0; k < 3; ++k) {
-      if (hit.barycentric[k] < 1e-6 && kept_edges.is_boundary(kept_edges.triangle_edges[hit.triangle][k])) return false;
-      if (hit.barycentric[k] > 1 - 1e-6 && kept_outline[source.triangles(hit.triangle, k)]) return false;
-    }
-    return true;
+    return hit.distance <= kSpike && !on_outline(source, kept_edges, kept_outline, hit);
   };
   // Per scan vertex: the corner of `whole` it takes after (-1: not in the patch).
   std::vector<int> corner(scan.num_vertices(), -1);

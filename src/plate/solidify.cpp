@@ -85,17 +85,12 @@ SolidShell solidify(const Mesh& intaglio, const Vertices& directions, double thi
     const Eigen::Vector3d p = shell.solid.vertex(v);
     const SurfacePoint hit = on_mid.closest(p);
     const Eigen::Vector3d up = mid_normals.row(hit.triangle).transpose();
-    bool on_outline = false;
-    for (int k = 0; k < 3; ++k) {
-      // On the edge opposite corner k, or on corner k itself.
-      const bool seam_edge = on_seam(mid.triangles(hit.triangle, (k + 1) % 3)) && on_seam(mid.triangles(hit.triangle, (k + 2) % 3));
-      on_outline |= hit.barycentric[k] < 1e-6 && topology.is_boundary(topology.triangle_edges[hit.triangle][k]) && !seam_edge;
-      on_outline |= hit.barycentric[k] > 1 - 1e-6 && outline_vertex[mid.triangles(hit.triangle, k)];
-    }
+    // Seam vertices are not marked: a boundary edge between two of them is no outline.
+    const bool outline = on_outline(mid, topology, outline_vertex, hit);
     const SurfacePoint below = on_intaglio.closest(p);
     // Where the surface folds, the far side of one sheet can lie below another: on the tissue
     // side, a point lies on the intaglio itself.
-    tissue_side[v] = !on_outline && (p - hit.point).dot(up) < 0 && below.distance < 0.25 * thickness;
+    tissue_side[v] = !outline && (p - hit.point).dot(up) < 0 && below.distance < 0.25 * thickness;
     int corner = 0;
     for (int c = 1; c < 3; ++c)
       if (below.barycentric[c] > below.barycentric[corner]) corner = c;
