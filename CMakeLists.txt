@@ -68,6 +68,7 @@ add_library(cleftplate_core STATIC
   src/landmarks/landmarker.cpp
   src/landmarks/network_module.cpp
   src/landmarks/cleftmeter.cpp
+  src/landmarks/arch_frame.cpp
   src/landmarks/cross_check.cpp
   src/landmarks/inference.cpp
   src/landmarks/plain_network.cpp

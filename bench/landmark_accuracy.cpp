@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
   Errors all1, all2, all3, seconds, local_seconds, stage1_fits, landmark_fits;
-  int right = 0, coarse_right = 0, missing = 0, ran = 0;
+  int right = 0, coarse_right = 0, missing = 0, ran = 0, geometric = 0, turned = 0;
   std::map<std::string, std::pair<int, int>> accuracy;  // class → (right, total)
   if (!dump.empty()) std::filesystem::create_directories(dump);
   for (int i = first; i < first + scans; ++i) {
@@ -136,6 +136,10 @@ int main(int argc, char** argv) {
                   names.c_str());
     }
     local_seconds.add(p.timings.local);
+    geometric += p.geometric_frame;
+    turned += p.turned_frame;
+    if (worst > 0 && p.geometric_frame)
+      std::printf("scan %d (%s, %s): read in the arch's frame from the geometry\n", i, cls.c_str(), options.cast_base ? "cast" : "intraoral");
     stage1_fits.add(p.fit_residual);
     landmark_fits.add(p.landmark_fit_residual);
     const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
@@ -208,6 +212,7 @@ int main(int argc, char** argv) {
               "because of a wrong type: %d\n",
               100.0 * right / std::max(1, ran), right, ran, 100.0 * coarse_right / std::max(1, ran), missing);
   for (const auto& [cls, ra] : accuracy) std::printf("  %-10s %d/%d\n", cls.c_str(), ra.first, ra.second);
+  std::printf("read in the arch's frame from the geometry: %d scans; in stage 1's frame turned half round: %d\n", geometric, turned);
   std::printf("inference: mean %.2f s, max %.2f s per scan (the local stage: mean %.2f s, max %.2f s)\n", seconds.mean(),
               seconds.max(), local_seconds.mean(), local_seconds.max());
   std::printf("template fit (RMS, mm): stage 1 median %.2f, p95 %.2f, max %.2f; final crest landmarks median %.2f, "

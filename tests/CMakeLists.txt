@@ -30,6 +30,7 @@ add_executable(cleftplate_tests
   plate/solidify_test.cpp
   landmarks/operators_test.cpp
   landmarks/cross_check_test.cpp
+  landmarks/arch_frame_test.cpp
 )
 target_link_libraries(cleftplate_tests PRIVATE cleftplate_testing GTest::gtest_main)
 gtest_discover_tests(cleftplate_tests DISCOVERY_TIMEOUT 60)

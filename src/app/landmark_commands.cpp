@@ -57,6 +57,8 @@ nlohmann::json prediction_json(const LandmarkPrediction& p, double millimetres_p
   j["stage1"]["confidence"] = p.coarse_confidence;
   // Stage 1's frame turned half round: its arch fitted back to front (run_landmark_stages).
   j["stage1"]["frame_turned"] = p.turned_frame;
+  // Stage 1's frame overruled by the arch's frame read from the geometry (run_landmark_stages).
+  j["stage1"]["frame_from_geometry"] = p.geometric_frame;
   for (const auto& [name, point] : p.coarse_landmarks) j["stage1"]["landmarks"][name] = point_json(point / millimetres_per_unit);
   for (const auto& [name, point] : p.stage2_landmarks) j["stage2"]["landmarks"][name] = point_json(point / millimetres_per_unit);
   j["stage2"]["replaced"] = p.replaced_points;

@@ -2,6 +2,7 @@
 #include "landmarks/inference.h"
 
 #include "anatomy/jaw_model.h"
+#include "landmarks/arch_frame.h"
 #include "landmarks/cross_check.h"
 #include "mesh/error.h"
 #include "mesh/spatial.h"
@@ -14,6 +15,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <optional>
@@ -67,6 +69,12 @@ constexpr double kArchFitResidual = 3.0;   // mm: above this RMS the strongest p
 // half round (192 held-out sculpted scans read right: p95 4.3 mm, largest 5.0 mm)
 constexpr double kTurnedFrameResidual = 5.0;
 constexpr double kDistinctPeaks = 4.0;     // mm: candidates closer than this are one point of the crest
+// Stage 1's frame and the geometric one disagree beyond this (the geometric frame's own error on
+// held-out phantoms: median 2.5-4.4°, 1.7-2.0 mm; p90 12°, 5 mm).
+constexpr double kFramesDisagreeDegrees = 25, kFramesDisagreeMillimetres = 10;
+// mm: the reading in the geometric frame is kept unless its crest points fit the template worse
+// than stage 1's by more than this (a wrong arch can fit the template as well as the right one).
+constexpr double kGeometricFrameMargin = 1.0;
 
 /// The mass-weighted mean over the vertices of each channel: the global (per-scan) outputs.
 Eigen::VectorXd pooled(const Eigen::MatrixXd& per_vertex, const Eigen::VectorXd& mass) {
@@ -475,17 +483,30 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
     residual = swapped_residual;
     return other;
   };
+  // Peaks that make no arch at all (the incisal point on a tuberosity's peak, crest points on one
+  // line) have no frame: such a candidate is passed over.
+  const auto try_fit = [&](const CrestPeaks& crest, Landmarks& fitted, double& residual,
+                           bool robust) -> std::optional<Eigen::Matrix4d> {
+    try {
+      return fit(crest, fitted, residual, robust);
+    } catch (const InputError&) {
+      return std::nullopt;
+    }
+  };
   Landmarks coarse;
   const CrestPeaks strongest{incisals[0], {tuberosities[0], tuberosities[1]}, {canines[0], canines[1]}};
-  prediction.scan_to_template = fit(strongest, coarse, prediction.fit_residual, false);
+  bool found = false;
+  if (const auto m = try_fit(strongest, coarse, prediction.fit_residual, false)) prediction.scan_to_template = *m, found = true;
   // The strongest peaks are wrong now and then (a second mode at a hole's edge or the scan's
   // border, a tuberosity whose strongest response is in the canine map, a canine with no peak
   // where sparse buccal data and holes meet): when they do not make the shape of an arch, the
   // combination of candidates that fits the template's arch best, with one crest point left out
   // if that fits better, is taken instead. The tuberosity and canine maps' candidates are tried
   // in both roles.
-  if (prediction.fit_residual > kArchFitResidual) {
-    prediction.scan_to_template = fit(strongest, coarse, prediction.fit_residual, true);
+  if (!found || prediction.fit_residual > kArchFitResidual) {
+    prediction.fit_residual = std::numeric_limits<double>::infinity();
+    if (const auto m = try_fit(strongest, coarse, prediction.fit_residual, true)) prediction.scan_to_template = *m;
+    else prediction.fit_residual = std::numeric_limits<double>::infinity();
     more_peaks(kCrestPeakCandidates);
     std::vector<Eigen::Vector3d> pool = tuberosities;
     pool.insert(pool.end(), canines.begin(), canines.end());
@@ -504,16 +525,35 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
               if (!apart({ta, tb, ca, cb})) continue;  // one point in two roles, too
               Landmarks candidate;
               double residual = 0;
-              const Eigen::Matrix4d m =
-                  fit({incisal, {pool[ta], pool[tb]}, {pool[ca], pool[cb]}}, candidate, residual, true);
-              if (residual < prediction.fit_residual) {
+              const auto m = try_fit({incisal, {pool[ta], pool[tb]}, {pool[ca], pool[cb]}}, candidate, residual, true);
+              if (m && residual < prediction.fit_residual) {
                 prediction.fit_residual = residual;
-                prediction.scan_to_template = m;
+                prediction.scan_to_template = *m;
                 coarse = candidate;
               }
             }
+    found = std::isfinite(prediction.fit_residual);
+  }
+  // Stage 1 lost on a scan unlike its training data: the arch's frame from the geometry alone
+  // (arch_frame.h) stands in for its fit, and the template's crest points in that frame for its
+  // crest landmarks. Only where the geometry shows no arch either is the scan refused.
+  bool frame_from_geometry = false;
+  if (!found) {
+    const auto geometric = geometric_arch_frame(operators.mesh);
+    if (!geometric)
+      throw InputError("stage 1 of the landmark network found no arch on the scan, and its geometry shows none: is this an "
+                       "upper jaw?");
+    prediction.scan_to_template = geometric->scan_to_template;
+    prediction.fit_residual = geometric->fit;
+    const Eigen::Matrix4d to_scan = geometric->scan_to_template.inverse();
+    coarse.clear();
+    const Landmarks& reference = reference_landmarks(coarse_diagnosis_of(prediction.coarse_type, coarse));
+    for (const char* name : kCrestLandmarks)
+      coarse[name] = to_scan.topLeftCorner<3, 3>() * reference.at(name) + to_scan.topRightCorner<3, 1>();
+    prediction.geometric_frame = frame_from_geometry = true;
   }
   for (const auto& [name, p] : coarse) prediction.coarse_landmarks[name] = on_scan(locator, p);
+  bool frame_from_user = false;
   if (known) {
     // The user's crest landmarks, where there are enough of them, fix the frame.
     const Landmarks& reference = reference_landmarks(coarse_diagnosis_of(prediction.coarse_type, coarse));
@@ -523,9 +563,11 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
         source.push_back(known->at(name));
         target.push_back(reference.at(name));
       }
-    if (source.size() >= 3)
+    if (source.size() >= 3) {
       prediction.scan_to_template =
           weighted_procrustes(source, target, std::vector<double>(source.size(), 1.0), false).matrix();
+      frame_from_user = true;
+    }
   }
   prediction.timings.stage1 = seconds_since(start);
 
@@ -586,6 +628,27 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
     return finish();
   };
   LandmarkPrediction result = stage2_and_after(prediction);
+  // Stage 1 sees one generator's look; on a jaw unlike it, it can put the whole arch in the wrong
+  // place (turned, or on a cast's base), and stage 2 then reads a wrong arch that fits the template
+  // about as well. The arch's frame read from the geometry alone (arch_frame.h) checks it: where
+  // the two disagree, stage 2 and after run again in the geometric frame, and that reading is kept
+  // unless its crest points fit the template clearly worse.
+  // The user's landmarks, where they fixed the frame, are not overruled.
+  if (const auto geometric = frame_from_user || frame_from_geometry ? std::nullopt : geometric_arch_frame(operators.mesh)) {
+    const FrameDifference d = frame_difference(prediction.scan_to_template, geometric->scan_to_template);
+    if (d.degrees > kFramesDisagreeDegrees || d.millimetres > kFramesDisagreeMillimetres) {
+      LandmarkPrediction in_geometric = prediction;
+      in_geometric.scan_to_template = geometric->scan_to_template;
+      LandmarkPrediction other = stage2_and_after(in_geometric);
+      const double stage2 = result.timings.stage2 + other.timings.stage2, local = result.timings.local + other.timings.local;
+      if (other.landmark_fit_residual < result.landmark_fit_residual + kGeometricFrameMargin) {
+        other.geometric_frame = true;
+        result = std::move(other);
+      }
+      result.timings.stage2 = stage2;
+      result.timings.local = local;
+    }
+  }
   // A square arch, strongly warped, fits the template back to front about as well as the right
   // way round: stage 1's frame is then turned half round the vertical, and stage 2's points,
   // read in it, make no arch (tuberosities in front of the canines). Where the final crest

@@ -77,6 +77,9 @@ struct LandmarkPrediction {
   // template, RMS, mm: a jaw's are a few mm from the template's, a shape that is no jaw's more.
   double landmark_fit_residual = 0;
   bool turned_frame = false;  // read again in stage 1's frame turned half round (run_landmark_stages)
+  // Read again in the arch's frame found from the geometry alone, which disagreed with stage 1's
+  // (arch_frame.h, run_landmark_stages).
+  bool geometric_frame = false;
   StageTimings timings;
 };
 

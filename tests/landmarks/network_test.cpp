@@ -390,6 +390,47 @@ TEST(ShippedNetwork, ReadsAnArchFittedBackToFrontAgainTurnedHalfRound) {
   EXPECT_LT(p.landmark_fit_residual, 5.0);
 }
 
+// Stage 1 blind (every map flat, every type equally likely): it finds no arch, as on a scan quite
+// unlike its training data. The arch's frame read from the geometry stands in for its fit, and
+// stage 2 and the local stage, which see the scan in that frame, find the landmarks: the scan is
+// read, not refused.
+class BlindStage1 : public LandmarkStages {
+public:
+  explicit BlindStage1(const LandmarkStages& inner) : inner_(inner) {}
+  Eigen::MatrixXd stage1(const NetworkOperators& operators, const Eigen::MatrixXd&) const override {
+    return Eigen::MatrixXd::Zero(operators.mesh.num_vertices(), kStage1Outputs);
+  }
+  Eigen::MatrixXd stage2(const NetworkOperators& operators, const Eigen::MatrixXd& input) const override {
+    return inner_.stage2(operators, input);
+  }
+  bool has_local_stage() const override { return inner_.has_local_stage(); }
+  Eigen::MatrixXd local(const NetworkOperators& patch, const Eigen::MatrixXd& input) const override {
+    return inner_.local(patch, input);
+  }
+
+private:
+  const LandmarkStages& inner_;
+};
+
+TEST(ShippedNetwork, ABlindStage1LeavesTheArchsFrameFromTheGeometryToStage2) {
+  set_single_threaded_kernels();
+  const PlainLandmarkModel model = load_plain_model(plain_weights_path(default_network_path()));
+  const std::unique_ptr<LandmarkStages> shipped = plain_stages(model);
+  const BlindStage1 blind(*shipped);
+  for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
+    SCOPED_TRACE(family_name(family));
+    const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(3), 3, 60000, 60000, family));
+    const NetworkOperators operators = compute_network_operators(phantom.scan);
+    const LandmarkPrediction p = run_landmark_stages(blind, operators, &phantom.scan);
+    EXPECT_TRUE(p.geometric_frame);
+    EXPECT_EQ(class_name(class_of_diagnosis(p.diagnosis)), class_name(class_of_diagnosis(phantom.diagnosis)));
+    for (const char* name : kCrestLandmarks) {
+      ASSERT_TRUE(p.landmarks.count(name)) << name;
+      EXPECT_LT((p.landmarks.at(name) - phantom.landmarks.at(name)).norm(), 4.0) << name;  // mm
+    }
+  }
+}
+
 // The crest's gaps overrule a diagnosis that has no cleft where a gap is. A second-family uclp
 // cast, read (in this made-up prediction) as an isolated cleft palate with the true crest
 // landmarks, becomes uclp-left: the class of the network's with a cleft at the gap, its cleft
