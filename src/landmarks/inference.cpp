@@ -72,8 +72,9 @@ constexpr double kDistinctPeaks = 4.0;     // mm: candidates closer than this ar
 // Stage 1's frame and the geometric one disagree beyond this (the geometric frame's own error on
 // held-out phantoms: median 2.5-4.4°, 1.7-2.0 mm; p90 12°, 5 mm).
 constexpr double kFramesDisagreeDegrees = 25, kFramesDisagreeMillimetres = 10;
-// mm: the reading in the geometric frame is kept unless its crest points fit the template worse
-// than stage 1's by more than this (a wrong arch can fit the template as well as the right one).
+// mm: the reading in the geometric frame is kept where its crest points fit the template worse
+// than stage 1's reading by less than this (a wrong arch can fit the template as well as the
+// right one), and within kTurnedFrameResidual.
 constexpr double kGeometricFrameMargin = 1.0;
 
 /// The mass-weighted mean over the vertices of each channel: the global (per-scan) outputs.
@@ -632,7 +633,9 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   // place (turned, or on a cast's base), and stage 2 then reads a wrong arch that fits the template
   // about as well. The arch's frame read from the geometry alone (arch_frame.h) checks it: where
   // the two disagree, stage 2 and after run again in the geometric frame, and that reading is kept
-  // unless its crest points fit the template clearly worse.
+  // where its crest points fit the template better, or not much worse while they fit as a jaw's
+  // read right do (kTurnedFrameResidual). The geometric frame is wrong now and then too (turned
+  // 137° and 177° on 2 of 60 held-out sculpted scans).
   // The user's landmarks, where they fixed the frame, are not overruled.
   if (const auto geometric = frame_from_user || frame_from_geometry ? std::nullopt : geometric_arch_frame(operators.mesh)) {
     const FrameDifference d = frame_difference(prediction.scan_to_template, geometric->scan_to_template);
@@ -641,7 +644,9 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
       in_geometric.scan_to_template = geometric->scan_to_template;
       LandmarkPrediction other = stage2_and_after(in_geometric);
       const double stage2 = result.timings.stage2 + other.timings.stage2, local = result.timings.local + other.timings.local;
-      if (other.landmark_fit_residual < result.landmark_fit_residual + kGeometricFrameMargin) {
+      const double fit = other.landmark_fit_residual;
+      if (fit < result.landmark_fit_residual ||
+          (fit < result.landmark_fit_residual + kGeometricFrameMargin && fit <= kTurnedFrameResidual)) {
         other.geometric_frame = true;
         result = std::move(other);
       }
