@@ -629,31 +629,6 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
     return finish();
   };
   LandmarkPrediction result = stage2_and_after(prediction);
-  // Stage 1 sees one generator's look; on a jaw unlike it, it can put the whole arch in the wrong
-  // place (turned, or on a cast's base), and stage 2 then reads a wrong arch that fits the template
-  // about as well. The arch's frame read from the geometry alone (arch_frame.h) checks it: where
-  // the two disagree, stage 2 and after run again in the geometric frame, and that reading is kept
-  // where its crest points fit the template better, or not much worse while they fit as a jaw's
-  // read right do (kTurnedFrameResidual). The geometric frame is wrong now and then too (turned
-  // 137° and 177° on 2 of 60 held-out sculpted scans).
-  // The user's landmarks, where they fixed the frame, are not overruled.
-  if (const auto geometric = frame_from_user || frame_from_geometry ? std::nullopt : geometric_arch_frame(operators.mesh)) {
-    const FrameDifference d = frame_difference(prediction.scan_to_template, geometric->scan_to_template);
-    if (d.degrees > kFramesDisagreeDegrees || d.millimetres > kFramesDisagreeMillimetres) {
-      LandmarkPrediction in_geometric = prediction;
-      in_geometric.scan_to_template = geometric->scan_to_template;
-      LandmarkPrediction other = stage2_and_after(in_geometric);
-      const double stage2 = result.timings.stage2 + other.timings.stage2, local = result.timings.local + other.timings.local;
-      const double fit = other.landmark_fit_residual;
-      if (fit < result.landmark_fit_residual ||
-          (fit < result.landmark_fit_residual + kGeometricFrameMargin && fit <= kTurnedFrameResidual)) {
-        other.geometric_frame = true;
-        result = std::move(other);
-      }
-      result.timings.stage2 = stage2;
-      result.timings.local = local;
-    }
-  }
   // A square arch, strongly warped, fits the template back to front about as well as the right
   // way round: stage 1's frame is then turned half round the vertical, and stage 2's points,
   // read in it, make no arch (tuberosities in front of the canines). Where the final crest
@@ -675,6 +650,32 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
     }
     result.timings.stage2 = stage2;
     result.timings.local = local;
+  }
+  // Stage 1 sees one generator's look; on a jaw unlike it, it can put the whole arch in the wrong
+  // place (turned, or on a cast's base), and stage 2 then reads a wrong arch that fits the template
+  // about as well, which the half turn above does not right. The arch's frame read from the
+  // geometry alone (arch_frame.h) checks the frame of the reading so far: where the two disagree,
+  // stage 2 and after run again in the geometric frame, and that reading is kept where its crest
+  // points fit the template better, or not much worse while they fit as a jaw's read right do
+  // (kTurnedFrameResidual). The geometric frame is wrong now and then too (turned 137° and 177°
+  // on 2 of 60 held-out sculpted scans). The user's landmarks, where they fixed the frame, are not
+  // overruled.
+  if (const auto geometric = frame_from_user || frame_from_geometry ? std::nullopt : geometric_arch_frame(operators.mesh)) {
+    const FrameDifference d = frame_difference(result.scan_to_template, geometric->scan_to_template);
+    if (d.degrees > kFramesDisagreeDegrees || d.millimetres > kFramesDisagreeMillimetres) {
+      LandmarkPrediction in_geometric = prediction;
+      in_geometric.scan_to_template = geometric->scan_to_template;
+      LandmarkPrediction other = stage2_and_after(in_geometric);
+      const double stage2 = result.timings.stage2 + other.timings.stage2, local = result.timings.local + other.timings.local;
+      const double fit = other.landmark_fit_residual;
+      if (fit < result.landmark_fit_residual ||
+          (fit < result.landmark_fit_residual + kGeometricFrameMargin && fit <= kTurnedFrameResidual)) {
+        other.geometric_frame = true;
+        result = std::move(other);
+      }
+      result.timings.stage2 = stage2;
+      result.timings.local = local;
+    }
   }
   return result;
 }
