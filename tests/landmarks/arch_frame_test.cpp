@@ -97,17 +97,7 @@ TEST(ArchFrame, NoneWhereNoArchIsOpenAtOneEnd) {
     options.random_pose = true;
     const Phantom phantom = make_phantom(options);
     ASSERT_TRUE(geometric_arch_frame(phantom.scan)) << family_name(family) << ": the whole jaw";
-    const auto* region = phantom.scan.property("region");
-    std::vector<int> arch;
-    for (int t = 0; t < phantom.scan.num_triangles(); ++t) {
-      bool kept = true;
-      for (int k = 0; k < 3; ++k) {
-        const auto r = static_cast<Region>(static_cast<int>(region->values[phantom.scan.triangles(t, k)]));
-        kept &= r == Region::Ridge || r == Region::Buccal;
-      }
-      if (kept) arch.push_back(t);
-    }
-    EXPECT_FALSE(geometric_arch_frame(submesh_by_triangles(phantom.scan, arch))) << family_name(family) << ": the arch alone";
+    EXPECT_FALSE(geometric_arch_frame(testing::arch_alone(phantom))) << family_name(family) << ": the arch alone";
   }
 }
 

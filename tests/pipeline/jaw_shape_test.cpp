@@ -89,17 +89,7 @@ TEST(JawShape, WhatIsNoUpperJawIsNot) {
     options.triangles = 30000;
     options.random_pose = true;
     const Phantom phantom = make_phantom(options);
-    const auto* region = phantom.scan.property("region");
-    std::vector<int> arch;
-    for (int t = 0; t < phantom.scan.num_triangles(); ++t) {
-      bool kept = true;
-      for (int k = 0; k < 3; ++k) {
-        const auto r = static_cast<Region>(static_cast<int>(region->values[phantom.scan.triangles(t, k)]));
-        kept &= r == Region::Ridge || r == Region::Buccal;
-      }
-      if (kept) arch.push_back(t);
-    }
-    refused(submesh_by_triangles(phantom.scan, arch), family == PhantomFamily::Heightfield ? "an arch (heightfield)" : "an arch (sculpted)");
+    refused(testing::arch_alone(phantom), family == PhantomFamily::Heightfield ? "an arch (heightfield)" : "an arch (sculpted)");
   }
 }
 

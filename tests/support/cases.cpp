@@ -12,6 +12,20 @@
 
 namespace cleftplate::testing {
 
+Mesh arch_alone(const Phantom& phantom) {
+  const auto* region = phantom.scan.property("region");
+  std::vector<int> arch;
+  for (int t = 0; t < phantom.scan.num_triangles(); ++t) {
+    bool kept = true;
+    for (int k = 0; k < 3; ++k) {
+      const auto r = static_cast<Region>(static_cast<int>(region->values[phantom.scan.triangles(t, k)]));
+      kept &= r == Region::Ridge || r == Region::Buccal;
+    }
+    if (kept) arch.push_back(t);
+  }
+  return submesh_by_triangles(phantom.scan, arch);
+}
+
 RegisteredPhantom register_phantom(const PhantomOptions& options, const RegistrationOptions& registration) {
   RegisteredPhantom c;
   c.phantom = make_phantom(options);

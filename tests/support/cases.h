@@ -29,6 +29,10 @@ RegisteredPhantom register_phantom(const PhantomOptions& options, const Registra
 /// back onto the scan: a click in the wrong place.
 Landmarks moved_landmark(const Phantom& phantom, const std::string& name, const std::string& towards, double mm);
 
+/// The phantom's scan without its palate, cleft and premaxilla (the triangles whose corners are all
+/// ridge or buccal): a horseshoe, as a lower jaw's ridge.
+Mesh arch_alone(const Phantom& phantom);
+
 /// A cast in a random pose with 0.05 mm noise: the standard hard case of the tests.
 PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, int triangles = 60000);
 
