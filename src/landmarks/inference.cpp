@@ -535,15 +535,19 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
             }
     found = std::isfinite(prediction.fit_residual);
   }
-  // Stage 1 lost on a scan unlike its training data: the arch's frame from the geometry alone
-  // (arch_frame.h) stands in for its fit, and the template's crest points in that frame for its
-  // crest landmarks. Only where the geometry shows no arch either is the scan refused.
+  // Stage 1 lost on a scan unlike its training data (no arch, or none that fits the template as a
+  // jaw's do): the arch's frame from the geometry alone (arch_frame.h) stands in for its fit, and
+  // the template's crest points in that frame for its crest landmarks. Only where stage 1 found
+  // no arch and the geometry shows none either is the scan refused.
   bool frame_from_geometry = false;
-  if (!found) {
-    const auto geometric = geometric_arch_frame(operators.mesh);
-    if (!geometric)
-      throw InputError("stage 1 of the landmark network found no arch on the scan, and its geometry shows none: is this an "
-                       "upper jaw?");
+  const auto geometric_stand_in = !found || prediction.fit_residual > kTurnedFrameResidual
+                                      ? geometric_arch_frame(operators.mesh)
+                                      : std::nullopt;
+  if (!found && !geometric_stand_in)
+    throw InputError("stage 1 of the landmark network found no arch on the scan, and its geometry shows none: is this an "
+                     "upper jaw?");
+  if (geometric_stand_in) {
+    const auto& geometric = geometric_stand_in;
     prediction.scan_to_template = geometric->scan_to_template;
     prediction.fit_residual = geometric->fit;
     const Eigen::Matrix4d to_scan = geometric->scan_to_template.inverse();
