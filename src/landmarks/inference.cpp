@@ -497,7 +497,10 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   Landmarks coarse;
   const CrestPeaks strongest{incisals[0], {tuberosities[0], tuberosities[1]}, {canines[0], canines[1]}};
   bool found = false;
-  if (const auto m = try_fit(strongest, coarse, prediction.fit_residual, false)) prediction.scan_to_template = *m, found = true;
+  if (const auto m = try_fit(strongest, coarse, prediction.fit_residual, false)) {
+    prediction.scan_to_template = *m;
+    found = true;
+  }
   // The strongest peaks are wrong now and then (a second mode at a hole's edge or the scan's
   // border, a tuberosity whose strongest response is in the canine map, a canine with no peak
   // where sparse buccal data and holes meet): when they do not make the shape of an arch, the
@@ -507,7 +510,7 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   if (!found || prediction.fit_residual > kArchFitResidual) {
     prediction.fit_residual = std::numeric_limits<double>::infinity();
     if (const auto m = try_fit(strongest, coarse, prediction.fit_residual, true)) prediction.scan_to_template = *m;
-    else prediction.fit_residual = std::numeric_limits<double>::infinity();
+    else prediction.fit_residual = std::numeric_limits<double>::infinity();  // a fit that threw may have set it
     more_peaks(kCrestPeakCandidates);
     std::vector<Eigen::Vector3d> pool = tuberosities;
     pool.insert(pool.end(), canines.begin(), canines.end());
@@ -539,15 +542,12 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   // jaw's do): the arch's frame from the geometry alone (arch_frame.h) stands in for its fit, and
   // the template's crest points in that frame for its crest landmarks. Only where stage 1 found
   // no arch and the geometry shows none either is the scan refused.
+  const std::optional<ArchFrame> geometric = geometric_arch_frame(operators.mesh);
   bool frame_from_geometry = false;
-  const auto geometric_stand_in = !found || prediction.fit_residual > kTurnedFrameResidual
-                                      ? geometric_arch_frame(operators.mesh)
-                                      : std::nullopt;
-  if (!found && !geometric_stand_in)
+  if (!found && !geometric)
     throw InputError("stage 1 of the landmark network found no arch on the scan, and its geometry shows none: is this an "
                      "upper jaw?");
-  if (geometric_stand_in) {
-    const auto& geometric = geometric_stand_in;
+  if (geometric && (!found || prediction.fit_residual > kTurnedFrameResidual)) {
     prediction.scan_to_template = geometric->scan_to_template;
     prediction.fit_residual = geometric->fit;
     const Eigen::Matrix4d to_scan = geometric->scan_to_template.inverse();
@@ -664,7 +664,7 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
   // (kTurnedFrameResidual). The geometric frame is wrong now and then too (turned 137° and 177°
   // on 2 of 60 held-out sculpted scans). The user's landmarks, where they fixed the frame, are not
   // overruled.
-  if (const auto geometric = frame_from_user || frame_from_geometry ? std::nullopt : geometric_arch_frame(operators.mesh)) {
+  if (geometric && !frame_from_user && !frame_from_geometry) {
     const FrameDifference d = frame_difference(result.scan_to_template, geometric->scan_to_template);
     if (d.degrees > kFramesDisagreeDegrees || d.millimetres > kFramesDisagreeMillimetres) {
       LandmarkPrediction in_geometric = prediction;
