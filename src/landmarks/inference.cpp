@@ -555,7 +555,7 @@ LandmarkPrediction run_landmark_stages(const LandmarkStages& stages, const Netwo
     const Landmarks& reference = reference_landmarks(coarse_diagnosis_of(prediction.coarse_type, coarse));
     for (const char* name : kCrestLandmarks)
       coarse[name] = to_scan.topLeftCorner<3, 3>() * reference.at(name) + to_scan.topRightCorner<3, 1>();
-    prediction.geometric_frame = frame_from_geometry = true;
+    prediction.geometric_frame = prediction.stage1_lost = frame_from_geometry = true;
   }
   for (const auto& [name, p] : coarse) prediction.coarse_landmarks[name] = on_scan(locator, p);
   bool frame_from_user = false;

@@ -80,6 +80,8 @@ struct LandmarkPrediction {
   // Read again in the arch's frame found from the geometry alone, which disagreed with stage 1's
   // (arch_frame.h, run_landmark_stages).
   bool geometric_frame = false;
+  // Stage 1 found no arch that fits a jaw's, and the geometric frame stood in for its fit.
+  bool stage1_lost = false;
   StageTimings timings;
 };
 

@@ -31,6 +31,16 @@ constexpr double kStandOffToReview = 3.0;
 
 bool looks_like_a_jaw(const LandmarkPrediction& p, std::string* why, bool type_given) {
   char text[256];
+  // Lost at stage 1 and unsure at stage 2: the reading in the arch's frame from the geometry is
+  // no reading of this jaw (an untrained network's is so), and a clinician is better served by
+  // placing the landmarks than by reviewing these.
+  if (p.stage1_lost && p.confidence < kMinConfidence) {
+    std::snprintf(text, sizeof text,
+                  "stage 1 found no arch, and read in the arch's frame from the geometry the type is unclear (confidence %.2f)",
+                  p.confidence);
+    *why = text;
+    return false;
+  }
   const double residual = std::max(p.fit_residual, p.landmark_fit_residual);
   if (residual > kMaxFitResidual) {
     std::snprintf(text, sizeof text, "its landmarks do not have the shape of a jaw's (%.1f mm from the template's)", residual);

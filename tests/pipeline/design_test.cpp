@@ -126,28 +126,29 @@ TEST(AutomaticDesignInput, AGivenTypeMakesAnUnsureNetworkNoReasonToRefuse) {
 }
 
 // A landmark that the arch checks took from another candidate than the network's first is named
-// in the design's report with a warning to check it: held-out sculpted scan 182 (a bilateral
-// cast), whose left cleft points the arch checks replace (bench/landmark_accuracy --family
-// sculpted --scans 200 --triangles 60000 --worst 8 lists it); the lateral one's candidate lies
-// 0.7 mm from the truth (--errors). Points the diagnosis does not use (a unilateral cleft's other
-// side) are not named.
+// in the design's report with a warning to check it: held-out sculpted scan 142 (a bilateral
+// intraoral scan), whose right lateral cleft point the arch checks replace (bench/landmark_accuracy
+// --family sculpted --scans 200 --triangles 60000 --worst 8 lists it); the candidate lies 1.7 mm
+// from the truth (--errors). (Scan 182, the case before, is now read in the arch's frame from the
+// geometry, where stage 2's own left lateral point passes the checks.) Points the diagnosis does
+// not use (a unilateral cleft's other side) are not named.
 TEST(AutomaticDesignInput, ALandmarkTheArchChecksReplacedIsNamedForReview) {
   set_single_threaded_kernels();
-  const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(182), 182, 60000, 60000, PhantomFamily::Sculpted));
+  const Phantom phantom = make_phantom(training_phantom_options(held_out_seed(142), 142, 60000, 60000, PhantomFamily::Sculpted));
   const DesignResult r = design_plate(phantom.scan, DesignOptions{});
   ASSERT_TRUE(r.prediction.has_value());
   ASSERT_EQ(class_name(class_of_diagnosis(r.diagnosis)), "bclp");
   const auto& named = r.replaced_landmarks;
-  EXPECT_NE(std::find(named.begin(), named.end(), landmark::kCleftLeftLateral), named.end());
+  EXPECT_NE(std::find(named.begin(), named.end(), landmark::kCleftRightLateral), named.end());
   for (const auto& name : named) EXPECT_TRUE(r.landmarks.count(name)) << name;
   for (const auto& name : r.prediction->replaced_points)
     EXPECT_EQ(std::find(named.begin(), named.end(), name) != named.end(), r.landmarks.count(name) == 1) << name;
   const bool warned = std::any_of(r.warnings.begin(), r.warnings.end(), [](const std::string& w) {
-    return w.find(std::string("landmark ") + landmark::kCleftLeftLateral + ": the network's first choice failed the arch checks") !=
+    return w.find(std::string("landmark ") + landmark::kCleftRightLateral + ": the network's first choice failed the arch checks") !=
            std::string::npos;
   });
   EXPECT_TRUE(warned);
-  EXPECT_LT((r.landmarks.at(landmark::kCleftLeftLateral) - phantom.landmarks.at(landmark::kCleftLeftLateral)).norm(), 2.0);  // mm
+  EXPECT_LT((r.landmarks.at(landmark::kCleftRightLateral) - phantom.landmarks.at(landmark::kCleftRightLateral)).norm(), 2.0);  // mm
 }
 
 // A jaw the network cannot read is no dead end: with the type given it is designed (and the
