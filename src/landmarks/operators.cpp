@@ -18,7 +18,10 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <queue>
+
+#include <tbb/parallel_for.h>
 
 namespace cleftplate {
 namespace {
@@ -123,7 +126,8 @@ void tidy(Mesh& mesh, int min_component_vertices) {
   clean(mesh, options);
 }
 
-/// (L − σM)⁻¹ for Spectra, through one CHOLMOD factorization.
+/// (L − σM)⁻¹ for Spectra, through one CHOLMOD L D Lᵀ factorization, which also counts the
+/// eigenvalues of L φ = λ M φ below σ (its negative pivots).
 class ShiftInvertOperator {
 public:
   using Scalar = double;
@@ -131,11 +135,19 @@ public:
       : laplacian_(laplacian), mass_(mass), rhs_(mass.size(), 1) {}
   Eigen::Index rows() const { return laplacian_.rows(); }
   Eigen::Index cols() const { return laplacian_.cols(); }
-  void set_shift(double sigma) {
+  /// False where a pivot is zero: σ is (nearly) an eigenvalue.
+  bool factorize(double sigma) {
     Eigen::SparseMatrix<double> shifted = laplacian_;
     for (int i = 0; i < shifted.rows(); ++i) shifted.coeffRef(i, i) -= sigma * mass_[i];
-    if (!cholesky_.factorize(shifted))
-      throw InputError("the scan's Laplacian is not positive definite after the shift: is the surface degenerate?");
+    factorized_ = cholesky_.factorize(shifted);
+    shift_ = sigma;
+    return factorized_;
+  }
+  int eigenvalues_below() const { return cholesky_.negative_pivots(); }
+  /// Spectra's call: the factorization made already at σ is kept.
+  void set_shift(double sigma) {
+    if (factorized_ && sigma == shift_) return;
+    if (!factorize(sigma)) throw InputError("the scan's Laplacian is singular after the shift: is the surface degenerate?");
   }
   void perform_op(const double* x_in, double* y_out) const {
     rhs_ = Eigen::Map<const Eigen::VectorXd>(x_in, rows());
@@ -146,8 +158,99 @@ private:
   const Eigen::SparseMatrix<double>& laplacian_;
   const Eigen::VectorXd& mass_;
   SparseCholesky cholesky_{SparseCholesky::Layout::Simplicial};  // solved against one vector at a time
+  bool factorized_ = false;
+  double shift_ = 0;
   mutable Eigen::MatrixXd rhs_;
 };
+
+/// One part of the spectrum: the `count` eigenpairs nearest `shift`, with the shift-invert
+/// operator about it.
+struct SpectrumSlice {
+  std::unique_ptr<ShiftInvertOperator> op;
+  double shift = 0;
+  int count = 0;
+};
+
+std::optional<Eigenpairs> solve_slice(SpectrumSlice& slice, const Eigen::SparseMatrix<double>& mass_matrix) {
+  const int n = static_cast<int>(mass_matrix.rows());
+  // A Krylov space 2.5 times the pairs wanted: fewer restarts than twice (2 for 144 pairs of a
+  // 4,200-vertex mesh), each costlier, about 10% less in all.
+  const int ncv = std::min(n, slice.count * 5 / 2 + 1);
+  Spectra::SparseSymMatProd<double> bop(mass_matrix);
+  Spectra::SymGEigsShiftSolver<ShiftInvertOperator, Spectra::SparseSymMatProd<double>, Spectra::GEigsMode::ShiftInvert>
+      solver(*slice.op, bop, slice.count, ncv, slice.shift);
+  solver.init();
+  solver.compute(Spectra::SortRule::LargestMagn, 1000, 1e-8, Spectra::SortRule::SmallestAlge);
+  if (solver.info() != Spectra::CompInfo::Successful) return std::nullopt;
+  return Eigenpairs{solver.eigenvalues(), solver.eigenvectors()};
+}
+
+/// A cut c with about `target` eigenvalues below it: placed by counting them (Sylvester's inertia,
+/// one factorization of L − cM a count), from `guess` and then by Weyl's law, N(λ) ∝ λ, scaled
+/// by each count. The cut and its count, within `close_enough` of the target; nullopt after a few
+/// counts that do not get there.
+std::optional<std::pair<double, int>> place_cut(const Eigen::SparseMatrix<double>& laplacian, const Eigen::VectorXd& mass,
+                                                double guess, int target, int close_enough) {
+  ShiftInvertOperator op(laplacian, mass);
+  double cut = guess;
+  for (int attempt = 0; attempt < 6; ++attempt) {
+    if (!op.factorize(cut)) {
+      cut *= 1 + 1e-6;  // on an eigenvalue: step off it
+      continue;
+    }
+    const int count = op.eigenvalues_below();
+    if (std::abs(count - target) <= close_enough) return std::pair{cut, count};
+    cut *= static_cast<double>(target) / std::max(count, 1);
+  }
+  return std::nullopt;
+}
+
+/// At least the first `k` eigenpairs (up to `wanted`) in `slices` parts found at once, each on its
+/// own core, the parts' bounds placed by place_cut. The first part holds the pairs nearest a shift
+/// below λ₀; each other the pairs nearest the middle of its bounds, which are exactly those within
+/// them. nullopt where the bounds cannot be placed or a part's answer does not lie within its
+/// bounds (a pair missed): the caller solves it whole.
+std::optional<Eigenpairs> sliced_eigenpairs(const Eigen::SparseMatrix<double>& laplacian, const Eigen::VectorXd& mass,
+                                            const Eigen::SparseMatrix<double>& mass_matrix, double bottom_shift, int k,
+                                            int wanted, int slices) {
+  const double weyl = 4 * std::acos(-1.0) / mass.sum();  // λ per eigenvalue below it
+  // Each part's upper bound: the first `share` pairs, the next, …, and the last at least k in all.
+  const double share = static_cast<double>(wanted) / slices;
+  const int close_enough = std::max(2, static_cast<int>(share / 4));
+  std::vector<double> bound{bottom_shift};
+  std::vector<int> below{0};
+  for (int s = 1; s <= slices; ++s) {
+    // The last bound: k and a few (no pair can be missed at the end of a part, as it can at the
+    // end of a whole solve, whence its `wanted`), within half of wanted's margin.
+    const int last = (k + wanted) / 2;
+    const int target = s < slices ? static_cast<int>(std::lround(s * share)) : last;
+    const double guess = s == 1 ? weyl * target : bound.back() * target / below.back();
+    const auto cut = place_cut(laplacian, mass, guess, target, s < slices ? close_enough : last - k);
+    if (!cut || cut->second - below.back() < close_enough) return std::nullopt;
+    bound.push_back(cut->first);
+    below.push_back(cut->second);
+  }
+  std::vector<std::optional<Eigenpairs>> found(static_cast<size_t>(slices));
+  tbb::parallel_for(0, slices, [&](int s) {
+    SpectrumSlice part{std::make_unique<ShiftInvertOperator>(laplacian, mass),
+                       s == 0 ? bottom_shift : 0.5 * (bound[s] + bound[s + 1]), below[s + 1] - below[s]};
+    if (part.op->factorize(part.shift)) found[s] = solve_slice(part, mass_matrix);
+  });
+  const int n = static_cast<int>(laplacian.rows());
+  Eigenpairs pairs;
+  pairs.values.resize(below.back());
+  pairs.vectors.resize(n, below.back());
+  for (int s = 0; s < slices; ++s) {
+    if (!found[s]) return std::nullopt;
+    const Eigen::VectorXd& values = found[s]->values;
+    const int count = below[s + 1] - below[s];
+    if (values.size() != count || (s > 0 && values.minCoeff() <= bound[s]) || values.maxCoeff() >= bound[s + 1])
+      return std::nullopt;
+    pairs.values.segment(below[s], count) = values;
+    pairs.vectors.middleCols(below[s], count) = found[s]->vectors;
+  }
+  return pairs;
+}
 
 }  // namespace
 
@@ -175,7 +278,8 @@ Mesh resample_for_network(const Mesh& scan, const ResampleOptions& options) {
   return coarse;
 }
 
-Eigenpairs laplacian_eigenpairs(const Eigen::SparseMatrix<double>& laplacian, const Eigen::VectorXd& mass, int k) {
+Eigenpairs laplacian_eigenpairs(const Eigen::SparseMatrix<double>& laplacian, const Eigen::VectorXd& mass, int k,
+                               int slices) {
   const int n = static_cast<int>(laplacian.rows());
   k = std::min(k, n - 2);
   if (k < 1) throw InputError("too few vertices for a spectral basis");
@@ -189,24 +293,22 @@ Eigenpairs laplacian_eigenpairs(const Eigen::SparseMatrix<double>& laplacian, co
   for (int i = 0; i < n; ++i) diagonal.emplace_back(i, i, mass[i]);
   mass_matrix.setFromTriplets(diagonal.begin(), diagonal.end());
 
-  ShiftInvertOperator op(regularised, mass);
-  Spectra::SparseSymMatProd<double> bop(mass_matrix);
   const double sigma = -0.01 / mass.mean();  // below 0 = λ₀: L − σM is positive definite
   // Lanczos can miss one member of a (nearly) repeated eigenvalue at the end of the wanted range;
   // a few pairs more than asked, then the first k, keeps the basis complete.
   const int wanted = std::min(n - 2, k + std::max(8, k / 8));
-  // A Krylov space 2.5 times the pairs wanted: fewer restarts than twice (2 for 144 pairs of a
-  // 4,200-vertex mesh), each costlier, about 10% less in all.
-  const int ncv = std::min(n, wanted * 5 / 2 + 1);
-  Spectra::SymGEigsShiftSolver<ShiftInvertOperator, Spectra::SparseSymMatProd<double>, Spectra::GEigsMode::ShiftInvert>
-      solver(op, bop, wanted, ncv, sigma);
-  solver.init();
-  solver.compute(Spectra::SortRule::LargestMagn, 1000, 1e-8, Spectra::SortRule::SmallestAlge);
-  if (solver.info() != Spectra::CompInfo::Successful)
-    throw InputError("the eigen-decomposition of the scan's Laplacian did not converge");
+  // Parts of under 32 pairs gain less than their counts and factorizations cost.
+  slices = std::clamp(slices, 1, std::max(1, wanted / 32));
+  std::optional<Eigenpairs> found;
+  if (slices > 1) found = sliced_eigenpairs(regularised, mass, mass_matrix, sigma, k, wanted, slices);
+  if (!found) {
+    SpectrumSlice whole{std::make_unique<ShiftInvertOperator>(regularised, mass), sigma, wanted};
+    found = solve_slice(whole, mass_matrix);
+  }
+  if (!found) throw InputError("the eigen-decomposition of the scan's Laplacian did not converge");
   Eigenpairs pairs;
-  pairs.values = solver.eigenvalues().head(k);
-  pairs.vectors = solver.eigenvectors().leftCols(k);
+  pairs.values = found->values.head(k);
+  pairs.vectors = found->vectors.leftCols(k);
   // Spectra returns them sorted as asked (smallest first); clamp the tiny negatives of λ₀.
   pairs.values = pairs.values.cwiseMax(0.0);
   // Fix each eigenvector's sign (the largest-magnitude entry positive) so results are reproducible.
@@ -366,9 +468,9 @@ Eigen::VectorXd geodesic_distances(const Mesh& mesh, const std::vector<std::vect
 namespace {
 
 /// The mass, eigenpairs and gradient of the resampled copy in `ops.mesh`.
-void add_operators(NetworkOperators& ops, int eigenpairs) {
+void add_operators(NetworkOperators& ops, int eigenpairs, int spectrum_slices) {
   ops.mass = lumped_mass(ops.mesh);
-  ops.eigenpairs = laplacian_eigenpairs(cotangent_laplacian(ops.mesh), ops.mass, eigenpairs);
+  ops.eigenpairs = laplacian_eigenpairs(cotangent_laplacian(ops.mesh), ops.mass, eigenpairs, spectrum_slices);
   ops.gradient = tangent_gradient(ops.mesh);
 }
 
@@ -377,7 +479,7 @@ void add_operators(NetworkOperators& ops, int eigenpairs) {
 NetworkOperators compute_network_operators(const Mesh& scan, const OperatorOptions& options) {
   NetworkOperators ops;
   ops.mesh = resample_for_network(scan, options.resample);
-  add_operators(ops, options.eigenpairs);
+  add_operators(ops, options.eigenpairs, options.spectrum_slices);
   ops.hks = heat_kernel_signature(ops.eigenpairs, ops.mass, default_hks_times());
   return ops;
 }
@@ -414,7 +516,7 @@ NetworkOperators compute_patch_operators(const Mesh& scan, const Eigen::Vector3d
   resample.target_vertices = std::max(100, static_cast<int>(lumped_mass(patch).sum() / (options.cell * options.cell)));
   resample.min_component_vertices = 30;
   ops.mesh = resample_for_network(patch, resample);
-  add_operators(ops, options.eigenpairs);
+  add_operators(ops, options.eigenpairs, 1);  // the patches themselves run side by side
   return ops;
 }
 

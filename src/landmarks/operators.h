@@ -33,8 +33,13 @@ struct Eigenpairs {
 
 /// The k smallest eigenpairs of L φ = λ M φ (Spectra, shift-invert about a small negative shift
 /// so that L − σM is positive definite and one CHOLMOD factorization serves every iteration).
-/// `mass` is the lumped mass diagonal. Throws InputError when the solver does not converge.
-Eigenpairs laplacian_eigenpairs(const Eigen::SparseMatrix<double>& laplacian, const Eigen::VectorXd& mass, int k);
+/// `mass` is the lumped mass diagonal. `slices` > 1: the spectrum is cut into that many parts,
+/// solved at once on as many cores (Lanczos's cost grows with the square of the pairs it holds),
+/// the cuts placed by counting the eigenvalues below them (Sylvester's inertia); the same pairs
+/// to the solver's tolerance, the basis of a (nearly) repeated eigenvalue not necessarily the
+/// same. Throws InputError when the solver does not converge.
+Eigenpairs laplacian_eigenpairs(const Eigen::SparseMatrix<double>& laplacian, const Eigen::VectorXd& mass, int k,
+                               int slices = 1);
 
 /// Per-vertex tangent frames and the tangent-plane gradient of a per-vertex function
 /// (DiffusionNet §4.2: a weighted least-squares fit over the one-ring, in each vertex's frame).
@@ -76,6 +81,7 @@ struct NetworkOperators {
 struct OperatorOptions {
   ResampleOptions resample;
   int eigenpairs = 128;  // k: the spectral basis of the learned diffusion
+  int spectrum_slices = 2;  // laplacian_eigenpairs's parts, one per core
 };
 
 /// Resample, Laplacian, mass, eigenpairs, frames, gradient and HKS for `scan`.

@@ -270,6 +270,19 @@ Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& b) const {
 
 int SparseCholesky::analyses() const { return impl_->analyses; }
 
+int SparseCholesky::negative_pivots() const {
+  const Impl& d = *impl_;
+  if (!d.ok) throw std::logic_error("SparseCholesky::negative_pivots without a successful factorization");
+  const cholmod_factor& f = *d.factor;
+  if (f.is_super || f.is_ll) throw std::logic_error("SparseCholesky::negative_pivots needs an L D Lᵀ factor");
+  // Each column of a simplicial L D Lᵀ factor starts with its entry of D.
+  const int* column = static_cast<const int*>(f.p);
+  const double* values = static_cast<const double*>(f.x);
+  int negative = 0;
+  for (size_t j = 0; j < f.n; ++j) negative += values[column[j]] < 0;
+  return negative;
+}
+
 SparseCholesky::TrailingBlock SparseCholesky::trailing_block() const {
   const Impl& d = *impl_;
   if (!d.ok) throw std::logic_error("SparseCholesky::trailing_block without a successful factorization");

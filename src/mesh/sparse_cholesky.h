@@ -37,6 +37,11 @@ public:
   Eigen::MatrixXd solve(const Eigen::MatrixXd& b) const;
   /// How many symbolic analyses were made (1 while the pattern never changed).
   int analyses() const;
+  /// With Layout::Simplicial the factorization is L D Lᵀ without pivoting, which also exists for a
+  /// symmetric matrix that is not definite as long as no pivot is zero (factorize then returns
+  /// true). How many entries of D are negative: by Sylvester's law of inertia, how many
+  /// eigenvalues of the matrix are. Throws logic_error for a supernodal (L Lᵀ) factor.
+  int negative_pivots() const;
   /// The two halves of solve, for a factorization P K Pᵀ = L D Lᵀ (D = I when it is L Lᵀ):
   /// y = (L D)⁻¹ P b, then x = Pᵀ L⁻ᵀ y. The unknowns kept last are y's last rows, in their order.
   Eigen::MatrixXd solve_forward(const Eigen::MatrixXd& b) const;

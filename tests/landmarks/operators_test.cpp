@@ -33,6 +33,44 @@ TEST(Eigenpairs, SphereSpectrumIsLTimesLPlusOneOverRSquared) {
   EXPECT_LT(residual.cwiseAbs().maxCoeff(), 1e-6);
 }
 
+/// How far the span of `a`'s first `count` vectors is from `b`'s, M-orthonormal both: the largest
+/// share of one of `b`'s vectors outside `a`'s span.
+double span_gap(const Eigenpairs& a, const Eigenpairs& b, const Eigen::VectorXd& mass, int count) {
+  const Eigen::MatrixXd projection = a.vectors.transpose() * mass.asDiagonal() * b.vectors.leftCols(count);
+  return (1 - projection.colwise().squaredNorm().array()).abs().maxCoeff();
+}
+
+TEST(Eigenpairs, InPartsAtOnceTheSameAsWhole) {
+  // A phantom's resampled copy (distinct eigenvalues) and a sphere (every one repeated, 2l + 1
+  // times, so that the parts' bounds may fall within a cluster).
+  PhantomOptions options;
+  options.diagnosis = make_diagnosis(CleftType::Uclp, Side::Left);
+  options.seed = 9;
+  options.triangles = 30000;
+  const Mesh copy = resample_for_network(make_phantom(options).scan);
+  for (const Mesh& mesh : {copy, testing::icosphere(10.0, 4)}) {
+    const Eigen::VectorXd mass = lumped_mass(mesh);
+    const Eigen::SparseMatrix<double> laplacian = cotangent_laplacian(mesh);
+    const Eigenpairs whole = laplacian_eigenpairs(laplacian, mass, 96);
+    for (const int slices : {2, 3}) {
+      const Eigenpairs parts = laplacian_eigenpairs(laplacian, mass, 96, slices);
+      ASSERT_EQ(parts.values.size(), 96);
+      EXPECT_LT((parts.values - whole.values).cwiseAbs().maxCoeff(), 1e-9 * whole.values[95]) << slices;
+      const Eigen::MatrixXd gram = parts.vectors.transpose() * mass.asDiagonal() * parts.vectors;
+      // Orthogonal across the parts to the solver's tolerance (1e-8 on each residual), not to
+      // round-off as within one Krylov space.
+      EXPECT_LT((gram - Eigen::MatrixXd::Identity(96, 96)).cwiseAbs().maxCoeff(), 1e-7) << slices;
+      // The same eigenspaces: the first 90 (below the last cluster, which either may cut) of one
+      // lie in the span of the other's 96.
+      EXPECT_LT(span_gap(parts, whole, mass, 90), 1e-8) << slices;
+      EXPECT_LT(span_gap(whole, parts, mass, 90), 1e-8) << slices;
+      const std::vector<double> times = default_hks_times();
+      EXPECT_LT((heat_kernel_signature(parts, mass, times) - heat_kernel_signature(whole, mass, times)).cwiseAbs().maxCoeff(), 1e-6)
+          << slices;
+    }
+  }
+}
+
 TEST(TangentGradient, ExactOnALinearFunctionOfAPlane) {
   Mesh plane = testing::grid(12, 1.5);
   // Tilt and jitter the plane so that the frames are not axis-aligned and the one-rings irregular.

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 namespace cleftplate {
@@ -117,6 +119,43 @@ TEST(SparseCholesky, ReportsAMatrixThatIsNotPositiveDefinite) {
   Eigen::SparseMatrix<double> c(k.rows(), 1);
   c.insert(12, 0) = 100;
   EXPECT_FALSE(cholesky.modify(c, false));
+}
+
+TEST(SparseCholesky, SimplicialNegativePivotsCountTheEigenvaluesBelowZero) {
+  // The path graph's Laplacian with a Dirichlet end, tridiag(−1, 2, −1): eigenvalues
+  // 2 − 2 cos(jπ / (n + 1)), j = 1 … n. Shifted by c, as many are negative as lie below c.
+  const int n = 200;
+  const double pi = std::acos(-1.0);
+  std::vector<double> eigenvalues;
+  for (int j = 1; j <= n; ++j) eigenvalues.push_back(2 - 2 * std::cos(j * pi / (n + 1)));
+  SparseCholesky cholesky(SparseCholesky::Layout::Simplicial);
+  for (const double c : {-0.5, 0.013, 0.6, 1.01, 2.7, 3.99, 4.5}) {
+    std::vector<Eigen::Triplet<double>> entries;
+    for (int i = 0; i < n; ++i) {
+      entries.emplace_back(i, i, 2 - c);
+      if (i > 0) entries.emplace_back(i, i - 1, -1);
+    }
+    Eigen::SparseMatrix<double> lower(n, n);
+    lower.setFromTriplets(entries.begin(), entries.end());
+    ASSERT_TRUE(cholesky.factorize(lower)) << c;  // L D Lᵀ needs no definiteness
+    const auto below = std::count_if(eigenvalues.begin(), eigenvalues.end(), [&](double l) { return l < c; });
+    EXPECT_EQ(cholesky.negative_pivots(), below) << c;
+    // And it solves the indefinite system.
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1, 1);
+    EXPECT_LT(relative_residual(lower, cholesky.solve(b), b), 1e-9) << c;
+  }
+  // On an eigenvalue (j = 67: 2 − 2 cos(π/3) = 1) a pivot is zero, and the factorization fails.
+  std::vector<Eigen::Triplet<double>> singular;
+  for (int i = 0; i < n; ++i) {
+    singular.emplace_back(i, i, 1.0);
+    if (i > 0) singular.emplace_back(i, i - 1, -1);
+  }
+  Eigen::SparseMatrix<double> lower(n, n);
+  lower.setFromTriplets(singular.begin(), singular.end());
+  EXPECT_FALSE(cholesky.factorize(lower));
+  SparseCholesky supernodal;
+  ASSERT_TRUE(supernodal.factorize(Eigen::SparseMatrix<double>(Eigen::VectorXd::Ones(4).asDiagonal())));
+  EXPECT_THROW(supernodal.negative_pivots(), std::logic_error);
 }
 
 TEST(SplitCholesky, TwoHalvesAndTheirSeparatorSolveAsOneFactorizationDoes) {
