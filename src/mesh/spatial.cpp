@@ -44,8 +44,18 @@ Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, c
   return n.normalized();
 }
 
+namespace {
+/// A closest point whose barycentric weight of a corner is below this lies on the opposite edge.
+constexpr double kOn = 1e-6;
+}  // namespace
+
+bool feature_touches(const Mesh& mesh, const std::vector<char>& marked, const SurfacePoint& point) {
+  for (int k = 0; k < 3; ++k)
+    if (point.barycentric[k] >= kOn && marked[mesh.triangles(point.triangle, k)]) return true;
+  return false;
+}
+
 bool on_outline(const Mesh& mesh, const EdgeTopology& topology, const std::vector<char>& outline, const SurfacePoint& point) {
-  constexpr double kOn = 1e-6;
   for (int k = 0; k < 3; ++k) {
     // On the edge opposite corner k, or on corner k itself.
     const int a = mesh.triangles(point.triangle, (k + 1) % 3), b = mesh.triangles(point.triangle, (k + 2) % 3);

@@ -28,6 +28,12 @@ Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, c
 /// mesh's boundary vertices, that is its whole boundary.
 bool on_outline(const Mesh& mesh, const EdgeTopology& topology, const std::vector<char>& outline, const SurfacePoint& point);
 
+/// Whether a corner of the feature where a surface point of `mesh` lies is marked (per vertex):
+/// inside its triangle, any of the three; on an edge, either end; at a corner, that one. On an
+/// edge or a corner the search may return any triangle there, as round-off chooses; a test of the
+/// triangle's three corners would turn on it, this one does not.
+bool feature_touches(const Mesh& mesh, const std::vector<char>& marked, const SurfacePoint& point);
+
 /// Closest-point and ray queries on a triangle surface. Built once (O(m log m)); all queries
 /// are const and safe to run from many threads at once.
 class SurfaceLocator {

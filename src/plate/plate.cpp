@@ -74,7 +74,7 @@ constexpr double kClearOfTissue = 1e-3;  // mm: the volume's tissue side is lift
 // for each third of the depth left, on and on.
 constexpr double kClearedWithin = 1e-3;
 constexpr double kFoldedFromOffset = 0.3;  // a plate triangle turned this far (cos) from its offset direction has folded
-constexpr double kSpike = 3.0;
+constexpr double kSpike = 3.0;  // mm: a registered tissue-side vertex this far off the scan is a spike
 // mm: the scan patch that stands in for a volume's left-out folds is smoothed over about this far.
 constexpr double kPatchSmoothingReach = 1.4;
 // A volume's left-out folds grow over the triangles beside them with a corner more than kHover mm
@@ -86,7 +86,24 @@ constexpr int kHoverRings = 4;
 constexpr double kBlockOutNoise = 0.05;
 // A closest point whose barycentric weight of a corner is below this lies on the opposite edge
 // (or on a corner, where two are).
-constexpr double kOnFeature = 1e-6;  // mm: a registered tissue-side vertex this far off the scan is a spike
+constexpr double kOnFeature = 1e-6;
+
+/// The triangles of `mesh` at the feature where a closest point lies: its triangle where it lies
+/// inside, the two of its edge, or the fan of its corner (`around`: vertex_triangles). On an edge
+/// or a corner every one of them is as close, and which one the search returns is round-off's
+/// choice: a decision taken on all of them does not turn on it.
+std::vector<int> triangles_at(const Mesh& mesh, const std::vector<std::vector<int>>& around, const SurfacePoint& hit) {
+  std::array<int, 3> corners{};
+  int feature = 0;
+  for (int c = 0; c < 3; ++c)
+    if (hit.barycentric[c] > kOnFeature) corners[feature++] = mesh.triangles(hit.triangle, c);
+  if (feature == 3 || feature == 0) return {hit.triangle};
+  std::vector<int> at;
+  for (int f : around[corners[0]])
+    if (feature == 1 || mesh.triangles(f, 0) == corners[1] || mesh.triangles(f, 1) == corners[1] || mesh.triangles(f, 2) == corners[1])
+      at.push_back(f);
+  return at;
+}
 
 /// Whether all three corners of triangle f are marked.
 bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
@@ -254,6 +271,7 @@ void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>
   const std::vector<int> near = tissue.points_near(submesh_by_triangles(whole, removed), kSpike);
   const Mesh& scan = tissue.scan;
   const SurfaceLocator on_whole(whole), on_kept(source);
+  const std::vector<std::vector<int>> whole_around = vertex_triangles(whole);
   const EdgeTopology kept_edges = edge_topology(source);
   const std::vector<char> kept_outline = boundary_vertices(source);
   // Beneath the kept piece: its closest point lies inside it, not on its outline.
@@ -267,14 +285,22 @@ void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>
     const int p = near[k];
     if (scan_edge[p]) return;
     const SurfacePoint hit = on_whole.closest(scan.vertex(p));
-    if (hit.distance > kSpike || !left_out[hit.triangle]) return;
+    if (hit.distance > kSpike) return;
     // Beside the bridge the scan beneath may be the cleft's wall, which the plate keeps out of.
-    if (any_corner(whole, hit.triangle, bridge)) return;
-    if (beneath_kept(scan.vertex(p))) return;
-    int c = 0;
-    for (int j = 1; j < 3; ++j)
-      if (hit.barycentric[j] > hit.barycentric[c]) c = j;
-    corner[p] = whole.triangles(hit.triangle, c);
+    bool beneath = false;
+    for (int f : triangles_at(whole, whole_around, hit)) beneath = beneath || (left_out[f] && !any_corner(whole, f, bridge));
+    if (!beneath || beneath_kept(scan.vertex(p))) return;
+    // The corner of the largest weight; of two as large (the middle of an edge), the first by number.
+    int best = whole.triangles(hit.triangle, 0);
+    double weight = hit.barycentric[0];
+    for (int c = 1; c < 3; ++c) {
+      const int v = whole.triangles(hit.triangle, c);
+      if (hit.barycentric[c] > weight + kOnFeature || (hit.barycentric[c] >= weight - kOnFeature && v < best)) {
+        best = v;
+        weight = std::max(weight, hit.barycentric[c]);
+      }
+    }
+    corner[p] = best;
   });
   std::vector<int> patch_vertex(scan.num_vertices(), -1), patch_triangles;
   for (int f = 0; f < scan.num_triangles(); ++f) {
@@ -484,25 +510,18 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
     for (int c = 0; c < 3; ++c)
       if (hit.barycentric[c] > kOnFeature) t.corners[feature++] = current.triangles(hit.triangle, c);
     if (feature == 0) return;  // a degenerate triangle
-    bool counted = false;
+    const std::vector<int> at = triangles_at(current, around, hit);
+    if (std::none_of(at.begin(), at.end(), counts)) return;
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
     if (feature == 3) {
-      counted = counts(hit.triangle);
       normal = face_oral.row(hit.triangle).transpose();
     } else if (feature == 1) {
-      for (int f : around[t.corners[0]]) counted = counted || counts(f);
       normal = corner_oral.row(t.corners[0]).transpose();
     } else {
-      for (int f : around[t.corners[0]])
-        for (int c = 0; c < 3; ++c)
-          if (current.triangles(f, c) == t.corners[1]) {
-            counted = counted || counts(f);
-            normal += face_oral.row(f).transpose();
-          }
+      for (int f : at) normal += face_oral.row(f).transpose();
       if (!(normal.norm() > 1e-12)) return;  // two triangles folded flat onto each other
       normal.normalize();
     }
-    if (!counted) return;
     const double d = (p - hit.point).dot(normal);
     if (d <= 0 || d < 0.8 * hit.distance) return;
     t.depth = d;
@@ -903,8 +922,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         if (region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Cleft) return;
         const SurfacePoint hit = index->locator().closest(surface.vertex(v));
         if (hit.distance <= kSpike) return;
-        for (int c = 0; c < 3; ++c)
-          if (scan_edge[scan.triangles(hit.triangle, c)]) return;
+        if (feature_touches(scan, scan_edge, hit)) return;
         spike[v] = 1;
       });
       std::vector<int> kept;
@@ -1061,8 +1079,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       }
       const SurfacePoint hit = tissue.locator.closest(positions.row(v).transpose());
       if (hit.distance > kReach) return;
-      for (int c = 0; c < 3; ++c)
-        if (scan_edge[scan.triangles(hit.triangle, c)]) return;
+      if (feature_touches(scan, scan_edge, hit)) return;
       movable[v] = 1;
     });
     block_out_rise = block_out(surface, positions, movable, options.thickness, neighbours, iterations(options.normal_smoothing));
@@ -1252,8 +1269,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         if (!relaxed[v] || faired[v]) return;
         const SurfacePoint hit = tissue.locator.closest(source.vertex(v));
         if (hit.distance > kSpike) return;
-        for (int c = 0; c < 3; ++c)
-          if (scan_edge[scan.triangles(hit.triangle, c)]) return;
+        if (feature_touches(scan, scan_edge, hit)) return;
         source.vertices.row(v) = hit.point.transpose() + options.relief * directions.row(v);
       });
     }
@@ -1403,8 +1419,7 @@ PlateStandOff measure_stand_off(const Mesh& intaglio, const Mesh& scan, const Sc
   tbb::parallel_for(0, n, [&](int v) {
     if (on_bridge(v) || outline[v]) return;
     const SurfacePoint hit = index->locator().closest(intaglio.vertex(v));
-    for (int c = 0; c < 3; ++c)
-      if (scan_edge[scan.triangles(hit.triangle, c)] && hit.distance > kOnSurface) return;
+    if (hit.distance > kOnSurface && feature_touches(scan, scan_edge, hit)) return;
     off[v] = hit.distance;
   });
   result.max_mm = n > 0 ? *std::max_element(off.begin(), off.end()) : 0.0;
@@ -1448,9 +1463,7 @@ PlateFit measure_fit(const Mesh& intaglio, const std::vector<int>& vertices, con
   tbb::parallel_for(0, count, [&](int k) { depth[k] = -tissue.oral_distance(intaglio.vertex(vertices[k])); });
   std::vector<double> distances;
   for (int k = 0; k < count; ++k) {
-    bool on_edge = false;
-    for (int c = 0; c < 3; ++c) on_edge = on_edge || scan_edge[scan.triangles(hits[k].triangle, c)];
-    if (on_edge && hits[k].distance > kOnSurface) {
+    if (hits[k].distance > kOnSurface && feature_touches(scan, scan_edge, hits[k])) {
       ++fit.over_gaps;
       continue;
     }

@@ -496,5 +496,33 @@ TEST(PlateFromABadStart, AVolumeTakesTheScanBeneathTheFoldsItLeavesOut) {
   EXPECT_LE(fit.max_penetration, 0.3);
 }
 
+/// The largest distance from a vertex of either surface to the other (mm).
+double largest_gap(const Mesh& a, const Mesh& b) {
+  double gap = 0;
+  for (const auto& [from, to] : {std::pair{&a, &b}, std::pair{&b, &a}}) {
+    const SurfaceLocator on(*to);
+    for (int v = 0; v < from->num_vertices(); ++v) gap = std::max(gap, on.closest(from->vertex(v)).distance);
+  }
+  return gap;
+}
+
+TEST(PlateFromABadStart, ARoundOffChangeOfTheRegistrationMovesAVolumeByAsLittle) {
+  // The plate stage must be a continuous function of the registered template. A volume's scan
+  // patch took the scan points whose closest point of the template lay on a left-out triangle,
+  // and the relaxed vertices went onto the tissue unless the closest point's triangle touched
+  // the scan's edge: on an edge or a corner, which triangle the search returns is round-off's
+  // choice, and a change of 1e-9 mm moved this cast's plate by 0.40 mm. Now the decisions are
+  // taken on the feature (triangles_at, feature_touches). What is left is the lattice's: a node
+  // on the level set may change sides.
+  const auto [phantom, t, r] = registered_folding_cast();
+  const Plate plate = make_plate(t, r.registered, phantom.scan);
+  ASSERT_TRUE(plate.from_volume);
+  Mesh nudged = r.registered;
+  for (int v = 0; v < nudged.num_vertices(); ++v) nudged.vertices(v, v % 3) += v % 2 ? 1e-9 : -1e-9;
+  const Plate again = make_plate(t, nudged, phantom.scan);
+  ASSERT_TRUE(again.from_volume);
+  EXPECT_LT(largest_gap(plate.solid, again.solid), 0.05);
+}
+
 }  // namespace
 }  // namespace cleftplate
