@@ -1,8 +1,12 @@
 // Landmark inference on a 150k-triangle scan, operators included (goal ≤ 1 s on 2 cores), with
 // the split into resampling + operators, stage 1, stage 2 and the local stage (its patches'
-// operators included).
+// operators included). SpectralBasis: the network's 128 eigenpairs of a scan's resampled copy,
+// solved whole or in parts at once (laplacian_eigenpairs's `slices`).
 #include "anatomy/phantom.h"
 #include "landmarks/landmarker.h"
+#include "landmarks/operators.h"
+#include "mesh/geometry.h"
+#include "mesh/laplacian.h"
 
 #include <benchmark/benchmark.h>
 
@@ -36,6 +40,19 @@ void Landmarks150k(benchmark::State& state) {
   state.counters["triangles"] = phantom.scan.num_triangles();
 }
 BENCHMARK(Landmarks150k)->Arg(0)->Arg(1)->ArgName("cast")->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
+void SpectralBasis(benchmark::State& state) {
+  PhantomOptions options;
+  options.diagnosis = {CleftType::Uclp, Side::Left};
+  options.triangles = 50000;
+  options.cast_base = true;
+  const Mesh copy = resample_for_network(make_phantom(options).scan);
+  const Eigen::VectorXd mass = lumped_mass(copy);
+  const Eigen::SparseMatrix<double> laplacian = cotangent_laplacian(copy);
+  for (auto _ : state) benchmark::DoNotOptimize(laplacian_eigenpairs(laplacian, mass, 128, static_cast<int>(state.range(0))));
+  state.counters["vertices"] = copy.num_vertices();
+}
+BENCHMARK(SpectralBasis)->Arg(1)->Arg(2)->ArgName("slices")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
