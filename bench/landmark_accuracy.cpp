@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
   }
   // The phantom's canonical frame (DESIGN.md §2): +x the patient's right, +y anterior, +z superior.
   if (errors_file) std::fprintf(errors_file, "scan,class,predicted,style,landmark,dx,dy,dz\n");
-  if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,network_confidence,right,crest_contradicts,landmark_fit_mm\n");
+  if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,network_confidence,right,crest_contradicts,landmark_fit_mm,palatal_contradicts,frame_from_geometry\n");
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
   Errors all1, all2, all3, seconds, local_seconds, stage1_fits, landmark_fits;
@@ -144,8 +144,9 @@ int main(int argc, char** argv) {
     landmark_fits.add(p.landmark_fit_residual);
     const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
     if (calibration_file)
-      std::fprintf(calibration_file, "%d,%s,%s,%.4f,%.4f,%d,%d,%.3f\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
-                   p.confidence, p.network_confidence, ok ? 1 : 0, p.ridge.contradicts ? 1 : 0, p.landmark_fit_residual);
+      std::fprintf(calibration_file, "%d,%s,%s,%.4f,%.4f,%d,%d,%.3f,%d,%d\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
+                   p.confidence, p.network_confidence, ok ? 1 : 0, p.ridge.contradicts ? 1 : 0, p.landmark_fit_residual,
+                   p.palatal_cleft.contradicts ? 1 : 0, p.geometric_frame ? 1 : 0);
     right += ok;
     coarse_right += p.coarse_type == phantom.diagnosis.type;
     accuracy[cls].first += ok;

@@ -138,7 +138,7 @@ public:
   /// Where it reads U or V (palatal_cleft_reading), stage 2's probabilities of prs and cp are
   /// weighed by it: the class read counts kShapeLikelihoodRatio times the other. When that turns
   /// the diagnosis, the confidence is the new class's share, at most 0.7; when it does not, the
-  /// confidence is at most the old class's share.
+  /// confidence is at most the old class's share, and at most 0.45, as where the crest contradicts.
   void cross_check(const Mesh& scan, LandmarkPrediction& prediction, const SurfaceLocator* scan_locator = nullptr) const;
   static constexpr double kMinClassProbability = 1e-3;
   // On phantoms of both families in their own frames and with their truth landmarks (120 scans,

@@ -491,7 +491,8 @@ TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
 
 // The palatal cleft's own shape weighs in between cp and prs: a U-shaped cleft (a sculpted Pierre
 // Robin cast) turns an unsure cp into prs, and a V-shaped one (a sculpted intraoral scan of an
-// isolated cleft palate) an unsure prs into cp; a sure reading stays, its confidence cut.
+// isolated cleft palate) an unsure prs into cp; a sure reading stays, its confidence cut below
+// the design's 0.5 (the clinician is asked for the type).
 TEST(ShippedNetwork, ThePalatalCleftsShapeWeighsBetweenCpAndPrs) {
   set_single_threaded_kernels();
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
@@ -529,7 +530,7 @@ TEST(ShippedNetwork, ThePalatalCleftsShapeWeighsBetweenCpAndPrs) {
   EXPECT_EQ(sure.diagnosis.type, CleftType::Cp);
   EXPECT_FALSE(sure.palatal_shape_diagnosis);
   EXPECT_TRUE(sure.palatal_cleft.contradicts);
-  EXPECT_NEAR(sure.confidence, 0.9 / (0.6 + 0.04 + 0.9), 1e-12);
+  EXPECT_NEAR(sure.confidence, 0.45, 1e-12);  // not 0.9 / (0.6 + 0.04 + 0.9): as unsure as a contradicted crest
 
   LandmarkPrediction as_prs = given(v, CleftType::Prs, {0.0, 0.0, 0.0, 0.3, 0.7});
   network.cross_check(v.scan, as_prs);
