@@ -44,18 +44,33 @@ Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, c
   return n.normalized();
 }
 
-namespace {
-/// A closest point whose barycentric weight of a corner is below this lies on the opposite edge.
-constexpr double kOn = 1e-6;
-}  // namespace
+FeatureCorners feature_corners(const Mesh& mesh, const SurfacePoint& point) {
+  FeatureCorners feature;
+  for (int k = 0; k < 3; ++k)
+    if (point.barycentric[k] > kFeatureWeight) feature.corners[feature.count++] = mesh.triangles(point.triangle, k);
+  return feature;
+}
 
 bool feature_touches(const Mesh& mesh, const std::vector<char>& marked, const SurfacePoint& point) {
-  for (int k = 0; k < 3; ++k)
-    if (point.barycentric[k] >= kOn && marked[mesh.triangles(point.triangle, k)]) return true;
+  const FeatureCorners feature = feature_corners(mesh, point);
+  for (int k = 0; k < feature.count; ++k)
+    if (marked[feature.corners[k]]) return true;
   return false;
 }
 
+std::vector<int> triangles_at(const Mesh& mesh, const std::vector<std::vector<int>>& around, const SurfacePoint& point) {
+  const FeatureCorners feature = feature_corners(mesh, point);
+  if (feature.count == 3 || feature.count == 0) return {point.triangle};
+  std::vector<int> at;
+  const int other = feature.corners[1];
+  for (int f : around[feature.corners[0]])
+    if (feature.count == 1 || mesh.triangles(f, 0) == other || mesh.triangles(f, 1) == other || mesh.triangles(f, 2) == other)
+      at.push_back(f);
+  return at;
+}
+
 bool on_outline(const Mesh& mesh, const EdgeTopology& topology, const std::vector<char>& outline, const SurfacePoint& point) {
+  constexpr double kOn = 1e-6;
   for (int k = 0; k < 3; ++k) {
     // On the edge opposite corner k, or on corner k itself.
     const int a = mesh.triangles(point.triangle, (k + 1) % 3), b = mesh.triangles(point.triangle, (k + 2) % 3);

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -28,11 +29,30 @@ Eigen::Vector3d interpolated_normal(const Mesh& mesh, const Vertices& normals, c
 /// mesh's boundary vertices, that is its whole boundary.
 bool on_outline(const Mesh& mesh, const EdgeTopology& topology, const std::vector<char>& outline, const SurfacePoint& point);
 
+/// A surface point whose barycentric weight of a corner is at most this lies on the opposite edge
+/// (or at a corner, where two are).
+constexpr double kFeatureWeight = 1e-6;
+
+/// The corners of the feature where a surface point of `mesh` lies: the three of its triangle
+/// where it lies inside, the two ends of its edge, or its corner (those of weight over
+/// kFeatureWeight; none for a point of a degenerate triangle). On an edge or a corner the search
+/// may return any triangle there, as round-off chooses; the feature is the same whichever.
+struct FeatureCorners {
+  std::array<int, 3> corners{-1, -1, -1};
+  int count = 0;
+};
+FeatureCorners feature_corners(const Mesh& mesh, const SurfacePoint& point);
+
 /// Whether a corner of the feature where a surface point of `mesh` lies is marked (per vertex):
-/// inside its triangle, any of the three; on an edge, either end; at a corner, that one. On an
-/// edge or a corner the search may return any triangle there, as round-off chooses; a test of the
-/// triangle's three corners would turn on it, this one does not.
+/// a test of the triangle's three corners would turn on which triangle the search returned, this
+/// one does not.
 bool feature_touches(const Mesh& mesh, const std::vector<char>& marked, const SurfacePoint& point);
+
+/// The triangles of `mesh` at the feature where a surface point lies: its triangle where it lies
+/// inside (or the feature has no corner), the two of its edge, or the fan of its corner (`around`:
+/// vertex_triangles(mesh)). Every one of them is as close; a decision taken on all of them does
+/// not turn on which the search returned.
+std::vector<int> triangles_at(const Mesh& mesh, const std::vector<std::vector<int>>& around, const SurfacePoint& point);
 
 /// Closest-point and ray queries on a triangle surface. Built once (O(m log m)); all queries
 /// are const and safe to run from many threads at once.

@@ -84,27 +84,6 @@ constexpr int kHoverRings = 4;
 // mm: a hollow that the tissue side bridges by less than this is the tissue's noise, and is
 // followed. The rise of a hollow bridged is its depth under the ball less this: it grows from 0.
 constexpr double kBlockOutNoise = 0.05;
-// A closest point whose barycentric weight of a corner is below this lies on the opposite edge
-// (or on a corner, where two are).
-constexpr double kOnFeature = 1e-6;
-
-/// The triangles of `mesh` at the feature where a closest point lies: its triangle where it lies
-/// inside, the two of its edge, or the fan of its corner (`around`: vertex_triangles). On an edge
-/// or a corner every one of them is as close, and which one the search returns is round-off's
-/// choice: a decision taken on all of them does not turn on it.
-std::vector<int> triangles_at(const Mesh& mesh, const std::vector<std::vector<int>>& around, const SurfacePoint& hit) {
-  std::array<int, 3> corners{};
-  int feature = 0;
-  for (int c = 0; c < 3; ++c)
-    if (hit.barycentric[c] > kOnFeature) corners[feature++] = mesh.triangles(hit.triangle, c);
-  if (feature == 3 || feature == 0) return {hit.triangle};
-  std::vector<int> at;
-  for (int f : around[corners[0]])
-    if (feature == 1 || mesh.triangles(f, 0) == corners[1] || mesh.triangles(f, 1) == corners[1] || mesh.triangles(f, 2) == corners[1])
-      at.push_back(f);
-  return at;
-}
-
 /// Whether all three corners of triangle f are marked.
 bool all_corners(const Mesh& mesh, int f, const std::vector<char>& marked) {
   return marked[mesh.triangles(f, 0)] && marked[mesh.triangles(f, 1)] && marked[mesh.triangles(f, 2)];
@@ -295,7 +274,7 @@ void append_tissue_beneath(Mesh& source, Vertices& directions, std::vector<char>
     double weight = hit.barycentric[0];
     for (int c = 1; c < 3; ++c) {
       const int v = whole.triangles(hit.triangle, c);
-      if (hit.barycentric[c] > weight + kOnFeature || (hit.barycentric[c] >= weight - kOnFeature && v < best)) {
+      if (hit.barycentric[c] > weight + kFeatureWeight || (hit.barycentric[c] >= weight - kFeatureWeight && v < best)) {
         best = v;
         weight = std::max(weight, hit.barycentric[c]);
       }
@@ -505,11 +484,11 @@ std::vector<double> tissue_through(const Mesh& current, const std::vector<int>& 
     const Eigen::Vector3d p = tissue.scan.vertex(near[k]);
     const SurfacePoint hit = on_plate.closest(p);
     if (hit.distance > reach) return;
-    Through t;
-    int feature = 0;
-    for (int c = 0; c < 3; ++c)
-      if (hit.barycentric[c] > kOnFeature) t.corners[feature++] = current.triangles(hit.triangle, c);
+    const FeatureCorners corners = feature_corners(current, hit);
+    const int feature = corners.count;
     if (feature == 0) return;  // a degenerate triangle
+    Through t;
+    t.corners = corners.corners;
     const std::vector<int> at = triangles_at(current, around, hit);
     if (std::none_of(at.begin(), at.end(), counts)) return;
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
