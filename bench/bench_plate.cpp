@@ -1,6 +1,7 @@
 // The plate stage alone (cut, bridge, seating, shell, repairs, checks), for the committed template
 // (about 4,500 vertices) and for one built at about 10,000 vertices, on a noisy uclp cast and a
-// bclp cast registered with their truth landmarks. Median of 3 runs each.
+// bclp cast registered with their truth landmarks. Median of 3 runs each; how the plate was made,
+// its share of the tissue side within ±10% of the thickness, and what that measure costs alone.
 //
 //   bench_plate [TRIANGLES]        (default 150000)
 #include "anatomy/phantom.h"
@@ -20,8 +21,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: bench_plate [TRIANGLES]   (2000 to 2000000; default 150000)\n");
     return 2;
   }
-  std::printf("| scan | template vertices | plate stage (median of 3) | printable | self-intersections |\n");
-  std::printf("|------|-------------------|---------------------------|-----------|--------------------|\n");
+  std::printf("| scan | template vertices | plate stage (median of 3) | printable | self-intersections | made as | thickness within ±10% "
+              "(its measure alone) |\n");
+  std::printf("|------|-------------------|---------------------------|-----------|--------------------|---------|"
+              "------------------------------------|\n");
   for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}}) {
     PhantomOptions options;
     options.diagnosis = diagnosis;
@@ -44,8 +47,14 @@ int main(int argc, char** argv) {
         seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
       }
       std::sort(seconds.begin(), seconds.end());
-      std::printf("| %s %dk cast | %d | %.2f s | %s | %d |\n", type_name(diagnosis.type), phantom.scan.num_triangles() / 1000,
-                  t.mesh.num_vertices(), seconds[1], plate.checks.printable ? "yes" : "no", plate.checks.self_intersections);
+      // The plate stage measures its thickness share once (a shell under kThicknessGoal is made
+      // as a volume too): what that measure costs alone.
+      const auto measure = std::chrono::steady_clock::now();
+      const double within = thickness_within(plate, PlateOptions{}.thickness);
+      const double measure_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - measure).count();
+      std::printf("| %s %dk cast | %d | %.2f s | %s | %d | %s | %.1f%% (%.3f s) |\n", type_name(diagnosis.type),
+                  phantom.scan.num_triangles() / 1000, t.mesh.num_vertices(), seconds[1], plate.checks.printable ? "yes" : "no",
+                  plate.checks.self_intersections, plate.from_volume ? "volume" : "shell", 100 * within, measure_seconds);
       std::fflush(stdout);
     }
   }

@@ -26,6 +26,8 @@ def summary(rows):
         "scans": len(rows),
         "printable": sum(int(r["printable"]) for r in rows),
         "volume": sum(int(r["volume"]) for r in rows),
+        # Older files have no volume_for_thickness column.
+        "for_thickness": sum(int(r["volume_for_thickness"]) for r in rows) if all("volume_for_thickness" in r for r in rows) else None,
         "within_median": statistics.median(num(r, "thickness_within") for r in rows),
         "within_worst": min(num(r, "thickness_within") for r in rows),
         "within_95": sum(num(r, "thickness_within") >= 0.95 for r in rows),
@@ -50,7 +52,8 @@ def summary(rows):
 
 
 def line(label, s):
-    return (f"| {label} | {s['scans']} | {s['printable']} | {s['volume']} | {100 * s['within_median']:.1f}% "
+    volume = s['volume'] if s['for_thickness'] is None else f"{s['volume']} ({s['for_thickness']} for the thickness)"
+    return (f"| {label} | {s['scans']} | {s['printable']} | {volume} | {100 * s['within_median']:.1f}% "
             f"({100 * s['within_worst']:.1f}%) | {s['within_95']} | {100 * s['attainable_median']:.1f}% ({100 * s['attainable_worst']:.1f}%) | "
             f"{s['attainable_95']} | {100 * s['shortfall_median']:.1f} ({100 * s['shortfall_worst']:.1f}) | "
             f"{s['ridge_worst']:.3f} | {s['depth_worst']:.3f} | "

@@ -254,7 +254,11 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   report["plate"]["thickness_within_10_percent"] = result.thickness_within;
   report["plate"]["stand_off_mm"] = {{"max", result.stand_off.max_mm}, {"area_over_1mm_mm2", result.stand_off.area_over_1mm_mm2}};
   report["plate"]["bridge"] = {{"area_mm2", result.stand_off.bridge_mm2}, {"widened_mm2", result.stand_off.bridge_widened_mm2}};
-  if (plate.from_volume) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;
+  if (plate.from_volume) {
+    report["plate"]["volume_because"] = plate.volume_because;
+    if (plate.direct_self_intersections > 0) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;
+    else report["plate"]["shell_thickness_within_10_percent"] = plate.shell_thickness_within;
+  }
   if (result.registration_quality) report["registration"] = registration_json(*result.registration_quality);
   const DesignTimings& tm = result.timings;
   report["timings_s"] = {{"load", load_s}, {"landmarks", tm.landmarks}, {"registration", tm.registration}, {"plate", tm.plate},

@@ -168,4 +168,9 @@ ManifoldReport manifold_report(const Mesh& mesh, const EdgeTopology& topology) {
   return report;
 }
 
+int genus(const Mesh& mesh) {
+  const int euler = mesh.num_vertices() - edge_topology(mesh).num_edges() + mesh.num_triangles();
+  return 1 - euler / 2;
+}
+
 }  // namespace cleftplate

@@ -62,4 +62,7 @@ struct ManifoldReport {
 
 ManifoldReport manifold_report(const Mesh& mesh, const EdgeTopology& topology);
 
+/// How many holes go through a closed, connected surface: its genus, 1 − χ/2 (χ = V − E + F).
+int genus(const Mesh& mesh);
+
 }  // namespace cleftplate

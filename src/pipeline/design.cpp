@@ -360,7 +360,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   // Plate (its printability checks run inside make_plate and are timed apart below).
   stage = Clock::now();
   r.plate = make_plate(r.templ, r.registered, scan, options.plate, &scan_index, options.plate_memo.get());
-  r.thickness_within = thickness_within(r.plate, options.plate.thickness);
+  r.thickness_within = r.plate.thickness_share;
   if (!stent_sides.empty()) add_nasal_stents(r, stent_sides, options.nasal_stent->shape);
   r.timings.plate = seconds_since(stage);
   std::snprintf(line, sizeof line, "[3/4] plate cut, bridged and thickened in %.2f s", r.timings.plate);
@@ -389,9 +389,16 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
                   r.stand_off.max_mm, r.stand_off.area_over_1mm_mm2);
     r.warnings.push_back(line);
   }
-  if (r.plate.from_volume)
+  if (r.plate.from_volume && r.plate.direct_self_intersections > 0)
     r.warnings.push_back("the plate's shell intersected itself in " + std::to_string(r.plate.direct_self_intersections) +
                          " places; it was made as a volume about its mid-surface instead: review its rim and the cleft's bridge");
+  else if (r.plate.from_volume) {
+    std::snprintf(line, sizeof line,
+                  "the plate's shell kept the thickness within 10%% over only %.1f%% of its tissue side; it was made as a volume about "
+                  "its mid-surface instead (%.1f%%): review its rim",
+                  100 * r.plate.shell_thickness_within, 100 * r.thickness_within);
+    r.warnings.push_back(line);
+  }
   if (!r.plate.checks.printable) r.warnings.push_back("the plate failed the printability checks: see plate.problems");
   r.timings.total = seconds_since(start);
   return r;

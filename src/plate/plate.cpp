@@ -75,6 +75,9 @@ constexpr double kClearOfTissue = 1e-3;  // mm: the volume's tissue side is lift
 constexpr double kClearedWithin = 1e-3;
 constexpr double kFoldedFromOffset = 0.3;  // a plate triangle turned this far (cos) from its offset direction has folded
 constexpr double kSpike = 3.0;  // mm: a registered tissue-side vertex this far off the scan is a spike
+// mm: a volume made in place of a printable shell, or again from the whole tissue side, may not
+// have its ridge go deeper into the tissue than this (measure_fit), unless the other went as deep.
+constexpr double kVolumeDeepest = 0.05;
 // mm: the scan patch that stands in for a volume's left-out folds is smoothed over about this far.
 constexpr double kPatchSmoothingReach = 1.4;
 // A volume's left-out folds grow over the triangles beside them with a corner more than kHover mm
@@ -1233,16 +1236,21 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       if (all_corners(surface, f, lifted)) plate.blocked_out_mm2 += areas[f];
     plate.block_out_max_mm = *std::max_element(block_out_rise.begin(), block_out_rise.end());
   }
-  if (!solid_intersections->pairs.empty() && options.volume_fallback) {
-    // The shell could not be freed of its self-intersections: the plate is made as a volume
-    // about the same mid-surface instead, which cannot intersect itself.
-    plate.direct_self_intersections = static_cast<int>(solid_intersections->pairs.size());
+  // The plate as a volume about the shell's mid-surface (solidify.h), which cannot intersect
+  // itself, and whose two sides lie the thickness apart along the tissue side's normals.
+  // `leave_out`: the triangles turned far from the offset directions (where the shell folded), and
+  // a ring around them, are left out and the scan beneath them takes their place, and the
+  // vertices relaxed off the tissue come back onto it; else the whole tissue side stands.
+  const Vertices& offset_directions = directions;
+  auto as_volume = [&](bool leave_out) {
+    Plate volume = plate;
+    Vertices directions = offset_directions;
     Mesh source = surface;
     source.vertices = intaglio;
     // The vertices relaxed off the tissue to untangle the shell's folds need not stay off it: the
     // volume cannot fold. Those off the bridge come back onto the tissue's closest point, where
     // the scan has surface there (over a hole or beyond its edge the template's shape stands).
-    {
+    if (leave_out) {
       const std::vector<char>& scan_edge = index->parts().edge;
       tbb::parallel_for(0, n, [&](int v) {
         if (!relaxed[v] || faired[v]) return;
@@ -1257,7 +1265,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     // left out, and the scan beneath them takes their place (the seam between the two is no
     // outline). The volume closes over gaps narrower than its thickness.
     std::vector<char> seam;
-    {
+    if (leave_out) {
       const Vertices normals = triangle_normals(source);
       std::vector<char> folded_corner(n, 0);
       for (int f = 0; f < source.num_triangles(); ++f) {
@@ -1342,26 +1350,122 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
           }
       if (round == 3) found = find_self_intersections(lifted);
     }
+    // Between its vertices the lattice's chords cut through the tissue's small bumps (by up to
+    // about spacing² / 8R on a bump of radius R): the tissue side's corners are lifted where scan
+    // points stand through its triangles, as the shell's are, if it stays free of
+    // self-intersections so.
+    if (moved && found.pairs.empty()) {
+      Mesh side = shell.intaglio;
+      for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k)
+        side.vertices.row(static_cast<Eigen::Index>(k)) = lifted.vertices.row(shell.intaglio_vertices[k]);
+      Vertices positions = side.vertices;
+      const std::vector<char> outline = boundary_vertices(side);
+      std::vector<char> inner(outline.size());
+      for (size_t v = 0; v < outline.size(); ++v) inner[v] = !outline[v];
+      lift_clear(positions, side, tissue.points_near(side, kReach), tissue, kReach, kPenetrationTolerance, inner,
+                 [](int) { return true; });
+      if (positions != side.vertices) {
+        Mesh cleared = lifted;
+        for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k)
+          cleared.vertices.row(shell.intaglio_vertices[k]) = positions.row(static_cast<Eigen::Index>(k));
+        SelfIntersections again = find_self_intersections(cleared);
+        if (again.pairs.empty()) {
+          lifted = std::move(cleared);
+          found = std::move(again);
+        }
+      }
+    }
     if (moved && found.pairs.empty()) {
       for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k)
         shell.intaglio.vertices.row(static_cast<Eigen::Index>(k)) = lifted.vertices.row(shell.intaglio_vertices[k]);
-      plate.solid = std::move(lifted);
-      plate.intaglio = std::move(shell.intaglio);
-      plate.checks = check_printability(plate.solid, {}, &found);
+      volume.solid = std::move(lifted);
+      volume.intaglio = std::move(shell.intaglio);
+      volume.checks = check_printability(volume.solid, {}, &found);
     } else {
       for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k)
         shell.intaglio.vertices.row(static_cast<Eigen::Index>(k)) = shell.solid.vertices.row(shell.intaglio_vertices[k]);
-      plate.solid = std::move(shell.solid);
-      plate.intaglio = std::move(shell.intaglio);
-      plate.checks = check_printability(plate.solid);
+      volume.solid = std::move(shell.solid);
+      volume.intaglio = std::move(shell.intaglio);
+      volume.checks = check_printability(volume.solid);
     }
-    plate.from_volume = true;
-    return plate;
+    volume.from_volume = true;
+    return volume;
+  };
+  // A volume is first made with the parts where the shell folded left out. Where that leaves a
+  // hole through it (a left-out part wider than the thickness that the scan beneath did not
+  // fill), or keeps the thickness over less than kThicknessGoal, it is made again with the whole
+  // tissue side, which has no hole but may be twice as thick over a fold. Of the two, one without
+  // a hole is kept, the one that keeps the thickness over more; the holed first one stays where
+  // the second is less printable or keeps it over less of its tissue side (and under the goal).
+  // The second is not kept where it stands off the tissue off the bridge (measure_stand_off), or
+  // its ridge goes into it (measure_fit), by more than `bounds` and than the first does.
+  // `better_than`: where given, the share within ±10% that the volume must exceed, without a hole
+  // and within `bounds`, else there is none.
+  struct Bounds {
+    double stand_off = kSpike, deepest = kVolumeDeepest;
+  };
+  struct Candidate {
+    Plate plate;
+    double within = 0;
+    Bounds reach;  // how far it stands off, how deep its ridge goes
+    bool whole = false;  // printable, and no hole through it
+  };
+  auto reach_of = [&](const Mesh& tissue_side) {
+    std::vector<int> on_ridge;
+    if (const auto* region = tissue_side.property("region"))
+      for (int v = 0; v < tissue_side.num_vertices(); ++v)
+        if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) on_ridge.push_back(v);
+    return Bounds{measure_stand_off(tissue_side, scan, index).max_mm, measure_fit(tissue_side, on_ridge, scan, index).max_penetration};
+  };
+  auto within_bounds = [](const Bounds& reach, const Bounds& bounds) {
+    return reach.stand_off <= bounds.stand_off && reach.deepest <= bounds.deepest;
+  };
+  auto candidate = [&](bool leave_out) {
+    Candidate c{as_volume(leave_out)};
+    c.within = c.plate.thickness_share = thickness_within(c.plate, options.thickness);
+    c.reach = reach_of(c.plate.intaglio);
+    c.whole = c.plate.checks.printable && genus(c.plate.solid) == 0;
+    return c;
+  };
+  auto volume = [&](std::optional<double> better_than, const Bounds& bounds) -> std::optional<Plate> {
+    Candidate first = candidate(true);
+    if (!first.whole || first.within < kThicknessGoal) {
+      Candidate second = candidate(false);
+      const Bounds looser{std::max(bounds.stand_off, first.reach.stand_off), std::max(bounds.deepest, first.reach.deepest)};
+      bool take = false;
+      if (!within_bounds(second.reach, looser)) take = false;
+      else if (second.whole && first.whole) take = second.within > first.within;
+      else if (second.whole) take = better_than || !first.plate.checks.printable || second.within >= std::min(kThicknessGoal, first.within);
+      if (take) first = std::move(second);
+    }
+    if (better_than && (!first.whole || first.within <= *better_than || !within_bounds(first.reach, bounds))) return std::nullopt;
+    return std::move(first.plate);
+  };
+  if (!solid_intersections->pairs.empty() && options.volume_fallback) {
+    plate.direct_self_intersections = static_cast<int>(solid_intersections->pairs.size());
+    plate.volume_because = "the shell intersected itself";
+    return *volume(std::nullopt, Bounds{});
   }
   plate.solid = solid;
   plate.intaglio = surface;
   plate.intaglio.vertices = intaglio;
   plate.checks = check_printability(solid, {}, &*solid_intersections);
+  plate.thickness_share = thickness_within(plate, options.thickness);
+  // A shell whose sides are the thickness apart over too little of its tissue side (where its
+  // tissue side stands off the tissue over lobes and bubbles, its facets tilted, and its polished
+  // side was smoothed over them) is made as a volume too, which is kept where it is printable,
+  // has no hole through it and keeps the thickness over more.
+  if (options.volume_fallback && plate.checks.printable) {
+    const double shell_within = plate.thickness_share;
+    if (shell_within < kThicknessGoal) {
+      const Bounds shell = reach_of(plate.intaglio);
+      if (std::optional<Plate> made = volume(shell_within, Bounds{std::max(kSpike, shell.stand_off), std::max(kVolumeDeepest, shell.deepest)})) {
+        made->shell_thickness_within = shell_within;
+        made->volume_because = "the shell kept the thickness over too little of its tissue side";
+        return std::move(*made);
+      }
+    }
+  }
   return plate;
 }
 

@@ -8,11 +8,16 @@
 
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
 namespace cleftplate {
 
 class SurfaceLocator;
+
+/// The share of the tissue side within ±10% of the thickness (`thickness_within`) that a plate
+/// should reach.
+constexpr double kThicknessGoal = 0.95;
 
 /// mm: the mean edge of the shipped templates' plate surfaces, the resolution at which
 /// `PlateOptions`' iteration counts are given.
@@ -53,7 +58,9 @@ struct PlateOptions {
   // presses nothing into a pit. Off: it follows them.
   bool block_out = true;
   // When the shell built from its two sides and the rim still intersects itself after the
-  // repairs, it is made as a volume about its mid-surface instead (solidify.h).
+  // repairs, it is made as a volume about its mid-surface instead (solidify.h); when it keeps the
+  // thickness (±10%) over less than kThicknessGoal of its tissue side, a volume is made too and
+  // kept where it is printable, has no hole through it and keeps the thickness over more.
   bool volume_fallback = true;
 };
 
@@ -63,8 +70,13 @@ struct Plate {
   PrintabilityReport checks;
   int repaired_vertices = 0;  // polished-side vertices smoothed to remove self-intersections
   double cut_away_mm2 = 0;    // registered surface cut away as spikes (more than 3 mm off the scan)
-  bool from_volume = false;   // made as a volume (solidify.h): the direct shell intersected itself
-  int direct_self_intersections = 0;  // then: its intersecting pairs
+  bool from_volume = false;   // made as a volume (solidify.h), for the reason below
+  std::string volume_because;  // then: why ("the shell intersected itself", or kept the thickness over too little)
+  int direct_self_intersections = 0;  // the shell's intersecting pairs, where it intersected itself
+  double shell_thickness_within = 0;  // the shell's thickness_share, where that was the reason
+  // The share of the tissue side (by area) within ±10% of the options' thickness, as
+  // `thickness_within` measures it.
+  double thickness_share = 0;
   bool tissue_side_reused = false;    // started from an earlier plate's tissue side (PlateMemo)
   double blocked_out_mm2 = 0;   // the tissue side's area that bridges blocked-out hollows
   double block_out_max_mm = 0;  // the most it was lifted off a hollow

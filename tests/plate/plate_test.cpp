@@ -496,6 +496,43 @@ TEST(PlateFromABadStart, AVolumeTakesTheScanBeneathTheFoldsItLeavesOut) {
   EXPECT_LE(fit.max_penetration, 0.3);
 }
 
+TEST(PlateFromABadStart, AShellThatKeepsTheThicknessOverTooLittleIsMadeAsAVolume) {
+  // A sculpted cp cast (the robustness sweep's seed 155): its shell is printable, but its tissue
+  // side stands off the tissue over the cast's lobes with tilted facets, and the polished side is
+  // smoothed over them, so that only 89.5% of it lies within ±10% of the thickness. The volume
+  // about the same mid-surface has its two sides the thickness apart: 99.1%, without a hole.
+  PhantomOptions options = testing::noisy_cast({CleftType::Cp, Side::None}, 155);
+  options.family = PhantomFamily::Sculpted;
+  options.cast_base = true;
+  const auto [phantom, t, r] = registered_cast(options);
+  PlateOptions no_volume;
+  no_volume.volume_fallback = false;
+  const Plate shell = make_plate(t, r.registered, phantom.scan, no_volume);
+  ASSERT_TRUE(shell.checks.printable);
+  const double shell_within = thickness_within(shell, 2.0);
+  EXPECT_LT(shell_within, kThicknessGoal);
+  const Plate plate = make_plate(t, r.registered, phantom.scan);
+  ASSERT_TRUE(plate.from_volume);
+  EXPECT_EQ(plate.direct_self_intersections, 0);
+  EXPECT_NE(plate.volume_because.find("thickness"), std::string::npos) << plate.volume_because;
+  EXPECT_DOUBLE_EQ(plate.shell_thickness_within, shell_within);
+  EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
+  EXPECT_EQ(genus(plate.solid), 0);
+  EXPECT_GE(thickness_within(plate, 2.0), kThicknessGoal);
+  EXPECT_DOUBLE_EQ(plate.thickness_share, thickness_within(plate, 2.0));
+  EXPECT_LE(farthest_off_the_scan(plate, phantom.scan), 3.0);
+  const PlateFit fit = measure_fit(plate.intaglio, intaglio_vertices(plate, Region::Ridge), phantom.scan);
+  EXPECT_LE(fit.median, 0.1);
+  EXPECT_LE(fit.max_penetration, 0.3);
+  EXPECT_GE(testing::region_coverage(phantom, plate.intaglio, Region::Ridge), 0.95);
+  // A shell that keeps the thickness is kept.
+  const auto [cp, cp_template, cp_registered] = registered_cp_cast();
+  const Plate kept = make_plate(cp_template, cp_registered.registered, cp.scan);
+  EXPECT_FALSE(kept.from_volume);
+  EXPECT_GE(kept.thickness_share, kThicknessGoal);
+  EXPECT_DOUBLE_EQ(kept.thickness_share, thickness_within(kept, 2.0));
+}
+
 /// The largest distance from a vertex of either surface to the other (mm).
 double largest_gap(const Mesh& a, const Mesh& b) {
   double gap = 0;
