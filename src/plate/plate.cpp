@@ -1241,8 +1241,9 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   // `leave_out`: the triangles turned far from the offset directions (where the shell folded), and
   // a ring around them, are left out and the scan beneath them takes their place, and the
   // vertices relaxed off the tissue come back onto it; else the whole tissue side stands.
+  // `clear_between`: the tissue side is lifted where scan points stand through its triangles.
   const Vertices& offset_directions = directions;
-  auto as_volume = [&](bool leave_out) {
+  auto as_volume = [&](bool leave_out, bool clear_between) {
     Plate volume = plate;
     Vertices directions = offset_directions;
     Mesh source = surface;
@@ -1351,10 +1352,12 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       if (round == 3) found = find_self_intersections(lifted);
     }
     // Between its vertices the lattice's chords cut through the tissue's small bumps (by up to
-    // about spacing² / 8R on a bump of radius R): the tissue side's corners are lifted where scan
-    // points stand through its triangles, as the shell's are, if it stays free of
-    // self-intersections so.
-    if (moved && found.pairs.empty()) {
+    // about spacing² / 8R on a bump of radius R): where asked, the tissue side's corners are
+    // lifted where scan points stand through its triangles, as the shell's are, if it stays free
+    // of self-intersections so. That tilts its facets: on the volumes of folded shells it kept the
+    // thickness over a point less of the tissue side (median of 50 sculpted casts), for a p99
+    // depth that was 0.004 mm already.
+    if (clear_between && moved && found.pairs.empty()) {
       Mesh side = shell.intaglio;
       for (size_t k = 0; k < shell.intaglio_vertices.size(); ++k)
         side.vertices.row(static_cast<Eigen::Index>(k)) = lifted.vertices.row(shell.intaglio_vertices[k]);
@@ -1420,17 +1423,19 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   auto within_bounds = [](const Bounds& reach, const Bounds& bounds) {
     return reach.stand_off <= bounds.stand_off && reach.deepest <= bounds.deepest;
   };
-  auto candidate = [&](bool leave_out) {
-    Candidate c{as_volume(leave_out)};
+  auto candidate = [&](bool leave_out, bool clear_between) {
+    Candidate c{as_volume(leave_out, clear_between)};
     c.within = c.plate.thickness_share = thickness_within(c.plate, options.thickness);
     c.reach = reach_of(c.plate.intaglio);
     c.whole = c.plate.checks.printable && genus(c.plate.solid) == 0;
     return c;
   };
   auto volume = [&](std::optional<double> better_than, const Bounds& bounds) -> std::optional<Plate> {
-    Candidate first = candidate(true);
+    // In place of a printable shell, a volume must go no deeper into the tissue than the bounds.
+    const bool clear_between = better_than.has_value();
+    Candidate first = candidate(true, clear_between);
     if (!first.whole || first.within < kThicknessGoal) {
-      Candidate second = candidate(false);
+      Candidate second = candidate(false, clear_between);
       const Bounds looser{std::max(bounds.stand_off, first.reach.stand_off), std::max(bounds.deepest, first.reach.deepest)};
       bool take = false;
       if (!within_bounds(second.reach, looser)) take = false;
