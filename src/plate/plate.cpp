@@ -1424,7 +1424,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     return reach.stand_off <= bounds.stand_off && reach.deepest <= bounds.deepest;
   };
   auto candidate = [&](bool leave_out, bool clear_between) {
-    Candidate c{as_volume(leave_out, clear_between)};
+    Candidate c{as_volume(leave_out, clear_between), 0, {}, false};
     c.within = c.plate.thickness_share = thickness_within(c.plate, options.thickness);
     c.reach = reach_of(c.plate.intaglio);
     c.whole = c.plate.checks.printable && genus(c.plate.solid) == 0;
