@@ -23,11 +23,9 @@ int main(int argc, char** argv) {
       const auto c = testing::register_phantom(testing::noisy_cast(make_diagnosis(type, type == CleftType::Uclp ? Side::Left : Side::None), seed));
       const ScanIndex index(c.phantom.scan);
       const Plate plate = make_plate(c.t, c.registration.registered, c.phantom.scan, PlateOptions{}, &index);
-      std::vector<int> all(plate.intaglio.num_vertices()), ridge;
+      std::vector<int> all(plate.intaglio.num_vertices());
       std::iota(all.begin(), all.end(), 0);
-      const auto* region = plate.intaglio.property("region");
-      for (int v : all)
-        if (region && static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
+      const std::vector<int> ridge = region_vertices(plate.intaglio, Region::Ridge);
       const PlateFit fit = measure_fit(plate.intaglio, all, c.phantom.scan, &index);
       worst = std::max(worst, fit.max_penetration);
       std::printf("| %s | %d | %s | %.3f | %.3f |\n", type_name(type), seed, plate.checks.printable ? "yes" : "no",

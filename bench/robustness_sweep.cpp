@@ -192,10 +192,7 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   // Fit, depth, spikes.
   const auto* region = plate.intaglio.property("region");
   auto region_of = [&](int v) { return static_cast<Region>(static_cast<int>(region->values[v])); };
-  std::vector<int> ridge;
-  for (int v = 0; v < n; ++v)
-    if (region && region_of(v) == Region::Ridge) ridge.push_back(v);
-  row.ridge_median = measure_fit(plate.intaglio, ridge, phantom.scan, &index).median;
+  row.ridge_median = measure_fit(plate.intaglio, region_vertices(plate.intaglio, Region::Ridge), phantom.scan, &index).median;
   const PlateStandOff stand_off = measure_stand_off(plate.intaglio, phantom.scan, &index);
   row.spike_off_bridge = stand_off.max_mm;
   row.bridge_widened = stand_off.bridge_widened_mm2;

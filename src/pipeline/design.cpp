@@ -367,11 +367,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   say(line);
 
   stage = Clock::now();
-  std::vector<int> ridge;
-  if (const auto* region = r.plate.intaglio.property("region"))
-    for (int v = 0; v < r.plate.intaglio.num_vertices(); ++v)
-      if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) ridge.push_back(v);
-  r.fit = measure_fit(r.plate.intaglio, ridge, scan, &scan_index);
+  r.fit = measure_fit(r.plate.intaglio, region_vertices(r.plate.intaglio, Region::Ridge), scan, &scan_index);
   r.stand_off = measure_stand_off(r.plate.intaglio, scan, &scan_index);
   r.timings.checks = seconds_since(stage);
   std::snprintf(line, sizeof line, "[4/4] plate %s; ridge fit median %.2f mm, p95 %.2f mm", r.plate.checks.printable ? "printable" : "NOT printable",

@@ -1414,11 +1414,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     bool whole = false;  // printable, and no hole through it
   };
   auto reach_of = [&](const Mesh& tissue_side) {
-    std::vector<int> on_ridge;
-    if (const auto* region = tissue_side.property("region"))
-      for (int v = 0; v < tissue_side.num_vertices(); ++v)
-        if (static_cast<Region>(static_cast<int>(region->values[v])) == Region::Ridge) on_ridge.push_back(v);
-    return Bounds{measure_stand_off(tissue_side, scan, index).max_mm, measure_fit(tissue_side, on_ridge, scan, index).max_penetration};
+    return Bounds{measure_stand_off(tissue_side, scan, index).max_mm,
+                  measure_fit(tissue_side, region_vertices(tissue_side, Region::Ridge), scan, index).max_penetration};
   };
   auto within_bounds = [](const Bounds& reach, const Bounds& bounds) {
     return reach.stand_off <= bounds.stand_off && reach.deepest <= bounds.deepest;
@@ -1438,9 +1435,9 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
       Candidate second = candidate(false, clear_between);
       const Bounds looser{std::max(bounds.stand_off, first.reach.stand_off), std::max(bounds.deepest, first.reach.deepest)};
       bool take = false;
-      if (!within_bounds(second.reach, looser)) take = false;
-      else if (second.whole && first.whole) take = second.within > first.within;
-      else if (second.whole) take = better_than || !first.plate.checks.printable || second.within >= std::min(kThicknessGoal, first.within);
+      if (second.whole && within_bounds(second.reach, looser))
+        take = first.whole ? second.within > first.within
+                           : better_than || !first.plate.checks.printable || second.within >= std::min(kThicknessGoal, first.within);
       if (take) first = std::move(second);
     }
     if (better_than && (!first.whole || first.within <= *better_than || !within_bounds(first.reach, bounds))) return std::nullopt;
@@ -1472,6 +1469,14 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
   }
   return plate;
+}
+
+std::vector<int> region_vertices(const Mesh& mesh, Region wanted) {
+  std::vector<int> found;
+  if (const auto* region = mesh.property("region"))
+    for (int v = 0; v < mesh.num_vertices(); ++v)
+      if (static_cast<Region>(static_cast<int>(region->values[v])) == wanted) found.push_back(v);
+  return found;
 }
 
 double thickness_within(const Plate& plate, double thickness, double tolerance) {

@@ -110,6 +110,9 @@ private:
 Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, const PlateOptions& options = {},
                  const ScanIndex* index = nullptr, PlateMemo* memo = nullptr);
 
+/// The vertices of `mesh` whose "region" property is `wanted` (none without the property).
+std::vector<int> region_vertices(const Mesh& mesh, Region wanted);
+
 /// The share of the plate's tissue side (by area) whose ray straight into the plate, from each
 /// triangle's centroid along its normal as `check` casts them, meets the other side within
 /// `thickness` · (1 ± `tolerance`).

@@ -18,13 +18,7 @@ namespace cleftplate {
 namespace {
 
 /// The intaglio's vertices of one region.
-std::vector<int> intaglio_vertices(const Plate& plate, Region wanted) {
-  std::vector<int> found;
-  const auto* region = plate.intaglio.property("region");
-  for (int v = 0; v < plate.intaglio.num_vertices(); ++v)
-    if (static_cast<Region>(static_cast<int>(region->values[v])) == wanted) found.push_back(v);
-  return found;
-}
+std::vector<int> intaglio_vertices(const Plate& plate, Region wanted) { return region_vertices(plate.intaglio, wanted); }
 
 struct Case {
   CleftDiagnosis diagnosis;
