@@ -13,7 +13,8 @@
 // Columns:
 // - printable (the plate's own checks), and whether the shell was made as a volume (`volume`):
 //   because it intersected itself, or because it kept the thickness over too little of its tissue
-//   side (`volume_for_thickness`);
+//   side (`volume_for_thickness`); `spanned`: a volume whose folds beside the bridge were spanned
+//   rather than left out, for fewer holes through it;
 // - self-intersecting pairs of the plate as written (and where: tissue side, oral side, rim);
 // - folds: plate triangles the registration turned more than 90° from the aligned template;
 //   stretch: the largest edge length ratio of the registered template;
@@ -79,7 +80,7 @@ struct Row {
   double seconds = 0;
   double landmark_residual = 0;
   std::string set_aside;
-  bool volume = false, volume_for_thickness = false;
+  bool volume = false, volume_for_thickness = false, spanned = false;
   double cut_away = 0;
   int holes = 0;
 };
@@ -113,6 +114,7 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   row.printable = plate.checks.printable;
   row.volume = plate.from_volume;
   row.volume_for_thickness = plate.from_volume && plate.direct_self_intersections == 0;
+  row.spanned = plate.spanned_beside_bridge;
   row.cut_away = plate.cut_away_mm2;
   for (const auto& [name, r] : registration.quality.landmarks.residual) row.landmark_residual = std::max(row.landmark_residual, r);
   for (const auto& name : registration.quality.landmarks.set_aside) row.set_aside += (row.set_aside.empty() ? "" : " ") + name;
@@ -249,7 +251,7 @@ int main(int argc, char** argv) {
   FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
   std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
                     "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside,volume,cut_away_mm2,thickness_attainable,"
-                    "spike_off_bridge,bridge_widened_mm2,holes,volume_for_thickness\n");
+                    "spike_off_bridge,bridge_widened_mm2,holes,volume_for_thickness,spanned\n");
   std::vector<Row> rows;
   int k = 0;
   for (const PhantomFamily family : {PhantomFamily::Sculpted, PhantomFamily::Heightfield}) {
@@ -261,11 +263,11 @@ int main(int argc, char** argv) {
           if (single >= 0 && seed != single) continue;
           const Row r = run(family, diagnosis, style, seed, triangles, dump, plate_options);
           rows.push_back(r);
-          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f,%d,%d\n", r.family.c_str(),
+          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f,%d,%d,%d\n", r.family.c_str(),
                        r.type.c_str(), r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
                        r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str(),
                        r.volume, r.cut_away, r.thickness_attainable, r.spike_off_bridge, r.bridge_widened, r.holes,
-                       r.volume_for_thickness);
+                       r.volume_for_thickness, r.spanned);
           std::fflush(csv);
         }
   }

@@ -256,6 +256,7 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   report["plate"]["bridge"] = {{"area_mm2", result.stand_off.bridge_mm2}, {"widened_mm2", result.stand_off.bridge_widened_mm2}};
   if (plate.from_volume) {
     report["plate"]["volume_because"] = plate.volume_because;
+    report["plate"]["folds_beside_the_bridge_spanned"] = plate.spanned_beside_bridge;
     if (plate.direct_self_intersections > 0) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;
     else report["plate"]["shell_thickness_within_10_percent"] = plate.shell_thickness_within;
   }

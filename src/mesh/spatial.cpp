@@ -69,6 +69,18 @@ std::vector<int> triangles_at(const Mesh& mesh, const std::vector<std::vector<in
   return at;
 }
 
+Eigen::Vector3d pseudo_normal(const Mesh& mesh, const Vertices& face_normals, const Vertices& corner_normals,
+                              const std::vector<std::vector<int>>& around, const SurfacePoint& point) {
+  const FeatureCorners feature = feature_corners(mesh, point);
+  if (feature.count == 1) return corner_normals.row(feature.corners[0]).transpose();
+  if (feature.count == 2) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int f : triangles_at(mesh, around, point)) sum += face_normals.row(f).transpose();
+    if (sum.norm() > 1e-12) return sum.normalized();
+  }
+  return face_normals.row(point.triangle).transpose();
+}
+
 bool on_outline(const Mesh& mesh, const EdgeTopology& topology, const std::vector<char>& outline, const SurfacePoint& point) {
   constexpr double kOn = 1e-6;
   for (int k = 0; k < 3; ++k) {

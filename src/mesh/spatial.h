@@ -54,6 +54,16 @@ bool feature_touches(const Mesh& mesh, const std::vector<char>& marked, const Su
 /// not turn on which the search returned.
 std::vector<int> triangles_at(const Mesh& mesh, const std::vector<std::vector<int>>& around, const SurfacePoint& point);
 
+/// The angle-weighted pseudo-normal at the feature where a surface point of `mesh` lies
+/// (Bærentzen & Aanæs 2005): its triangle's normal inside it, the normalised sum of the normals of
+/// the triangles at its edge, its corner's angle-weighted normal (`face_normals`:
+/// triangle_normals(mesh); `corner_normals`: vertex_normals(mesh, NormalWeighting::Angle);
+/// `around`: vertex_triangles(mesh)). On a closed surface, (query − point) · pseudo-normal has the
+/// sign of the query's side for any query whose closest point it is, however far and whatever
+/// crease or corner it lies at; an interpolated normal's does not (it turns across the feature).
+Eigen::Vector3d pseudo_normal(const Mesh& mesh, const Vertices& face_normals, const Vertices& corner_normals,
+                              const std::vector<std::vector<int>>& around, const SurfacePoint& point);
+
 /// Closest-point and ray queries on a triangle surface. Built once (O(m log m)); all queries
 /// are const and safe to run from many threads at once.
 class SurfaceLocator {

@@ -237,6 +237,73 @@ struct Tissue {
 Tissue::Tissue(const ScanIndex::Parts& index)
     : scan(index.scan), locator(index.locator), normals(index.normals), points(index.points) {}
 
+/// The scan's sides by its pseudo-normals (spatial.h): the volume's field that keeps it out of the
+/// tissue, and the side of a point off it.
+struct ScanSides {
+  Vertices faces, corners;
+  std::vector<std::vector<int>> around;
+  explicit ScanSides(const Mesh& scan)
+      : faces(triangle_normals(scan)), corners(vertex_normals(scan, NormalWeighting::Angle)), around(vertex_triangles(scan)) {}
+  Eigen::Vector3d normal(const Mesh& scan, const SurfacePoint& hit) const { return pseudo_normal(scan, faces, corners, around, hit); }
+};
+
+constexpr int kMembraneIterations = 100;  // Jacobi sweeps of the membrane beside the bridge
+
+/// Beside the bridge the scan beneath a volume's left-out fold may be the cleft's wall, so that no
+/// scan takes the fold's place (append_tissue_beneath) and the plate would have a hole through it
+/// there. The left-out triangles of `surface` with a corner on the bridge (`bridge`, per vertex)
+/// are kept instead, as a membrane: their corners that are neither on the bridge nor on a kept
+/// triangle move to the mean of their neighbours on the membrane and the kept part
+/// (kMembraneIterations Jacobi sweeps, their directions with them), which unfolds them between the
+/// bridge and the tissue side, and then out of the tissue where they lie in it or nearer than
+/// `relief` (not over the scan's edge, nor farther than kSpike from it).
+void span_folds_beside_bridge(Mesh& surface, Vertices& directions, std::vector<char>& left_out, const std::vector<char>& bridge,
+                              const Tissue& tissue, const std::vector<char>& scan_edge, const ScanSides& sides, double relief) {
+  const int n = surface.num_vertices(), m = surface.num_triangles();
+  std::vector<char> membrane(m, 0), fixed(n, 0), free(n, 0);
+  for (int f = 0; f < m; ++f) {
+    membrane[f] = left_out[f] && any_corner(surface, f, bridge);
+    if (!left_out[f])
+      for (int c = 0; c < 3; ++c) fixed[surface.triangles(f, c)] = 1;
+  }
+  for (int f = 0; f < m; ++f)
+    if (membrane[f])
+      for (int c = 0; c < 3; ++c) {
+        const int v = surface.triangles(f, c);
+        free[v] = !fixed[v] && !bridge[v];
+      }
+  std::vector<std::vector<int>> around(n);
+  for (int f = 0; f < m; ++f)
+    if (membrane[f] || !left_out[f])
+      for (int c = 0; c < 3; ++c) {
+        const int a = surface.triangles(f, c), b = surface.triangles(f, (c + 1) % 3);
+        if (free[a]) around[a].push_back(b);
+        if (free[b]) around[b].push_back(a);
+      }
+  for (int k = 0; k < kMembraneIterations; ++k) {
+    const Vertices before = surface.vertices, before_directions = directions;
+    for (int v = 0; v < n; ++v) {
+      if (!free[v]) continue;
+      Eigen::RowVector3d sum = Eigen::RowVector3d::Zero(), direction = Eigen::RowVector3d::Zero();
+      for (int w : around[v]) {
+        sum += before.row(w);
+        direction += before_directions.row(w);
+      }
+      surface.vertices.row(v) = sum / static_cast<double>(around[v].size());
+      if (direction.norm() > 1e-12) directions.row(v) = direction.normalized();
+    }
+  }
+  tbb::parallel_for(0, n, [&](int v) {
+    if (!free[v]) return;
+    const SurfacePoint hit = tissue.locator.closest(surface.vertex(v));
+    if (hit.distance > kSpike || feature_touches(tissue.scan, scan_edge, hit)) return;
+    const Eigen::Vector3d out = tissue.facing * sides.normal(tissue.scan, hit);
+    if ((surface.vertex(v) - hit.point).dot(out) < relief) surface.vertices.row(v) = hit.point.transpose() + relief * out.transpose();
+  });
+  for (int f = 0; f < m; ++f)
+    if (membrane[f]) left_out[f] = 0;
+}
+
 /// The scan's triangles beneath the left-out triangles of `whole`, appended to `source` (the kept
 /// ones) as a second piece. A scan vertex is beneath them when its closest point of `whole` lies
 /// on a left-out triangle within kSpike that touches no `bridge` vertex (per vertex of `whole`),
@@ -1241,9 +1308,13 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   // `leave_out`: the triangles turned far from the offset directions (where the shell folded), and
   // a ring around them, are left out and the scan beneath them takes their place, and the
   // vertices relaxed off the tissue come back onto it; else the whole tissue side stands.
-  // `clear_between`: the tissue side is lifted where scan points stand through its triangles.
+  // `span_beside_bridge`: the left-out triangles beside the bridge are spanned instead
+  // (span_folds_beside_bridge). `clear_between`: the tissue side is lifted where scan points stand
+  // through its triangles.
   const Vertices& offset_directions = directions;
-  auto as_volume = [&](bool leave_out, bool clear_between) {
+  std::optional<ScanSides> sides;
+  auto as_volume = [&](bool leave_out, bool clear_between, bool span_beside_bridge) {
+    if (!sides) sides.emplace(scan);
     Plate volume = plate;
     Vertices directions = offset_directions;
     Mesh source = surface;
@@ -1297,6 +1368,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
           if (!grew) break;
         }
       }
+      if (span_beside_bridge) span_folds_beside_bridge(source, directions, left_out, faired, tissue, index->parts().edge, *sides, options.relief);
       for (int f = 0; f < source.num_triangles(); ++f)
         if (!left_out[f]) kept.push_back(f);
       if (static_cast<int>(kept.size()) < source.num_triangles()) {
@@ -1312,14 +1384,20 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
                               options.relief, options.normal_smoothing, faired);
       }
     }
-    // Out of the tissue: behind the scan as its normals face, where its closest point is no
-    // point of its edge (beyond a ragged border or over a hole the side is not known).
+    // Out of the tissue: the distance to the scan, positive behind it (by the pseudo-normal at the
+    // closest point), where its closest point is no point of its edge (beyond a ragged border or
+    // over a hole the side is not known). The offset along the normal interpolated at the closest
+    // point, which this was, is about 0 at points far off the tissue whose closest point is a
+    // corner or an edge where that normal turns or cancels: the volume's surface was cut there
+    // too, with tunnels through the plate (10 of 12 on the sculpted cast of the test
+    // AVolumeHasNoHoleThroughItBesideTheBridge).
     const std::vector<char>& scan_edge = index->parts().edge;
     auto inside_tissue = [&](const Eigen::Vector3d& p) {
       const SurfacePoint hit = tissue.locator.closest(p);
       for (int c = 0; c < 3; ++c)
         if (scan_edge[scan.triangles(hit.triangle, c)] && hit.barycentric[c] > 0.5) return -1.0;
-      return -(p - hit.point).dot(tissue.facing * interpolated_normal(scan, tissue.normals, hit));
+      const double side = (p - hit.point).dot(tissue.facing * sides->normal(scan, hit));
+      return side < 0 ? hit.distance : -hit.distance;
     };
     SolidShell shell = solidify(source, directions, options.thickness, kVolumeSpacing, inside_tissue, seam.empty() ? nullptr : &seam);
     // The lattice leaves the tissue side up to a few tenths of its spacing in the tissue where the
@@ -1412,6 +1490,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     double within = 0;
     Bounds reach;  // how far it stands off, how deep its ridge goes
     bool whole = false;  // printable, and no hole through it
+    int holes = 0;       // through it (its genus)
   };
   auto reach_of = [&](const Mesh& tissue_side) {
     return Bounds{measure_stand_off(tissue_side, scan, index).max_mm,
@@ -1420,20 +1499,32 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   auto within_bounds = [](const Bounds& reach, const Bounds& bounds) {
     return reach.stand_off <= bounds.stand_off && reach.deepest <= bounds.deepest;
   };
-  auto candidate = [&](bool leave_out, bool clear_between) {
-    Candidate c{as_volume(leave_out, clear_between), 0, {}, false};
+  auto candidate = [&](bool leave_out, bool clear_between, bool span_beside_bridge = false) {
+    Candidate c{as_volume(leave_out, clear_between, span_beside_bridge), 0, {}, false};
     c.within = c.plate.thickness_share = thickness_within(c.plate, options.thickness);
     c.reach = reach_of(c.plate.intaglio);
-    c.whole = c.plate.checks.printable && genus(c.plate.solid) == 0;
+    c.holes = genus(c.plate.solid);
+    c.whole = c.plate.checks.printable && c.holes == 0;
     return c;
   };
   auto volume = [&](std::optional<double> better_than, const Bounds& bounds) -> std::optional<Plate> {
     // In place of a printable shell, a volume must go no deeper into the tissue than the bounds.
     const bool clear_between = better_than.has_value();
     Candidate first = candidate(true, clear_between);
+    const Bounds looser{std::max(bounds.stand_off, first.reach.stand_off), std::max(bounds.deepest, first.reach.deepest)};
+    // A hole through it: the folds beside the bridge spanned instead of left out
+    // (span_folds_beside_bridge), kept where it has fewer holes, is as printable, within the
+    // bounds, and keeps the thickness over as much of its tissue side (or over the goal).
+    if (first.plate.checks.printable && first.holes > 0) {
+      Candidate spanned = candidate(true, clear_between, true);
+      if (spanned.plate.checks.printable && spanned.holes < first.holes && within_bounds(spanned.reach, looser) &&
+          spanned.within >= std::min(kThicknessGoal, first.within)) {
+        first = std::move(spanned);
+        first.plate.spanned_beside_bridge = true;
+      }
+    }
     if (!first.whole || first.within < kThicknessGoal) {
       Candidate second = candidate(false, clear_between);
-      const Bounds looser{std::max(bounds.stand_off, first.reach.stand_off), std::max(bounds.deepest, first.reach.deepest)};
       bool take = false;
       if (second.whole && within_bounds(second.reach, looser))
         take = first.whole ? second.within > first.within

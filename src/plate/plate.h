@@ -74,6 +74,9 @@ struct Plate {
   std::string volume_because;  // then: why ("the shell intersected itself", or kept the thickness over too little)
   int direct_self_intersections = 0;  // the shell's intersecting pairs, where it intersected itself
   double shell_thickness_within = 0;  // the shell's thickness_share, where that was the reason
+  // A volume whose folds beside the bridge were spanned instead of left out, which left fewer
+  // holes through it (span_folds_beside_bridge in plate.cpp).
+  bool spanned_beside_bridge = false;
   // The share of the tissue side (by area) within ±10% of the options' thickness, as
   // `thickness_within` measures it.
   double thickness_share = 0;

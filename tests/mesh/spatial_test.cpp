@@ -1,5 +1,8 @@
 #include "mesh/spatial.h"
 
+#include "mesh/geometry.h"
+#include "mesh/topology.h"
+
 #include "support/shapes.h"
 
 #include <gtest/gtest.h>
@@ -73,6 +76,46 @@ TEST(SurfaceLocator, EverySearchFindsTheClosestOfAllTriangles) {
     }
     previous = hit;
   }
+}
+
+TEST(PseudoNormal, GivesTheSideOfAClosedSurfaceWhereverTheClosestPointLies) {
+  // A coarse closed surface with sharp bumps (creases and corners everywhere), queried from 0.1 to
+  // 4 mm off it: the side by the pseudo-normal at the closest feature is the side by the parity of
+  // a ray's crossings, at every query.
+  Mesh bumpy = testing::icosphere(8.0, 2);
+  for (int v = 0; v < bumpy.num_vertices(); ++v) {
+    const Eigen::Vector3d p = bumpy.vertex(v);
+    bumpy.vertices.row(v) *= 1 + 0.25 * std::sin(5 * p.x() + 1) * std::cos(4 * p.y()) * std::sin(3 * p.z() + 2);
+  }
+  const SurfaceLocator locator(bumpy);
+  const Vertices faces = triangle_normals(bumpy), corners = vertex_normals(bumpy, NormalWeighting::Angle);
+  const std::vector<std::vector<int>> around = vertex_triangles(bumpy);
+  const Eigen::Vector3d ray = Eigen::Vector3d(0.5377, 0.8622, 0.3188).normalized();
+  auto inside = [&](const Eigen::Vector3d& q) {
+    int crossings = 0;
+    Eigen::Vector3d from = q;
+    int skip = -1;
+    while (const auto hit = locator.first_hit(from, ray, skip)) {
+      ++crossings;
+      from = hit->point;
+      skip = hit->triangle;
+    }
+    return crossings % 2 == 1;
+  };
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> uniform(-13.0, 13.0);
+  int queried = 0, at_features = 0;
+  while (queried < 1500) {
+    const Eigen::Vector3d q(uniform(rng), uniform(rng), uniform(rng));
+    const SurfacePoint hit = locator.closest(q);
+    if (hit.distance < 0.1 || hit.distance > 4.0) continue;
+    ++queried;
+    at_features += feature_corners(bumpy, hit).count < 3;
+    const bool truth = inside(q);
+    const bool by_pseudo = (q - hit.point).dot(pseudo_normal(bumpy, faces, corners, around, hit)) < 0;
+    EXPECT_EQ(by_pseudo, truth) << q.transpose() << " at " << hit.distance << " mm";
+  }
+  EXPECT_GT(at_features, 300);  // the case is a hard one: many closest points on edges and corners
 }
 
 TEST(SurfaceLocator, RayThroughBoxHitsTheFarWall) {

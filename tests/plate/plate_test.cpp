@@ -527,6 +527,29 @@ TEST(PlateFromABadStart, AShellThatKeepsTheThicknessOverTooLittleIsMadeAsAVolume
   EXPECT_DOUBLE_EQ(kept.thickness_share, thickness_within(kept, 2.0));
 }
 
+TEST(PlateFromABadStart, AVolumeHasNoHoleThroughItBesideTheBridge) {
+  // A sculpted uclp cast (the robustness sweep's seed 176), made as a volume, had 12 holes through
+  // it. 10 were tunnels that the field keeping it out of the tissue cut: the offset along the
+  // normal interpolated at the closest scan point, about 0 at points 1-4 mm off the tissue whose
+  // closest point is a corner or an edge where that normal turns or cancels (now the distance
+  // signed by the pseudo-normal). 2 were folds beside the bridge that no scan took the place of
+  // (the cleft's wall may lie beneath them): they are spanned from the bridge to the tissue side.
+  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 176);
+  options.family = PhantomFamily::Sculpted;
+  options.cast_base = true;
+  const auto [phantom, t, r] = registered_cast(options);
+  const Plate plate = make_plate(t, r.registered, phantom.scan);
+  ASSERT_TRUE(plate.from_volume);
+  EXPECT_TRUE(plate.spanned_beside_bridge);
+  EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
+  EXPECT_EQ(genus(plate.solid), 0);
+  EXPECT_GE(plate.thickness_share, 0.93);  // 92.9% with the holes
+  EXPECT_LE(farthest_off_the_scan(plate, phantom.scan), 3.0);
+  const PlateFit fit = measure_fit(plate.intaglio, intaglio_vertices(plate, Region::Ridge), phantom.scan);
+  EXPECT_LE(fit.median, 0.1);
+  EXPECT_LE(fit.max_penetration, 0.3);
+}
+
 /// The largest distance from a vertex of either surface to the other (mm).
 double largest_gap(const Mesh& a, const Mesh& b) {
   double gap = 0;
