@@ -48,6 +48,8 @@ def summary(rows):
         "seconds_median": statistics.median(num(r, "seconds") for r in rows),
         # Older files have no holes column.
         "holed": sum(int(r["holes"]) > 0 for r in rows) if all("holes" in r for r in rows) else None,
+        # From stop 43: volumes whose folds beside the bridge were spanned, for fewer holes.
+        "spanned": sum(int(r["spanned"]) for r in rows) if all("spanned" in r for r in rows) else None,
     }
 
 
@@ -59,14 +61,20 @@ def line(label, s):
             f"{s['ridge_worst']:.3f} | {s['depth_worst']:.3f} | "
             f"{s['spike_worst']:.2f} ({s['spikes_over_3']}) | {s['off_worst']:.2f} ({s['off_over_3']}) | {s['widened']} | "
             f"{100 * s['covered_median']:.1f}% ({100 * s['covered_worst']:.1f}%) | "
-            f"{'–' if s['holed'] is None else s['holed']} | {s['seconds_median']:.1f} |")
+            f"{holes(s)} | {s['seconds_median']:.1f} |")
+
+
+def holes(s):
+    if s['holed'] is None:
+        return '–'
+    return s['holed'] if s['spanned'] is None else f"{s['holed']} ({s['spanned']} spanned)"
 
 
 HEADER = ("| {} | scans | printable | made as a volume | thickness within ±10%: median (worst) | scans ≥ 95% | "
           "attainable: median (worst) | scans attainable ≥ 95% | short of attainable, points: median (worst) | "
           "ridge fit median, worst (mm) | p99 depth in tissue, worst (mm) | spike off the template's cleft, worst (mm) (scans over 3 mm) | "
           "stand-off off the plate's bridge, worst (mm) (scans over 3 mm) | scans with a widened bridge | "
-          "ridge covered: median (worst) | plates with a hole through them | seconds, median |\n"
+          "ridge covered: median (worst) | plates with a hole through them (volumes spanned beside the bridge) | seconds, median |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
