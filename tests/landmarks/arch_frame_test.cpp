@@ -47,13 +47,7 @@ TEST(ArchFrame, NearTheTrueFrameOnJawsOfBothFamiliesInAnyPose) {
     int near = 0, total = 0;
     for (const CleftDiagnosis& diagnosis : testing::kEveryDiagnosis)
       for (std::uint64_t seed = 1; seed <= 2; ++seed) {
-        PhantomOptions options;
-        options.family = family;
-        options.diagnosis = diagnosis;
-        options.seed = seed + 300;
-        options.cast_base = seed % 2 == 0;
-        options.random_pose = true;
-        options.triangles = 30000;
+        const PhantomOptions options = testing::posed_phantom(family, diagnosis, seed + 300, seed % 2 == 0);
         const Phantom phantom = make_phantom(options);
         const Eigen::Matrix4d truth = fit_to_template(phantom.landmarks, phantom.diagnosis);
         const auto frame = geometric_arch_frame(phantom.scan);
@@ -89,13 +83,7 @@ TEST(ArchFrame, NoneWhereNoArchIsOpenAtOneEnd) {
   EXPECT_FALSE(geometric_arch_frame(testing::grid(40, 1.0))) << "a flat grid";
   // A phantom's arch without its palate, cleft and premaxilla: a horseshoe, as a lower jaw's ridge.
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
-    PhantomOptions options;
-    options.family = family;
-    options.diagnosis = {CleftType::Cp, Side::None};
-    options.seed = 9;
-    options.triangles = 30000;
-    options.random_pose = true;
-    const Phantom phantom = make_phantom(options);
+    const Phantom phantom = make_phantom(testing::posed_phantom(family, {CleftType::Cp, Side::None}, 9, false));
     ASSERT_TRUE(geometric_arch_frame(phantom.scan)) << family_name(family) << ": the whole jaw";
     EXPECT_FALSE(geometric_arch_frame(testing::arch_alone(phantom))) << family_name(family) << ": the arch alone";
   }

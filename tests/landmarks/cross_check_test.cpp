@@ -25,13 +25,7 @@ TEST(RidgeCheck, GapsAreTheAlveolarCleftsInBothFamilies) {
     int contradictions = 0, ridge_clefts = 0, found = 0, total = 0;
     for (const CleftDiagnosis& diagnosis : diagnoses)
       for (std::uint64_t seed = 1; seed <= 4; ++seed) {
-        PhantomOptions options;
-        options.family = family;
-        options.diagnosis = diagnosis;
-        options.seed = seed + 100;
-        options.cast_base = seed % 2 == 0;
-        options.random_pose = true;
-        options.triangles = 30000;
+        const PhantomOptions options = testing::posed_phantom(family, diagnosis, seed + 100, seed % 2 == 0);
         const Phantom phantom = make_phantom(options);
         const RidgeCheck check = check_ridge(phantom.scan, phantom.pose.inverse(), diagnosis, phantom.landmarks);
         SCOPED_TRACE(std::string(family_name(family)) + " " + type_name(diagnosis.type) + " seed " + std::to_string(options.seed) +
@@ -167,14 +161,7 @@ TEST(CrestCheck, ATuberosityNearTheMidlineTakesACandidateOrTheCrestWhereTheOther
   using namespace landmark;
   const CleftDiagnosis diagnosis{CleftType::Uclp, Side::Left};
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
-    PhantomOptions options;
-    options.family = family;
-    options.diagnosis = diagnosis;
-    options.seed = 3;
-    options.cast_base = true;
-    options.random_pose = true;
-    options.triangles = 30000;
-    const Phantom phantom = make_phantom(options);
+    const Phantom phantom = make_phantom(testing::posed_phantom(family, diagnosis, 3, true));
     SCOPED_TRACE(family_name(family));
     const SurfaceLocator locator(phantom.scan);
     Landmarks truth;
@@ -221,14 +208,7 @@ TEST(CrestCheck, AnIncisalPointUpACleftsWallComesDownOntoTheCrest) {
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted})
     for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}})
       for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-        PhantomOptions options;
-        options.family = family;
-        options.diagnosis = diagnosis;
-        options.seed = seed;
-        options.cast_base = seed % 2 == 0;
-        options.random_pose = true;
-        options.triangles = 30000;
-        const Phantom phantom = make_phantom(options);
+        const Phantom phantom = make_phantom(testing::posed_phantom(family, diagnosis, seed, seed % 2 == 0));
         SCOPED_TRACE(std::string(family_name(family)) + " " + type_name(diagnosis.type) + " seed " + std::to_string(seed));
         Landmarks crest;
         for (const char* name : kCrestLandmarks) crest[name] = phantom.landmarks.at(name);

@@ -29,15 +29,9 @@ TEST(JawShape, EveryPhantomIsAnUpperJaw) {
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted})
     for (bool cast : {false, true})
       for (const CleftDiagnosis& diagnosis : diagnoses) {
-        PhantomOptions options;
-        options.family = family;
-        options.diagnosis = diagnosis;
-        options.seed = static_cast<std::uint64_t>(seed++);
-        options.cast_base = cast;
-        options.random_pose = true;
+        PhantomOptions options = testing::posed_phantom(family, diagnosis, static_cast<std::uint64_t>(seed++), cast);
         options.holes = !cast && seed % 2 == 0;
         options.sparse_buccal = !cast && seed % 3 == 0;
-        options.triangles = 30000;
         const Phantom phantom = make_phantom(options);
         const JawShape shape = assess_jaw_shape(phantom.scan);
         least_concave = std::min(least_concave, shape.concave_fraction);
@@ -82,13 +76,7 @@ TEST(JawShape, WhatIsNoUpperJawIsNot) {
   refused(testing::box({0, 0, 0}, {45, 40, 2}), "a flat plate");
   // A phantom's arch without its palate, cleft and premaxilla: a horseshoe, as a lower jaw's ridge.
   for (PhantomFamily family : {PhantomFamily::Heightfield, PhantomFamily::Sculpted}) {
-    PhantomOptions options;
-    options.family = family;
-    options.diagnosis = {CleftType::Cp, Side::None};
-    options.seed = 9;
-    options.triangles = 30000;
-    options.random_pose = true;
-    const Phantom phantom = make_phantom(options);
+    const Phantom phantom = make_phantom(testing::posed_phantom(family, {CleftType::Cp, Side::None}, 9, false));
     refused(testing::arch_alone(phantom), family == PhantomFamily::Heightfield ? "an arch (heightfield)" : "an arch (sculpted)");
   }
 }

@@ -42,6 +42,17 @@ Landmarks moved_landmark(const Phantom& phantom, const std::string& name, const 
   return moved;
 }
 
+PhantomOptions posed_phantom(PhantomFamily family, const CleftDiagnosis& diagnosis, std::uint64_t seed, bool cast_base) {
+  PhantomOptions options;
+  options.family = family;
+  options.diagnosis = diagnosis;
+  options.seed = seed;
+  options.cast_base = cast_base;
+  options.random_pose = true;
+  options.triangles = 30000;
+  return options;
+}
+
 PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, int triangles) {
   PhantomOptions options;
   options.diagnosis = diagnosis;

@@ -33,6 +33,10 @@ Landmarks moved_landmark(const Phantom& phantom, const std::string& name, const 
 /// ridge or buccal): a horseshoe, as a lower jaw's ridge.
 Mesh arch_alone(const Phantom& phantom);
 
+/// A phantom of `family` in a random pose at 30k triangles, on a cast base or as an intraoral scan:
+/// the small case of the checks that read a whole jaw's shape.
+PhantomOptions posed_phantom(PhantomFamily family, const CleftDiagnosis& diagnosis, std::uint64_t seed, bool cast_base);
+
 /// A cast in a random pose with 0.05 mm noise: the standard hard case of the tests.
 PhantomOptions noisy_cast(const CleftDiagnosis& diagnosis, std::uint64_t seed, int triangles = 60000);
 
