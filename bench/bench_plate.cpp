@@ -1,7 +1,8 @@
 // The plate stage alone (cut, bridge, seating, shell, repairs, checks), for the committed template
 // (about 4,500 vertices) and for one built at about 10,000 vertices, on a noisy uclp cast and a
-// bclp cast registered with their truth landmarks. Median of 3 runs each; how the plate was made,
-// its share of the tissue side within ±10% of the thickness, and what that measure costs alone.
+// bclp cast registered with their truth landmarks, and for the committed template on a sculpted
+// uclp cast whose plate is made as a volume. Median of 3 runs each; how the plate was made, its
+// share of the tissue side within ±10% of the thickness, and what that measure costs alone.
 //
 //   bench_plate [TRIANGLES]        (default 150000)
 #include "anatomy/phantom.h"
@@ -13,6 +14,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
+#include <vector>
 
 int main(int argc, char** argv) {
   using namespace cleftplate;
@@ -25,6 +28,29 @@ int main(int argc, char** argv) {
               "(its measure alone) |\n");
   std::printf("|------|-------------------|---------------------------|-----------|--------------------|---------|"
               "------------------------------------|\n");
+  // The plate stage on one scan and template, the median of 3 runs.
+  const auto time_plate = [](const Phantom& phantom, const Template& t, const char* label) {
+    const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks, RegistrationOptions{});
+    std::vector<double> seconds;
+    Plate plate;
+    for (int run = 0; run < 3; ++run) {
+      const auto start = std::chrono::steady_clock::now();
+      plate = make_plate(t, r.registered, phantom.scan, PlateOptions{});
+      seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    }
+    std::sort(seconds.begin(), seconds.end());
+    // The plate stage measures its thickness share once (a shell under kThicknessGoal is made
+    // as a volume too): what that measure costs alone.
+    const auto measure = std::chrono::steady_clock::now();
+    const double within = thickness_within(plate, PlateOptions{}.thickness);
+    const double measure_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - measure).count();
+    const std::string made = !plate.from_volume ? "shell"
+                             : "volume (" + plate.volume_because + (plate.spanned_beside_bridge ? "; spanned beside the bridge)" : ")");
+    std::printf("| %s %dk cast | %d | %.2f s | %s | %d | %s | %.1f%% (%.3f s) |\n", label, phantom.scan.num_triangles() / 1000,
+                t.mesh.num_vertices(), seconds[1], plate.checks.printable ? "yes" : "no", plate.checks.self_intersections,
+                made.c_str(), 100 * within, measure_seconds);
+    std::fflush(stdout);
+  };
   for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}}) {
     PhantomOptions options;
     options.diagnosis = diagnosis;
@@ -38,24 +64,19 @@ int main(int argc, char** argv) {
     for (const double edge : {kTemplateEdge, 0.485}) {
       const Template t = edge == kTemplateEdge ? load_template(default_template_directory(), diagnosis)
                                                : build_template(diagnosis.type, edge);
-      const RegistrationResult r = register_template(t, phantom.scan, phantom.landmarks, RegistrationOptions{});
-      std::vector<double> seconds;
-      Plate plate;
-      for (int run = 0; run < 3; ++run) {
-        const auto start = std::chrono::steady_clock::now();
-        plate = make_plate(t, r.registered, phantom.scan, PlateOptions{});
-        seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-      }
-      std::sort(seconds.begin(), seconds.end());
-      // The plate stage measures its thickness share once (a shell under kThicknessGoal is made
-      // as a volume too): what that measure costs alone.
-      const auto measure = std::chrono::steady_clock::now();
-      const double within = thickness_within(plate, PlateOptions{}.thickness);
-      const double measure_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - measure).count();
-      std::printf("| %s %dk cast | %d | %.2f s | %s | %d | %s | %.1f%% (%.3f s) |\n", type_name(diagnosis.type),
-                  phantom.scan.num_triangles() / 1000, t.mesh.num_vertices(), seconds[1], plate.checks.printable ? "yes" : "no",
-                  plate.checks.self_intersections, plate.from_volume ? "volume" : "shell", 100 * within, measure_seconds);
-      std::fflush(stdout);
+      time_plate(phantom, t, type_name(diagnosis.type));
     }
   }
+  // A plate made as a volume: the sculpted uclp cast of the robustness sweep's seed 176 (at this
+  // triangle count).
+  PhantomOptions options;
+  options.family = PhantomFamily::Sculpted;
+  options.diagnosis = {CleftType::Uclp, Side::Left};
+  options.seed = 176;
+  options.cast_base = true;
+  options.noise = 0.05;
+  options.random_pose = true;
+  options.triangles = triangles;
+  const CleftDiagnosis diagnosis = options.diagnosis;
+  time_plate(make_phantom(options), load_template(default_template_directory(), diagnosis), "sculpted uclp");
 }
