@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -51,15 +52,20 @@ int main(int argc, char** argv) {
                 made.c_str(), 100 * within, measure_seconds);
     std::fflush(stdout);
   };
-  for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}}) {
+  // A noisy cast in a random pose at the benchmark's triangle count.
+  const auto cast = [&](PhantomFamily family, const CleftDiagnosis& diagnosis, std::uint64_t seed) {
     PhantomOptions options;
+    options.family = family;
     options.diagnosis = diagnosis;
-    options.seed = 31;
+    options.seed = seed;
     options.cast_base = true;
     options.noise = 0.05;
     options.random_pose = true;
     options.triangles = triangles;
-    const Phantom phantom = make_phantom(options);
+    return make_phantom(options);
+  };
+  for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Left}, CleftDiagnosis{CleftType::Bclp, Side::None}}) {
+    const Phantom phantom = cast(PhantomFamily::Heightfield, diagnosis, 31);
     // Edge 0.485 mm: about 10,000 vertices (the remeshing gives a little less than (0.78 / 0.485)² times 4,500).
     for (const double edge : {kTemplateEdge, 0.485}) {
       const Template t = edge == kTemplateEdge ? load_template(default_template_directory(), diagnosis)
@@ -69,14 +75,6 @@ int main(int argc, char** argv) {
   }
   // A plate made as a volume: the sculpted uclp cast of the robustness sweep's seed 176 (at this
   // triangle count).
-  PhantomOptions options;
-  options.family = PhantomFamily::Sculpted;
-  options.diagnosis = {CleftType::Uclp, Side::Left};
-  options.seed = 176;
-  options.cast_base = true;
-  options.noise = 0.05;
-  options.random_pose = true;
-  options.triangles = triangles;
-  const CleftDiagnosis diagnosis = options.diagnosis;
-  time_plate(make_phantom(options), load_template(default_template_directory(), diagnosis), "sculpted uclp");
+  const CleftDiagnosis uclp{CleftType::Uclp, Side::Left};
+  time_plate(cast(PhantomFamily::Sculpted, uclp, 176), load_template(default_template_directory(), uclp), "sculpted uclp");
 }
