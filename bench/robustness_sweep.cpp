@@ -80,9 +80,10 @@ struct Row {
   double seconds = 0;
   double landmark_residual = 0;
   std::string set_aside;
-  bool volume = false, volume_for_thickness = false, spanned = false;
+  bool volume = false, volume_for_thickness = false, spanned = false, spanned_holes = false;
   double cut_away = 0;
   int holes = 0;
+  std::vector<PlateHole> outlines;  // holes_through: where the tissue side has an inner outline
 };
 
 double quantile(std::vector<double> v, double q) {
@@ -115,6 +116,7 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   row.volume = plate.from_volume;
   row.volume_for_thickness = plate.from_volume && plate.direct_self_intersections == 0;
   row.spanned = plate.spanned_beside_bridge;
+  row.spanned_holes = plate.spanned_beside_holes;
   row.cut_away = plate.cut_away_mm2;
   for (const auto& [name, r] : registration.quality.landmarks.residual) row.landmark_residual = std::max(row.landmark_residual, r);
   for (const auto& name : registration.quality.landmarks.set_aside) row.set_aside += (row.set_aside.empty() ? "" : " ") + name;
@@ -228,6 +230,20 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
   }
   row.coverage = testing::region_coverage(phantom, plate.intaglio, Region::Ridge);
   row.holes = genus(plate.solid);
+  row.outlines = holes_through(plate);
+  {
+    const Eigen::Matrix4d back = phantom.pose.inverse();
+    const auto* bridge = plate.intaglio.property("bridge");
+    const SurfaceLocator on_intaglio(plate.intaglio);
+    for (const PlateHole& h : row.outlines) {
+      const SurfacePoint at = on_intaglio.closest(h.centre);
+      const int v = plate.intaglio.triangles(at.triangle, 0);
+      const Eigen::Vector3d c = back.topLeftCorner<3, 3>() * h.centre + back.topRightCorner<3, 1>();
+      std::fprintf(stderr, "seed %d: a hole %.2f mm wide (outline %.1f mm) at (%.1f, %.1f, %.1f) canonical, %s, %s\n", seed, h.width_mm,
+                   h.outline_mm, c.x(), c.y(), c.z(), region ? region_name(region_of(v)) : "-",
+                   bridge && bridge->values[v] ? "on the bridge" : "off the bridge");
+    }
+  }
   return row;
 }
 
@@ -251,7 +267,7 @@ int main(int argc, char** argv) {
   FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
   std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
                     "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside,volume,cut_away_mm2,thickness_attainable,"
-                    "spike_off_bridge,bridge_widened_mm2,holes,volume_for_thickness,spanned\n");
+                    "spike_off_bridge,bridge_widened_mm2,holes,volume_for_thickness,spanned,hole_outlines,widest_hole_mm,spanned_beside_holes\n");
   std::vector<Row> rows;
   int k = 0;
   for (const PhantomFamily family : {PhantomFamily::Sculpted, PhantomFamily::Heightfield}) {
@@ -263,11 +279,12 @@ int main(int argc, char** argv) {
           if (single >= 0 && seed != single) continue;
           const Row r = run(family, diagnosis, style, seed, triangles, dump, plate_options);
           rows.push_back(r);
-          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f,%d,%d,%d\n", r.family.c_str(),
+          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f,%d,%d,%d,%d,%.2f,%d\n", r.family.c_str(),
                        r.type.c_str(), r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
                        r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str(),
                        r.volume, r.cut_away, r.thickness_attainable, r.spike_off_bridge, r.bridge_widened, r.holes,
-                       r.volume_for_thickness, r.spanned);
+                       r.volume_for_thickness, r.spanned, static_cast<int>(r.outlines.size()),
+                       r.outlines.empty() ? 0.0 : r.outlines.front().width_mm, r.spanned_holes);
           std::fflush(csv);
         }
   }

@@ -31,6 +31,8 @@ void print_text(const std::string& path, const PrintabilityReport& r) {
   std::printf("  vertex-manifold        %s (%d vertices)\n", yes_no(r.vertex_manifold), r.nonmanifold_vertices);
   std::printf("  consistently oriented  %s (%d edges)\n", yes_no(r.consistently_oriented), r.inconsistent_edges);
   std::printf("  self-intersections     %d pairs\n", r.self_intersections);
+  if (r.holes_through >= 0) std::printf("  holes through it       %d\n", r.holes_through);
+  else std::printf("  holes through it       not counted (needs a closed, manifold mesh)\n");
   std::printf("  degenerate triangles   %d\n", r.degenerate_triangles);
   std::printf("  bounds a volume        %s\n", yes_no(r.bounds_volume));
   std::printf("  outward oriented       %s\n", yes_no(r.outward_oriented));

@@ -254,9 +254,15 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   report["plate"]["thickness_within_10_percent"] = result.thickness_within;
   report["plate"]["stand_off_mm"] = {{"max", result.stand_off.max_mm}, {"area_over_1mm_mm2", result.stand_off.area_over_1mm_mm2}};
   report["plate"]["bridge"] = {{"area_mm2", result.stand_off.bridge_mm2}, {"widened_mm2", result.stand_off.bridge_widened_mm2}};
+  nlohmann::json outlines = nlohmann::json::array();
+  for (const PlateHole& hole : result.hole_outlines)
+    outlines.push_back({{"centre", {hole.centre.x() / to_mm, hole.centre.y() / to_mm, hole.centre.z() / to_mm}},
+                        {"width_mm", hole.width_mm}});
+  report["plate"]["holes_through"] = {{"count", result.holes_through}, {"outlines", outlines}};
   if (plate.from_volume) {
     report["plate"]["volume_because"] = plate.volume_because;
     report["plate"]["folds_beside_the_bridge_spanned"] = plate.spanned_beside_bridge;
+    report["plate"]["folds_beside_holes_spanned"] = plate.spanned_beside_holes;
     if (plate.direct_self_intersections > 0) report["plate"]["shell_self_intersections"] = plate.direct_self_intersections;
     else report["plate"]["shell_thickness_within_10_percent"] = plate.shell_thickness_within;
   }

@@ -361,6 +361,8 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   stage = Clock::now();
   r.plate = make_plate(r.templ, r.registered, scan, options.plate, &scan_index, options.plate_memo.get());
   r.thickness_within = r.plate.thickness_share;
+  r.holes_through = std::max(0, r.plate.checks.holes_through);
+  if (r.holes_through > 0) r.hole_outlines = holes_through(r.plate);
   if (!stent_sides.empty()) add_nasal_stents(r, stent_sides, options.nasal_stent->shape);
   r.timings.plate = seconds_since(stage);
   std::snprintf(line, sizeof line, "[3/4] plate cut, bridged and thickened in %.2f s", r.timings.plate);
@@ -394,6 +396,15 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
                   "its mid-surface instead (%.1f%%): review its rim",
                   100 * r.plate.shell_thickness_within, 100 * r.thickness_within);
     r.warnings.push_back(line);
+  }
+  if (r.holes_through > 0) {
+    std::snprintf(line, sizeof line, "the plate has %d hole%s through it", r.holes_through, r.holes_through == 1 ? "" : "s");
+    std::string text = line;
+    if (!r.hole_outlines.empty()) {
+      std::snprintf(line, sizeof line, ", the widest about %.1f mm across", r.hole_outlines.front().width_mm);
+      text += line;
+    }
+    r.warnings.push_back(text + " (report.json plate.holes_through): review it before printing");
   }
   if (!r.plate.checks.printable) r.warnings.push_back("the plate failed the printability checks: see plate.problems");
   r.timings.total = seconds_since(start);

@@ -19,6 +19,7 @@
 #include <cassert>
 #include <cmath>
 #include <iterator>
+#include <map>
 #include <optional>
 
 namespace cleftplate {
@@ -248,21 +249,39 @@ struct ScanSides {
 };
 
 constexpr int kMembraneIterations = 100;  // Jacobi sweeps of the membrane beside the bridge
+// mm: a volume's left-out triangle with a corner this near the outline of a hole through it (its
+// half-width about the centre, and this) is spanned in the next round (span_folds), of
+// kPlugRounds at most.
+constexpr double kPlugReach = 2.0;
+constexpr int kPlugRounds = 2;
+// A volume with fewer holes through it may keep the thickness (±10%) over this share less of its
+// tissue side than the first volume made (or than the goal), and its ridge go this much deeper
+// (mm).
+constexpr double kHoleThicknessCost = 0.03;
+constexpr double kHoleDepthTolerance = 0.05;
+/// Which left-out triangles of a volume span their gap instead (span_folds): those beside the
+/// bridge, and those near the holes through an earlier volume.
+struct Spanning {
+  bool beside_bridge = false;
+  std::vector<PlateHole> near_holes;
+};
 
 /// Beside the bridge the scan beneath a volume's left-out fold may be the cleft's wall, so that no
 /// scan takes the fold's place (append_tissue_beneath) and the plate would have a hole through it
-/// there. The left-out triangles of `surface` with a corner on the bridge (`bridge`, per vertex)
-/// are kept instead, as a membrane: their corners that are neither on the bridge nor on a kept
-/// triangle move to the mean of their neighbours on the membrane and the kept part
-/// (kMembraneIterations Jacobi sweeps, their directions with them), which unfolds them between the
-/// bridge and the tissue side, and then out of the tissue where they lie in it or nearer than
-/// `relief` (not over the scan's edge, nor farther than kSpike from it).
-void span_folds_beside_bridge(Mesh& surface, Vertices& directions, std::vector<char>& left_out, const std::vector<char>& bridge,
-                              const Tissue& tissue, const std::vector<char>& scan_edge, const ScanSides& sides, double relief) {
+/// there; elsewhere the scan beneath may not meet the kept part within the thickness. The
+/// left-out triangles of `surface` that `span` marks are kept instead, as a membrane: their
+/// corners that are neither on the bridge (`bridge`, per vertex) nor on a kept triangle move to
+/// the mean of their neighbours on the membrane and the kept part (kMembraneIterations Jacobi
+/// sweeps, their directions with them), which unfolds them between the bridge, the kept part and
+/// the tissue side, and then out of the tissue where they lie in it or nearer than `relief` (not
+/// over the scan's edge, nor farther than kSpike from it).
+void span_folds(Mesh& surface, Vertices& directions, std::vector<char>& left_out, const std::vector<char>& span,
+                const std::vector<char>& bridge, const Tissue& tissue, const std::vector<char>& scan_edge, const ScanSides& sides,
+                double relief) {
   const int n = surface.num_vertices(), m = surface.num_triangles();
   std::vector<char> membrane(m, 0), fixed(n, 0), free(n, 0);
   for (int f = 0; f < m; ++f) {
-    membrane[f] = left_out[f] && any_corner(surface, f, bridge);
+    membrane[f] = left_out[f] && span[f];
     if (!left_out[f])
       for (int c = 0; c < 3; ++c) fixed[surface.triangles(f, c)] = 1;
   }
@@ -1308,12 +1327,11 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   // `leave_out`: the triangles turned far from the offset directions (where the shell folded), and
   // a ring around them, are left out and the scan beneath them takes their place, and the
   // vertices relaxed off the tissue come back onto it; else the whole tissue side stands.
-  // `span_beside_bridge`: the left-out triangles beside the bridge are spanned instead
-  // (span_folds_beside_bridge). `clear_between`: the tissue side is lifted where scan points stand
-  // through its triangles.
+  // `spanning`: the left-out triangles that it names are spanned instead (span_folds).
+  // `clear_between`: the tissue side is lifted where scan points stand through its triangles.
   const Vertices& offset_directions = directions;
   std::optional<ScanSides> sides;
-  auto as_volume = [&](bool leave_out, bool clear_between, bool span_beside_bridge) {
+  auto as_volume = [&](bool leave_out, bool clear_between, const Spanning& spanning) {
     if (!sides) sides.emplace(scan);
     Plate volume = plate;
     Vertices directions = offset_directions;
@@ -1368,7 +1386,17 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
           if (!grew) break;
         }
       }
-      if (span_beside_bridge) span_folds_beside_bridge(source, directions, left_out, faired, tissue, index->parts().edge, *sides, options.relief);
+      if (spanning.beside_bridge || !spanning.near_holes.empty()) {
+        std::vector<char> span(source.num_triangles(), 0);
+        for (int f = 0; f < source.num_triangles(); ++f) {
+          if (!left_out[f]) continue;
+          span[f] = spanning.beside_bridge && any_corner(source, f, faired);
+          for (const PlateHole& hole : spanning.near_holes)
+            for (int c = 0; c < 3 && !span[f]; ++c)
+              span[f] = (source.vertex(source.triangles(f, c)) - hole.centre).norm() <= 0.5 * hole.width_mm + kPlugReach;
+        }
+        span_folds(source, directions, left_out, span, faired, tissue, index->parts().edge, *sides, options.relief);
+      }
       for (int f = 0; f < source.num_triangles(); ++f)
         if (!left_out[f]) kept.push_back(f);
       if (static_cast<int>(kept.size()) < source.num_triangles()) {
@@ -1499,8 +1527,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   auto within_bounds = [](const Bounds& reach, const Bounds& bounds) {
     return reach.stand_off <= bounds.stand_off && reach.deepest <= bounds.deepest;
   };
-  auto candidate = [&](bool leave_out, bool clear_between, bool span_beside_bridge = false) {
-    Candidate c{as_volume(leave_out, clear_between, span_beside_bridge), 0, {}, false};
+  auto candidate = [&](bool leave_out, bool clear_between, const Spanning& spanning = {}) {
+    Candidate c{as_volume(leave_out, clear_between, spanning), 0, {}, false};
     c.within = c.plate.thickness_share = thickness_within(c.plate, options.thickness);
     c.reach = reach_of(c.plate.intaglio);
     c.holes = genus(c.plate.solid);
@@ -1512,15 +1540,34 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     const bool clear_between = better_than.has_value();
     Candidate first = candidate(true, clear_between);
     const Bounds looser{std::max(bounds.stand_off, first.reach.stand_off), std::max(bounds.deepest, first.reach.deepest)};
-    // A hole through it: the folds beside the bridge spanned instead of left out
-    // (span_folds_beside_bridge), kept where it has fewer holes, is as printable, within the
-    // bounds, and keeps the thickness over as much of its tissue side (or over the goal).
+    // A hole through it: the folds beside the bridge spanned instead of left out (span_folds),
+    // kept where it has fewer holes, is as printable, within the bounds (its ridge up to
+    // kHoleDepthTolerance deeper), and keeps the thickness over as much of its tissue side as the
+    // first volume (or the goal) less kHoleThicknessCost. Then, for the holes left, the folds
+    // beside them too (holes_through), in up to kPlugRounds rounds, each kept so.
+    const double least_within = std::min(kThicknessGoal, first.within) - kHoleThicknessCost;
+    const auto better = [&](const Candidate& c) {
+      const Bounds reach{c.reach.stand_off, c.reach.deepest - kHoleDepthTolerance};
+      return c.plate.checks.printable && c.holes < first.holes && within_bounds(reach, looser) && c.within >= least_within;
+    };
     if (first.plate.checks.printable && first.holes > 0) {
-      Candidate spanned = candidate(true, clear_between, true);
-      if (spanned.plate.checks.printable && spanned.holes < first.holes && within_bounds(spanned.reach, looser) &&
-          spanned.within >= std::min(kThicknessGoal, first.within)) {
+      Spanning spanning{true, {}};
+      Candidate spanned = candidate(true, clear_between, spanning);
+      if (better(spanned)) {
         first = std::move(spanned);
         first.plate.spanned_beside_bridge = true;
+      } else {
+        spanning.beside_bridge = false;
+      }
+      for (int round = 0; round < kPlugRounds && first.holes > 0; ++round) {
+        const std::vector<PlateHole> holes = holes_through(first.plate);
+        if (holes.empty()) break;
+        spanning.near_holes.insert(spanning.near_holes.end(), holes.begin(), holes.end());
+        Candidate plugged = candidate(true, clear_between, spanning);
+        if (!better(plugged)) break;
+        plugged.plate.spanned_beside_bridge = first.plate.spanned_beside_bridge;
+        plugged.plate.spanned_beside_holes = true;
+        first = std::move(plugged);
       }
     }
     if (!first.whole || first.within < kThicknessGoal) {
@@ -1560,6 +1607,80 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     }
   }
   return plate;
+}
+
+std::vector<PlateHole> holes_through(const Plate& plate) {
+  const Mesh& side = plate.intaglio;
+  const std::vector<std::vector<int>> loops = boundary_loops(side);
+  if (loops.size() < 2) return {};
+  // The tissue side's triangles in the solid (its vertices are the solid's, copied).
+  std::map<std::array<double, 3>, int> solid_vertex;
+  for (int v = 0; v < plate.solid.num_vertices(); ++v)
+    solid_vertex.emplace(std::array<double, 3>{plate.solid.vertices(v, 0), plate.solid.vertices(v, 1), plate.solid.vertices(v, 2)}, v);
+  std::vector<int> in_solid(side.num_vertices(), -1);
+  for (int v = 0; v < side.num_vertices(); ++v) {
+    const auto it = solid_vertex.find({side.vertices(v, 0), side.vertices(v, 1), side.vertices(v, 2)});
+    if (it != solid_vertex.end()) in_solid[v] = it->second;
+  }
+  const EdgeTopology topology = edge_topology(plate.solid);
+  std::map<std::array<int, 3>, int> solid_triangle;
+  for (int f = 0; f < plate.solid.num_triangles(); ++f) {
+    std::array<int, 3> corners{plate.solid.triangles(f, 0), plate.solid.triangles(f, 1), plate.solid.triangles(f, 2)};
+    std::sort(corners.begin(), corners.end());
+    solid_triangle.emplace(corners, f);
+  }
+  std::vector<char> tissue(plate.solid.num_triangles(), 0);
+  for (int f = 0; f < side.num_triangles(); ++f) {
+    std::array<int, 3> corners{in_solid[side.triangles(f, 0)], in_solid[side.triangles(f, 1)], in_solid[side.triangles(f, 2)]};
+    std::sort(corners.begin(), corners.end());
+    if (const auto it = solid_triangle.find(corners); it != solid_triangle.end()) tissue[it->second] = 1;
+  }
+  // The rest of the solid in connected pieces: the oral side with the rims about the outline and
+  // the holes is the largest; a piece apart from it caps a pit in the tissue side.
+  std::vector<int> piece(plate.solid.num_triangles(), -1);
+  std::vector<double> piece_area;
+  const Eigen::VectorXd areas = triangle_areas(plate.solid);
+  for (int start = 0; start < plate.solid.num_triangles(); ++start) {
+    if (tissue[start] || piece[start] >= 0) continue;
+    const int id = static_cast<int>(piece_area.size());
+    piece_area.push_back(0);
+    std::vector<int> stack{start};
+    piece[start] = id;
+    while (!stack.empty()) {
+      const int f = stack.back();
+      stack.pop_back();
+      piece_area[id] += areas[f];
+      for (int e : topology.triangle_edges[f])
+        for (int g : topology.edge_triangles[e])
+          if (!tissue[g] && piece[g] < 0) piece[g] = id, stack.push_back(g);
+    }
+  }
+  const int oral = static_cast<int>(std::max_element(piece_area.begin(), piece_area.end()) - piece_area.begin());
+  std::map<std::array<int, 2>, int> edge_of;
+  for (int e = 0; e < topology.num_edges(); ++e) edge_of.emplace(topology.edges[e], e);
+  std::vector<PlateHole> holes;
+  double outline = 0;
+  for (const std::vector<int>& loop : loops) {
+    PlateHole hole;
+    bool through = false;
+    for (size_t k = 0; k < loop.size(); ++k) {
+      const int a = loop[k], b = loop[(k + 1) % loop.size()];
+      const Eigen::Vector3d p = side.vertex(a);
+      hole.centre += p / static_cast<double>(loop.size());
+      hole.outline_mm += (side.vertex(b) - p).norm();
+      for (size_t j = k + 1; j < loop.size(); ++j) hole.width_mm = std::max(hole.width_mm, (side.vertex(loop[j]) - p).norm());
+      if (in_solid[a] < 0 || in_solid[b] < 0) continue;
+      const auto e = edge_of.find({std::min(in_solid[a], in_solid[b]), std::max(in_solid[a], in_solid[b])});
+      if (e == edge_of.end()) continue;
+      for (int g : topology.edge_triangles[e->second]) through = through || (!tissue[g] && piece[g] == oral);
+    }
+    outline = std::max(outline, hole.outline_mm);
+    if (through) holes.push_back(hole);
+  }
+  // The longest is the plate's outline.
+  std::erase_if(holes, [&](const PlateHole& h) { return h.outline_mm == outline; });
+  std::sort(holes.begin(), holes.end(), [](const PlateHole& a, const PlateHole& b) { return a.width_mm > b.width_mm; });
+  return holes;
 }
 
 std::vector<int> region_vertices(const Mesh& mesh, Region wanted) {

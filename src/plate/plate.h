@@ -77,6 +77,9 @@ struct Plate {
   // A volume whose folds beside the bridge were spanned instead of left out, which left fewer
   // holes through it (span_folds_beside_bridge in plate.cpp).
   bool spanned_beside_bridge = false;
+  // Then, its folds beside the holes left through it spanned too (holes_through), in one round or
+  // two, each of which left fewer holes.
+  bool spanned_beside_holes = false;
   // The share of the tissue side (by area) within ±10% of the options' thickness, as
   // `thickness_within` measures it.
   double thickness_share = 0;
@@ -120,6 +123,16 @@ std::vector<int> region_vertices(const Mesh& mesh, Region wanted);
 /// triangle's centroid along its normal as `check` casts them, meets the other side within
 /// `thickness` · (1 ± `tolerance`).
 double thickness_within(const Plate& plate, double thickness, double tolerance = 0.1);
+
+/// A hole through the plate, where its tissue side has an inner outline (a volume leaves one
+/// where its mid-surface has a gap wider than the thickness): the outline's centroid, length, and
+/// widest chord (mm, the plate's coordinates).
+struct PlateHole {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  double outline_mm = 0, width_mm = 0;
+};
+/// The holes through the plate: its tissue side's outlines but the longest, the widest first.
+std::vector<PlateHole> holes_through(const Plate& plate);
 
 /// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,
 /// and the deepest point where the intaglio lies inside the tissue or the tissue stands through

@@ -83,6 +83,8 @@ PrintabilityReport check_printability(const Mesh& mesh, const PrintabilityOption
   r.edge_manifold = r.nonmanifold_edges == 0;
   r.vertex_manifold = r.nonmanifold_vertices == 0;
   r.consistently_oriented = r.inconsistent_edges == 0;
+  if (r.closed && r.edge_manifold && r.vertex_manifold)
+    r.holes_through = r.components - (r.vertices - topology.num_edges() + r.triangles) / 2;
 
   const SelfIntersections intersections = known ? *known : find_self_intersections(mesh);
   r.self_intersections = static_cast<int>(intersections.pairs.size());
@@ -133,6 +135,7 @@ nlohmann::json to_json(const PrintabilityReport& r) {
   j["nonmanifold_vertices"] = r.nonmanifold_vertices;
   j["inconsistent_edges"] = r.inconsistent_edges;
   j["components"] = r.components;
+  j["holes_through"] = r.holes_through >= 0 ? nlohmann::json(r.holes_through) : nlohmann::json(nullptr);
   j["volume_mm3"] = r.volume_mm3;
   j["area_mm2"] = r.area_mm2;
   j["bounding_box_mm"] = {{"min", {r.bounds.min.x(), r.bounds.min.y(), r.bounds.min.z()}},

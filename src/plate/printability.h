@@ -25,6 +25,9 @@ struct PrintabilityReport {
   int inconsistent_edges = 0;  // neighbours with opposite orientations
   int self_intersections = 0;  // intersecting triangle pairs
   int components = 0;
+  // How many holes go through it, the genus of its shells together (components − χ/2), where it
+  // is closed and manifold; else −1. A hole does not stop a plate from printing.
+  int holes_through = -1;
   bool closed = false;
   bool edge_manifold = false;
   bool vertex_manifold = false;

@@ -132,6 +132,13 @@ aside=[a[\"landmark\"] for a in r[\"registration\"][\"landmarks_set_aside\"]]
 sys.exit(0 if aside==[\"incisal\"] and r[\"plate\"][\"construction\"] in (\"shell\",\"volume\") and r[\"plate\"][\"printable\"] else 1)"'
 "$cleftplate" check "$work/sculpted/plate.stl" >/dev/null; status=$?
 expect "check agrees: that plate is printable" '[ $status -eq 0 ]'
+"$cleftplate" check "$work/sculpted/plate.stl" --json >"$work/sculpted-check.json"
+expect "the report counts the holes through the plate as check counts them on plate.stl, with a warning where there are any" 'python3 -c "
+import json,sys
+r=json.load(open(\"$work/sculpted/report.json\")); c=json.load(open(\"$work/sculpted-check.json\"))
+n=r[\"plate\"][\"holes_through\"][\"count\"]
+warned=any(\"through it\" in w for w in r[\"warnings\"])
+sys.exit(0 if c[\"holes_through\"]==n and warned==(n>0) else 1)"'
 # Its textured surface has hollows tighter than the plate's thickness: blocked out by default,
 # followed when asked.
 "$cleftplate" design "$work/sculpted.stl" --landmarks "$work/sculpted.json" --follow-hollows -o "$work/hollows" >/dev/null 2>&1; status=$?

@@ -5,6 +5,8 @@
 #include "mesh/geometry.h"
 #include "mesh/spatial.h"
 #include "mesh/topology.h"
+#include "plate/printability.h"
+#include "plate/solidify.h"
 #include "support/cases.h"
 #include "support/shapes.h"
 
@@ -527,6 +529,74 @@ TEST(PlateFromABadStart, AShellThatKeepsTheThicknessOverTooLittleIsMadeAsAVolume
   EXPECT_DOUBLE_EQ(kept.thickness_share, thickness_within(kept, 2.0));
 }
 
+TEST(Plate, SaysWhereHolesGoThroughIt) {
+  // A 24 × 24 mm patch made a volume 2 mm thick, with a 6 mm and a 3 mm square cut out of it and a
+  // 1.5 mm slit, which the volume closes over (narrower than its thickness): two holes.
+  const Mesh patch = testing::grid(48, 0.5);
+  const auto cut = [](const Eigen::Vector3d& c) {
+    const auto in = [&](double x0, double x1, double y0, double y1) { return c.x() > x0 && c.x() < x1 && c.y() > y0 && c.y() < y1; };
+    return in(4, 10, 4, 10) || in(15, 18, 15, 18) || in(19, 20.5, 3, 12);
+  };
+  std::vector<int> kept;
+  for (int f = 0; f < patch.num_triangles(); ++f) {
+    const Eigen::Vector3d c = (patch.vertex(patch.triangles(f, 0)) + patch.vertex(patch.triangles(f, 1)) + patch.vertex(patch.triangles(f, 2))) / 3;
+    if (!cut(c)) kept.push_back(f);
+  }
+  // The patch as a plate made as a volume: 2 mm thick on its upper side.
+  const auto volume = [](const Mesh& surface) {
+    Vertices up = Vertices::Zero(surface.num_vertices(), 3);
+    up.col(2).setOnes();
+    SolidShell shell = solidify(surface, up, 2.0, 0.4);
+    Plate plate;
+    plate.solid = std::move(shell.solid);
+    plate.intaglio = std::move(shell.intaglio);
+    plate.checks = check_printability(plate.solid);
+    return plate;
+  };
+  const Plate plate = volume(submesh_by_triangles(patch, kept));
+  ASSERT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
+  EXPECT_EQ(plate.checks.holes_through, 2);
+  const std::vector<PlateHole> holes = holes_through(plate);
+  ASSERT_EQ(holes.size(), 2u);
+  // The widest first: each about its square's centre, as wide as its diagonal.
+  EXPECT_LT((holes[0].centre - Eigen::Vector3d(7, 7, 0)).norm(), 0.3);
+  EXPECT_NEAR(holes[0].width_mm, 6 * std::sqrt(2.0), 1.2);  // three of the lattice's spacings
+  EXPECT_LT((holes[1].centre - Eigen::Vector3d(16.5, 16.5, 0)).norm(), 0.3);
+  EXPECT_NEAR(holes[1].width_mm, 3 * std::sqrt(2.0), 1.2);
+  // The patch whole: none.
+  const Plate slab = volume(patch);
+  EXPECT_EQ(slab.checks.holes_through, 0);
+  EXPECT_TRUE(holes_through(slab).empty());
+}
+
+/// A sculpted cast of the robustness sweep (its seed), registered with its truth landmarks, and
+/// its plate.
+struct SculptedCastPlate {
+  Phantom phantom;
+  Plate plate;
+};
+SculptedCastPlate sculpted_cast_plate(const CleftDiagnosis& diagnosis, std::uint64_t seed) {
+  PhantomOptions options = testing::noisy_cast(diagnosis, seed);
+  options.family = PhantomFamily::Sculpted;
+  options.cast_base = true;
+  const auto [phantom, t, r] = registered_cast(options);
+  return {phantom, make_plate(t, r.registered, phantom.scan)};
+}
+
+/// A printable volume with no hole through it that rests on the scan: nothing more than 3 mm off
+/// it off the bridge, the ridge fit's median within 0.1 mm and no ridge point 0.3 mm into it.
+void expect_whole_volume_on_the_scan(const SculptedCastPlate& c) {
+  EXPECT_TRUE(c.plate.from_volume);
+  EXPECT_TRUE(c.plate.checks.printable) << (c.plate.checks.problems.empty() ? "" : c.plate.checks.problems.front());
+  EXPECT_EQ(genus(c.plate.solid), 0);
+  EXPECT_EQ(c.plate.checks.holes_through, 0);
+  EXPECT_TRUE(holes_through(c.plate).empty());
+  EXPECT_LE(farthest_off_the_scan(c.plate, c.phantom.scan), 3.0);
+  const PlateFit fit = measure_fit(c.plate.intaglio, intaglio_vertices(c.plate, Region::Ridge), c.phantom.scan);
+  EXPECT_LE(fit.median, 0.1);
+  EXPECT_LE(fit.max_penetration, 0.3);
+}
+
 TEST(PlateFromABadStart, AVolumeHasNoHoleThroughItBesideTheBridge) {
   // A sculpted uclp cast (the robustness sweep's seed 176), made as a volume, had 12 holes through
   // it. 10 were tunnels that the field keeping it out of the tissue cut: the offset along the
@@ -534,20 +604,20 @@ TEST(PlateFromABadStart, AVolumeHasNoHoleThroughItBesideTheBridge) {
   // closest point is a corner or an edge where that normal turns or cancels (now the distance
   // signed by the pseudo-normal). 2 were folds beside the bridge that no scan took the place of
   // (the cleft's wall may lie beneath them): they are spanned from the bridge to the tissue side.
-  PhantomOptions options = testing::noisy_cast({CleftType::Uclp, Side::Left}, 176);
-  options.family = PhantomFamily::Sculpted;
-  options.cast_base = true;
-  const auto [phantom, t, r] = registered_cast(options);
-  const Plate plate = make_plate(t, r.registered, phantom.scan);
-  ASSERT_TRUE(plate.from_volume);
-  EXPECT_TRUE(plate.spanned_beside_bridge);
-  EXPECT_TRUE(plate.checks.printable) << (plate.checks.problems.empty() ? "" : plate.checks.problems.front());
-  EXPECT_EQ(genus(plate.solid), 0);
-  EXPECT_GE(plate.thickness_share, 0.93);  // 92.9% with the holes
-  EXPECT_LE(farthest_off_the_scan(plate, phantom.scan), 3.0);
-  const PlateFit fit = measure_fit(plate.intaglio, intaglio_vertices(plate, Region::Ridge), phantom.scan);
-  EXPECT_LE(fit.median, 0.1);
-  EXPECT_LE(fit.max_penetration, 0.3);
+  const SculptedCastPlate c = sculpted_cast_plate({CleftType::Uclp, Side::Left}, 176);
+  EXPECT_TRUE(c.plate.spanned_beside_bridge);
+  expect_whole_volume_on_the_scan(c);
+  EXPECT_GE(c.plate.thickness_share, 0.93);  // 92.9% with the holes
+}
+
+TEST(PlateFromABadStart, AVolumeHasNoHoleThroughItWhereItsFoldsWereLeftOut) {
+  // A sculpted bclp cast (the robustness sweep's seed 152), made as a volume, had 2 holes through
+  // it where the scan beneath its left-out folds did not meet the kept part within the thickness.
+  // The folds beside the holes found (holes_through) are spanned in a second volume.
+  const SculptedCastPlate c = sculpted_cast_plate({CleftType::Bclp, Side::None}, 152);
+  EXPECT_TRUE(c.plate.spanned_beside_holes);
+  expect_whole_volume_on_the_scan(c);
+  EXPECT_GE(c.plate.thickness_share, 0.92);  // 93.9% with the holes
 }
 
 /// The largest distance from a vertex of either surface to the other (mm).

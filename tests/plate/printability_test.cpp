@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace cleftplate {
 namespace {
 
@@ -48,6 +50,39 @@ TEST(Printability, HollowShellMedianThicknessIsTwoMillimetres) {
   EXPECT_NEAR(r.thickness_mm.median, 2.0, 0.05);
   EXPECT_NEAR(r.thickness_mm.p5, 2.0, 0.05);
   EXPECT_GT(r.thickness_mm.min, 1.9);
+}
+
+/// A torus about the z axis (radii R and r), n × m quads split in two, outward.
+Mesh torus(double R, double r, int n, int m, const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
+  Mesh mesh;
+  mesh.vertices.resize(n * m, 3);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
+      mesh.vertices.row(i * m + j) << centre.x() + (R + r * std::cos(v)) * std::cos(u), centre.y() + (R + r * std::cos(v)) * std::sin(u),
+          centre.z() + r * std::sin(v);
+    }
+  mesh.triangles.resize(2 * n * m, 3);
+  int t = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const int a = i * m + j, b = ((i + 1) % n) * m + j, c = ((i + 1) % n) * m + (j + 1) % m, d = i * m + (j + 1) % m;
+      mesh.triangles.row(t++) << a, b, c;
+      mesh.triangles.row(t++) << a, c, d;
+    }
+  return mesh;
+}
+
+TEST(Printability, CountsTheHolesThroughIt) {
+  const PrintabilityReport ring = check_printability(torus(10, 3, 48, 16));
+  EXPECT_TRUE(ring.printable) << (ring.problems.empty() ? "" : ring.problems.front());
+  EXPECT_EQ(ring.holes_through, 1);
+  EXPECT_EQ(check_printability(testing::concatenate(torus(10, 3, 48, 16), torus(10, 3, 48, 16, {40, 0, 0}))).holes_through, 2);
+  EXPECT_EQ(check_printability(testing::box({0, 0, 0}, {20, 10, 4})).holes_through, 0);
+  EXPECT_EQ(check_printability(testing::hollow_sphere(12.0, 10.0, 3)).holes_through, 0);  // two shells, no hole
+  Mesh open = testing::box({0, 0, 0}, {20, 10, 4});
+  open.triangles.conservativeResize(11, 3);
+  EXPECT_EQ(check_printability(open).holes_through, -1);  // not counted
 }
 
 TEST(Printability, InwardFacingShellIsNotPrintable) {
