@@ -50,6 +50,8 @@ def summary(rows):
         "holed": sum(int(r["holes"]) > 0 for r in rows) if all("holes" in r for r in rows) else None,
         # From stop 43: volumes whose folds beside the bridge were spanned, for fewer holes.
         "spanned": sum(int(r["spanned"]) for r in rows) if all("spanned" in r for r in rows) else None,
+        # From stop 44: volumes whose folds beside the holes left were spanned too.
+        "spanned_holes": sum(int(r["spanned_beside_holes"]) for r in rows) if all("spanned_beside_holes" in r for r in rows) else None,
     }
 
 
@@ -67,14 +69,18 @@ def line(label, s):
 def holes(s):
     if s['holed'] is None:
         return '–'
-    return s['holed'] if s['spanned'] is None else f"{s['holed']} ({s['spanned']} spanned)"
+    if s['spanned'] is None:
+        return s['holed']
+    if s['spanned_holes'] is None:
+        return f"{s['holed']} ({s['spanned']} spanned)"
+    return f"{s['holed']} ({s['spanned']} spanned beside the bridge, {s['spanned_holes']} beside holes)"
 
 
 HEADER = ("| {} | scans | printable | made as a volume | thickness within ±10%: median (worst) | scans ≥ 95% | "
           "attainable: median (worst) | scans attainable ≥ 95% | short of attainable, points: median (worst) | "
           "ridge fit median, worst (mm) | p99 depth in tissue, worst (mm) | spike off the template's cleft, worst (mm) (scans over 3 mm) | "
           "stand-off off the plate's bridge, worst (mm) (scans over 3 mm) | scans with a widened bridge | "
-          "ridge covered: median (worst) | plates with a hole through them (volumes spanned beside the bridge) | seconds, median |\n"
+          "ridge covered: median (worst) | plates with a hole through them (volumes spanned) | seconds, median |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
