@@ -923,6 +923,95 @@ std::vector<double> block_out(const Mesh& surface, Vertices& positions, const st
   return rise;
 }
 
+/// The outlines of the tissue side inside the plate's own: where the rest of the solid across
+/// them is the oral side's piece (the oral side, the outer rim and the holes' rims are one piece;
+/// a pit in the tissue side is capped by a piece of its own). Each piece of the tissue side has an
+/// outline of its own, its longest (the plate's, or an island's on a rim), which is left out
+/// unless `islands`, where only the plate's is. Centre, length and widest chord; the widest first.
+std::vector<PlateHole> inner_outlines(const Plate& plate, bool islands) {
+  const Mesh& side = plate.intaglio;
+  const std::vector<std::vector<int>> loops = boundary_loops(side);
+  if (loops.size() < 2) return {};
+  // The tissue side's triangles in the solid (its vertices are the solid's, copied).
+  std::map<std::array<double, 3>, int> solid_vertex;
+  for (int v = 0; v < plate.solid.num_vertices(); ++v)
+    solid_vertex.emplace(std::array<double, 3>{plate.solid.vertices(v, 0), plate.solid.vertices(v, 1), plate.solid.vertices(v, 2)}, v);
+  std::vector<int> in_solid(side.num_vertices(), -1);
+  for (int v = 0; v < side.num_vertices(); ++v) {
+    const auto it = solid_vertex.find({side.vertices(v, 0), side.vertices(v, 1), side.vertices(v, 2)});
+    if (it != solid_vertex.end()) in_solid[v] = it->second;
+  }
+  const EdgeTopology topology = edge_topology(plate.solid);
+  std::map<std::array<int, 3>, int> solid_triangle;
+  for (int f = 0; f < plate.solid.num_triangles(); ++f) {
+    std::array<int, 3> corners{plate.solid.triangles(f, 0), plate.solid.triangles(f, 1), plate.solid.triangles(f, 2)};
+    std::sort(corners.begin(), corners.end());
+    solid_triangle.emplace(corners, f);
+  }
+  std::vector<char> tissue(plate.solid.num_triangles(), 0);
+  for (int f = 0; f < side.num_triangles(); ++f) {
+    std::array<int, 3> corners{in_solid[side.triangles(f, 0)], in_solid[side.triangles(f, 1)], in_solid[side.triangles(f, 2)]};
+    std::sort(corners.begin(), corners.end());
+    if (const auto it = solid_triangle.find(corners); it != solid_triangle.end()) tissue[it->second] = 1;
+  }
+  // The rest of the solid in connected pieces: the oral side with the rims about the outline and
+  // the holes is the largest; a piece apart from it caps a pit in the tissue side.
+  std::vector<int> piece(plate.solid.num_triangles(), -1);
+  std::vector<double> piece_area;
+  const Eigen::VectorXd areas = triangle_areas(plate.solid);
+  for (int start = 0; start < plate.solid.num_triangles(); ++start) {
+    if (tissue[start] || piece[start] >= 0) continue;
+    const int id = static_cast<int>(piece_area.size());
+    piece_area.push_back(0);
+    std::vector<int> stack{start};
+    piece[start] = id;
+    while (!stack.empty()) {
+      const int f = stack.back();
+      stack.pop_back();
+      piece_area[id] += areas[f];
+      for (int e : topology.triangle_edges[f])
+        for (int g : topology.edge_triangles[e])
+          if (!tissue[g] && piece[g] < 0) piece[g] = id, stack.push_back(g);
+    }
+  }
+  const int oral = static_cast<int>(std::max_element(piece_area.begin(), piece_area.end()) - piece_area.begin());
+  std::map<std::array<int, 2>, int> edge_of;
+  for (int e = 0; e < topology.num_edges(); ++e) edge_of.emplace(topology.edges[e], e);
+  int pieces = 0;
+  const std::vector<int> side_piece = connected_components(side, &pieces);
+  std::vector<int> piece_of_vertex(side.num_vertices(), -1);
+  for (int f = 0; f < side.num_triangles(); ++f)
+    for (int c = 0; c < 3; ++c) piece_of_vertex[side.triangles(f, c)] = side_piece[f];
+  std::vector<PlateHole> holes;
+  std::vector<int> hole_piece;
+  std::vector<double> outline(pieces, 0.0);
+  for (const std::vector<int>& loop : loops) {
+    PlateHole hole;
+    bool through = false;
+    for (size_t k = 0; k < loop.size(); ++k) {
+      const int a = loop[k], b = loop[(k + 1) % loop.size()];
+      const Eigen::Vector3d p = side.vertex(a);
+      hole.centre += p / static_cast<double>(loop.size());
+      hole.outline_mm += (side.vertex(b) - p).norm();
+      for (size_t j = k + 1; j < loop.size(); ++j) hole.width_mm = std::max(hole.width_mm, (side.vertex(loop[j]) - p).norm());
+      if (in_solid[a] < 0 || in_solid[b] < 0) continue;
+      const auto e = edge_of.find({std::min(in_solid[a], in_solid[b]), std::max(in_solid[a], in_solid[b])});
+      if (e == edge_of.end()) continue;
+      for (int g : topology.edge_triangles[e->second]) through = through || (!tissue[g] && piece[g] == oral);
+    }
+    const int piece_here = piece_of_vertex[loop.front()];
+    outline[piece_here] = std::max(outline[piece_here], hole.outline_mm);
+    if (through) holes.push_back(hole), hole_piece.push_back(piece_here);
+  }
+  const double plate_outline = *std::max_element(outline.begin(), outline.end());
+  std::vector<PlateHole> inner;
+  for (size_t k = 0; k < holes.size(); ++k)
+    if (holes[k].outline_mm < (islands ? plate_outline : outline[hole_piece[k]])) inner.push_back(holes[k]);
+  holes = std::move(inner);
+  std::sort(holes.begin(), holes.end(), [](const PlateHole& a, const PlateHole& b) { return a.width_mm > b.width_mm; });
+  return holes;
+}
+
 /// The intaglio as `make_plate`'s fairing made it, with what it was made from (a repair round
 /// makes it again from these where they changed).
 struct Made {
@@ -1544,7 +1633,8 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     // kept where it has fewer holes, is as printable, within the bounds (its ridge up to
     // kHoleDepthTolerance deeper), and keeps the thickness over as much of its tissue side as the
     // first volume (or the goal) less kHoleThicknessCost. Then, for the holes left, the folds
-    // beside them too (holes_through), in up to kPlugRounds rounds, each kept so.
+    // beside the tissue side's outlines within the plate's too (inner_outlines, the islands'
+    // with them), in up to kPlugRounds rounds, each kept so.
     const double least_within = std::min(kThicknessGoal, first.within) - kHoleThicknessCost;
     const auto better = [&](const Candidate& c) {
       const Bounds reach{c.reach.stand_off, c.reach.deepest - kHoleDepthTolerance};
@@ -1560,7 +1650,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
         spanning.beside_bridge = false;
       }
       for (int round = 0; round < kPlugRounds && first.holes > 0; ++round) {
-        const std::vector<PlateHole> holes = holes_through(first.plate);
+        const std::vector<PlateHole> holes = inner_outlines(first.plate, true);
         if (holes.empty()) break;
         spanning.near_holes.insert(spanning.near_holes.end(), holes.begin(), holes.end());
         Candidate plugged = candidate(true, clear_between, spanning);
@@ -1609,79 +1699,7 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
   return plate;
 }
 
-std::vector<PlateHole> holes_through(const Plate& plate) {
-  const Mesh& side = plate.intaglio;
-  const std::vector<std::vector<int>> loops = boundary_loops(side);
-  if (loops.size() < 2) return {};
-  // The tissue side's triangles in the solid (its vertices are the solid's, copied).
-  std::map<std::array<double, 3>, int> solid_vertex;
-  for (int v = 0; v < plate.solid.num_vertices(); ++v)
-    solid_vertex.emplace(std::array<double, 3>{plate.solid.vertices(v, 0), plate.solid.vertices(v, 1), plate.solid.vertices(v, 2)}, v);
-  std::vector<int> in_solid(side.num_vertices(), -1);
-  for (int v = 0; v < side.num_vertices(); ++v) {
-    const auto it = solid_vertex.find({side.vertices(v, 0), side.vertices(v, 1), side.vertices(v, 2)});
-    if (it != solid_vertex.end()) in_solid[v] = it->second;
-  }
-  const EdgeTopology topology = edge_topology(plate.solid);
-  std::map<std::array<int, 3>, int> solid_triangle;
-  for (int f = 0; f < plate.solid.num_triangles(); ++f) {
-    std::array<int, 3> corners{plate.solid.triangles(f, 0), plate.solid.triangles(f, 1), plate.solid.triangles(f, 2)};
-    std::sort(corners.begin(), corners.end());
-    solid_triangle.emplace(corners, f);
-  }
-  std::vector<char> tissue(plate.solid.num_triangles(), 0);
-  for (int f = 0; f < side.num_triangles(); ++f) {
-    std::array<int, 3> corners{in_solid[side.triangles(f, 0)], in_solid[side.triangles(f, 1)], in_solid[side.triangles(f, 2)]};
-    std::sort(corners.begin(), corners.end());
-    if (const auto it = solid_triangle.find(corners); it != solid_triangle.end()) tissue[it->second] = 1;
-  }
-  // The rest of the solid in connected pieces: the oral side with the rims about the outline and
-  // the holes is the largest; a piece apart from it caps a pit in the tissue side.
-  std::vector<int> piece(plate.solid.num_triangles(), -1);
-  std::vector<double> piece_area;
-  const Eigen::VectorXd areas = triangle_areas(plate.solid);
-  for (int start = 0; start < plate.solid.num_triangles(); ++start) {
-    if (tissue[start] || piece[start] >= 0) continue;
-    const int id = static_cast<int>(piece_area.size());
-    piece_area.push_back(0);
-    std::vector<int> stack{start};
-    piece[start] = id;
-    while (!stack.empty()) {
-      const int f = stack.back();
-      stack.pop_back();
-      piece_area[id] += areas[f];
-      for (int e : topology.triangle_edges[f])
-        for (int g : topology.edge_triangles[e])
-          if (!tissue[g] && piece[g] < 0) piece[g] = id, stack.push_back(g);
-    }
-  }
-  const int oral = static_cast<int>(std::max_element(piece_area.begin(), piece_area.end()) - piece_area.begin());
-  std::map<std::array<int, 2>, int> edge_of;
-  for (int e = 0; e < topology.num_edges(); ++e) edge_of.emplace(topology.edges[e], e);
-  std::vector<PlateHole> holes;
-  double outline = 0;
-  for (const std::vector<int>& loop : loops) {
-    PlateHole hole;
-    bool through = false;
-    for (size_t k = 0; k < loop.size(); ++k) {
-      const int a = loop[k], b = loop[(k + 1) % loop.size()];
-      const Eigen::Vector3d p = side.vertex(a);
-      hole.centre += p / static_cast<double>(loop.size());
-      hole.outline_mm += (side.vertex(b) - p).norm();
-      for (size_t j = k + 1; j < loop.size(); ++j) hole.width_mm = std::max(hole.width_mm, (side.vertex(loop[j]) - p).norm());
-      if (in_solid[a] < 0 || in_solid[b] < 0) continue;
-      const auto e = edge_of.find({std::min(in_solid[a], in_solid[b]), std::max(in_solid[a], in_solid[b])});
-      if (e == edge_of.end()) continue;
-      for (int g : topology.edge_triangles[e->second]) through = through || (!tissue[g] && piece[g] == oral);
-    }
-    outline = std::max(outline, hole.outline_mm);
-    if (through) holes.push_back(hole);
-  }
-  // The longest is the plate's outline.
-  std::erase_if(holes, [&](const PlateHole& h) { return h.outline_mm == outline; });
-  std::sort(holes.begin(), holes.end(), [](const PlateHole& a, const PlateHole& b) { return a.width_mm > b.width_mm; });
-  return holes;
-}
+std::vector<PlateHole> holes_through(const Plate& plate) { return inner_outlines(plate, false); }
 
 std::vector<int> region_vertices(const Mesh& mesh, Region wanted) {
   std::vector<int> found;

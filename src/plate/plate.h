@@ -131,7 +131,10 @@ struct PlateHole {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   double outline_mm = 0, width_mm = 0;
 };
-/// The holes through the plate: its tissue side's outlines but the longest, the widest first.
+/// Where holes go through the plate: its tissue side's outlines within the plate's own that the
+/// oral side's piece of the solid lies across (not a pit's cap, nor an island's own outline), the
+/// widest first. A guide for the eye: a small outline may be no hole (the count of holes is the
+/// genus, PrintabilityReport::holes_through), and a hole may have two.
 std::vector<PlateHole> holes_through(const Plate& plate);
 
 /// Distances from the intaglio to the scan: median and p95 over the given intaglio vertices,

@@ -590,7 +590,6 @@ void expect_whole_volume_on_the_scan(const SculptedCastPlate& c) {
   EXPECT_TRUE(c.plate.checks.printable) << (c.plate.checks.problems.empty() ? "" : c.plate.checks.problems.front());
   EXPECT_EQ(genus(c.plate.solid), 0);
   EXPECT_EQ(c.plate.checks.holes_through, 0);
-  EXPECT_TRUE(holes_through(c.plate).empty());
   EXPECT_LE(farthest_off_the_scan(c.plate, c.phantom.scan), 3.0);
   const PlateFit fit = measure_fit(c.plate.intaglio, intaglio_vertices(c.plate, Region::Ridge), c.phantom.scan);
   EXPECT_LE(fit.median, 0.1);
