@@ -1636,8 +1636,10 @@ Plate make_plate(const Template& t, const Mesh& registered, const Mesh& scan, co
     // beside the tissue side's outlines within the plate's too (inner_outlines, the islands'
     // with them), in up to kPlugRounds rounds, each kept so.
     const double least_within = std::min(kThicknessGoal, first.within) - kHoleThicknessCost;
+    // In place of a printable shell, a span must be a volume that could replace it (below).
     const auto better = [&](const Candidate& c) {
       const Bounds reach{c.reach.stand_off, c.reach.deepest - kHoleDepthTolerance};
+      if (better_than && (c.within <= *better_than || !within_bounds(c.reach, bounds))) return false;
       return c.plate.checks.printable && c.holes < first.holes && within_bounds(reach, looser) && c.within >= least_within;
     };
     if (first.plate.checks.printable && first.holes > 0) {
