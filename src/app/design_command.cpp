@@ -258,7 +258,8 @@ nlohmann::json design_one(const DesignArguments& args, const std::string& scan_p
   for (const PlateHole& hole : result.hole_outlines)
     outlines.push_back({{"centre", {hole.centre.x() / to_mm, hole.centre.y() / to_mm, hole.centre.z() / to_mm}},
                         {"width_mm", hole.width_mm}});
-  report["plate"]["holes_through"] = {{"count", result.holes_through}, {"outlines", outlines}};
+  report["plate"]["holes_through"] = {{"count", result.holes_through >= 0 ? nlohmann::json(result.holes_through) : nlohmann::json(nullptr)},
+                                      {"outlines", outlines}};
   if (plate.from_volume) {
     report["plate"]["volume_because"] = plate.volume_because;
     report["plate"]["folds_beside_the_bridge_spanned"] = plate.spanned_beside_bridge;

@@ -361,7 +361,7 @@ DesignResult design_plate(const Mesh& scan, const DesignOptions& options) {
   stage = Clock::now();
   r.plate = make_plate(r.templ, r.registered, scan, options.plate, &scan_index, options.plate_memo.get());
   r.thickness_within = r.plate.thickness_share;
-  r.holes_through = std::max(0, r.plate.checks.holes_through);
+  r.holes_through = r.plate.checks.holes_through;
   if (r.holes_through > 0) r.hole_outlines = holes_through(r.plate);
   if (!stent_sides.empty()) add_nasal_stents(r, stent_sides, options.nasal_stent->shape);
   r.timings.plate = seconds_since(stage);

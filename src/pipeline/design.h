@@ -76,7 +76,7 @@ struct DesignResult {
   PlateFit fit;                      // ridge intaglio to scan
   PlateStandOff stand_off;           // the tissue side off the tissue, off the bridge
   double thickness_within = 0;       // the plate's tissue side within ±10% of the thickness (thickness_within), before any stent
-  int holes_through = 0;             // how many holes go through the plate (its genus), before any stent
+  int holes_through = 0;             // how many holes go through the plate (its genus; −1: not counted), before any stent
   std::vector<PlateHole> hole_outlines;  // where: the tissue side's inner outlines about them (holes_through)
   std::vector<Side> nasal_stents;    // the sides that got a stent
   double stent_volume_mm3 = 0;       // volume the stents added to the plate

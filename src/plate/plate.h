@@ -75,10 +75,10 @@ struct Plate {
   int direct_self_intersections = 0;  // the shell's intersecting pairs, where it intersected itself
   double shell_thickness_within = 0;  // the shell's thickness_share, where that was the reason
   // A volume whose folds beside the bridge were spanned instead of left out, which left fewer
-  // holes through it (span_folds_beside_bridge in plate.cpp).
+  // holes through it (span_folds in plate.cpp).
   bool spanned_beside_bridge = false;
-  // Then, its folds beside the holes left through it spanned too (holes_through), in one round or
-  // two, each of which left fewer holes.
+  // Then, its folds beside the holes left through it spanned too (beside its tissue side's inner
+  // outlines, holes_through's and its islands'), in one round or two, each of which left fewer.
   bool spanned_beside_holes = false;
   // The share of the tissue side (by area) within ±10% of the options' thickness, as
   // `thickness_within` measures it.

@@ -138,7 +138,7 @@ import json,sys
 r=json.load(open(\"$work/sculpted/report.json\")); c=json.load(open(\"$work/sculpted-check.json\"))
 n=r[\"plate\"][\"holes_through\"][\"count\"]
 warned=any(\"through it\" in w for w in r[\"warnings\"])
-sys.exit(0 if c[\"holes_through\"]==n and warned==(n>0) else 1)"'
+sys.exit(0 if c[\"holes_through\"]==n and warned==(n is not None and n>0) else 1)"'
 # Its textured surface has hollows tighter than the plate's thickness: blocked out by default,
 # followed when asked.
 "$cleftplate" design "$work/sculpted.stl" --landmarks "$work/sculpted.json" --follow-hollows -o "$work/hollows" >/dev/null 2>&1; status=$?
