@@ -32,7 +32,10 @@
 //   template's cleft region, where the scan has surface; spike_off_bridge: the same off the
 //   plate's own bridge (the cleft region and where the plate's repairs widened it), and
 //   bridge_widened_mm2: the area of that widening;
-// - crest_coverage: the share of the ridge's scan points beneath the intaglio;
+// - crest_coverage: the share of the ridge's scan points beneath the intaglio (the whole ridge
+//   region, both slopes); crest_line_coverage: the share of the crest line itself, tuberosity to
+//   tuberosity, that the plate covers (testing::crest_coverage: 200 bins along the arch; the
+//   premaxilla's left out, as the plate leaves it);
 // - landmark_residual, set_aside: the landmark agreement check (register.h); cut_away_mm2;
 // - holes: how many holes go through the plate (the genus of its closed surface, 1 − χ/2 for one
 //   piece); a plate made as a volume has one wherever it left out a part wider than its thickness.
@@ -76,7 +79,7 @@ struct Row {
   double stretch = 0;
   double thickness_within = 0;
   double thickness_attainable = 0;
-  double ridge_median = 0, penetration_p99 = 0, spike = 0, spike_off_bridge = 0, bridge_widened = 0, coverage = 0;
+  double ridge_median = 0, penetration_p99 = 0, spike = 0, spike_off_bridge = 0, bridge_widened = 0, coverage = 0, crest_line = 0;
   double seconds = 0;
   double landmark_residual = 0;
   std::string set_aside;
@@ -229,6 +232,7 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
     row.penetration_p99 = quantile(inside, 0.99);
   }
   row.coverage = testing::region_coverage(phantom, plate.intaglio, Region::Ridge);
+  row.crest_line = testing::crest_coverage(phantom, plate.intaglio, false);
   row.holes = genus(plate.solid);
   row.outlines = holes_through(plate);
   {
@@ -267,7 +271,7 @@ int main(int argc, char** argv) {
   FILE* csv = csv_path.empty() ? stdout : std::fopen(csv_path.c_str(), "w");
   std::fprintf(csv, "family,type,style,seed,printable,pairs,pairs_tissue,pairs_oral,pairs_rim,folds,stretch,thickness_within,ridge_median,"
                     "penetration_p99,spike,crest_coverage,seconds,landmark_residual,set_aside,volume,cut_away_mm2,thickness_attainable,"
-                    "spike_off_bridge,bridge_widened_mm2,holes,volume_for_thickness,spanned,hole_outlines,widest_hole_mm,spanned_beside_holes\n");
+                    "spike_off_bridge,bridge_widened_mm2,holes,volume_for_thickness,spanned,hole_outlines,widest_hole_mm,spanned_beside_holes,crest_line_coverage\n");
   std::vector<Row> rows;
   int k = 0;
   for (const PhantomFamily family : {PhantomFamily::Sculpted, PhantomFamily::Heightfield}) {
@@ -279,23 +283,23 @@ int main(int argc, char** argv) {
           if (single >= 0 && seed != single) continue;
           const Row r = run(family, diagnosis, style, seed, triangles, dump, plate_options);
           rows.push_back(r);
-          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f,%d,%d,%d,%d,%.2f,%d\n", r.family.c_str(),
+          std::fprintf(csv, "%s,%s,%s,%d,%d,%d,%d,%d,%d,%d,%.3f,%.4f,%.4f,%.4f,%.3f,%.3f,%.2f,%.2f,%s,%d,%.1f,%.4f,%.3f,%.1f,%d,%d,%d,%d,%.2f,%d,%.3f\n", r.family.c_str(),
                        r.type.c_str(), r.style.c_str(), r.seed, r.printable, r.pairs, r.pairs_tissue, r.pairs_oral, r.pairs_rim, r.folds, r.stretch,
                        r.thickness_within, r.ridge_median, r.penetration_p99, r.spike, r.coverage, r.seconds, r.landmark_residual, r.set_aside.c_str(),
                        r.volume, r.cut_away, r.thickness_attainable, r.spike_off_bridge, r.bridge_widened, r.holes,
                        r.volume_for_thickness, r.spanned, static_cast<int>(r.outlines.size()),
-                       r.outlines.empty() ? 0.0 : r.outlines.front().width_mm, r.spanned_holes);
+                       r.outlines.empty() ? 0.0 : r.outlines.front().width_mm, r.spanned_holes, r.crest_line);
           std::fflush(csv);
         }
   }
   // Per family, type and style.
   std::map<std::string, std::vector<const Row*>> groups;
   for (const Row& r : rows) groups[r.family + " | " + r.type + " | " + r.style].push_back(&r);
-  std::printf("\n| family | type | style | scans | printable | as a volume | thickness ±10%% (worst) | ridge median (worst) | p99 depth (worst) | spike (worst) | ridge covered (worst) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("\n| family | type | style | scans | printable | as a volume | thickness ±10%% (worst) | ridge median (worst) | p99 depth (worst) | spike (worst) | ridge covered (worst) | crest covered (worst) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& [key, group] : groups) {
     int printable = 0, volume = 0;
-    double within = 1, ridge = 0, depth = 0, spike = 0, crest = 1;
+    double within = 1, ridge = 0, depth = 0, spike = 0, covered = 1, crest = 1;
     for (const Row* r : group) {
       printable += r->printable;
       volume += r->volume;
@@ -303,10 +307,11 @@ int main(int argc, char** argv) {
       ridge = std::max(ridge, r->ridge_median);
       depth = std::max(depth, r->penetration_p99);
       spike = std::max(spike, r->spike);
-      crest = std::min(crest, r->coverage);
+      covered = std::min(covered, r->coverage);
+      crest = std::min(crest, r->crest_line);
     }
-    std::printf("| %s | %zu | %d | %d | %.1f%% | %.3f | %.3f | %.2f | %.1f%% |\n", key.c_str(), group.size(), printable, volume, 100 * within,
-                ridge, depth, spike, 100 * crest);
+    std::printf("| %s | %zu | %d | %d | %.1f%% | %.3f | %.3f | %.2f | %.1f%% | %.1f%% |\n", key.c_str(), group.size(), printable, volume,
+                100 * within, ridge, depth, spike, 100 * covered, 100 * crest);
   }
   int printable = 0;
   for (const Row& r : rows) printable += r.printable;

@@ -607,6 +607,24 @@ Mesh mesh_cast(const SculptedJaw& jaw, double h) {
   return mesh;
 }
 
+// Where each vertex lies against the crest (Phantom::crest_arc, crest_offset), carried as vertex
+// properties while the scan is cut and reordered, then taken off it: the scan is what a scanner gives.
+constexpr const char* kCrestArc = "crest_arc";
+constexpr const char* kCrestOffset = "crest_offset";
+
+void set_crest_properties(Mesh& mesh, const std::vector<double>& crest_t, const std::vector<double>& crest_offset) {
+  mesh.set_property(kCrestArc, PropertyType::Float64, crest_t);
+  mesh.set_property(kCrestOffset, PropertyType::Float64, crest_offset);
+}
+
+void take_crest_properties(Mesh& mesh, double crest_length, bool mirrored, Phantom& phantom) {
+  phantom.crest_arc = mesh.property(kCrestArc)->values;
+  phantom.crest_offset = mesh.property(kCrestOffset)->values;
+  // Drawn as the left cleft, a right one is the mirror image: its arc runs from the other tuberosity.
+  for (double& u : phantom.crest_arc) u = mirrored ? 1 - u / crest_length : u / crest_length;
+  std::erase_if(mesh.properties, [](const VertexProperty& p) { return p.name == kCrestArc || p.name == kCrestOffset; });
+}
+
 }  // namespace
 
 Phantom make_sculpted_phantom(const PhantomOptions& options) {
@@ -658,6 +676,7 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
   std::vector<double> above_crest(mesh.num_vertices());
   std::vector<double> crest_t(mesh.num_vertices());
   std::vector<char> buccal_side(mesh.num_vertices(), 0);  // outside the crest line
+  std::vector<double> crest_offset(mesh.num_vertices());
   tbb::parallel_for(0, mesh.num_vertices(), [&](int v) {
     const Eigen::Vector3d p = mesh.vertex(v);
     const Column c = jaw.column(p.head<2>());
@@ -665,6 +684,7 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
     const double h = p.z() - c.lift - c.crest_z;
     above_crest[v] = h;
     crest_t[v] = c.t;
+    crest_offset[v] = c.d;
     buccal_side[v] = c.d > 0;
     const bool on_top = p.z() > s.base_top - 0.4;
     const bool on_cut = s.posterior_cut + s.posterior_cut_slope * p.x() - p.y() > -0.4;
@@ -724,11 +744,13 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
       if (keep) kept.push_back(t);
     }
     mesh.set_property("region", PropertyType::UInt8, region);
+    set_crest_properties(mesh, crest_t, crest_offset);
     mesh = submesh_by_triangles(mesh, kept);
     remove_nonmanifold_fans(mesh);
     keep_largest_component(mesh);
   } else {
     mesh.set_property("region", PropertyType::UInt8, region);
+    set_crest_properties(mesh, crest_t, crest_offset);
   }
 
   if (options.noise > 0) {
@@ -844,6 +866,7 @@ Phantom make_sculpted_phantom(const PhantomOptions& options) {
     for (const auto& [name, p] : landmarks) mirrored[mirrored_landmark_name(name)] = {-p.x(), p.y(), p.z()};
     landmarks = mirrored;
   }
+  take_crest_properties(mesh, L, right, phantom);
   const SurfaceLocator locator(mesh);
   for (const auto& [name, p] : landmarks) phantom.landmarks[name] = locator.closest(p).point;
   phantom.scan = std::move(mesh);

@@ -125,6 +125,37 @@ TEST(SculptedPhantom, IncisalPointLiesOnTheCrest) {
     }
 }
 
+// Each vertex knows where it lies against the crest (what the crest's coverage is measured on):
+// the arc runs from the right tuberosity (0) over the incisal point to the left one (1), on a
+// right cleft too (drawn as the mirror image of a left one), and the crest landmarks lie on it.
+TEST(SculptedPhantom, KnowsWhereEachVertexLiesAgainstTheCrest) {
+  for (const CleftDiagnosis& diagnosis : kDiagnoses)
+    for (std::uint64_t seed = 100; seed < 104; ++seed) {
+      SCOPED_TRACE(label(diagnosis) + " seed " + std::to_string(seed));
+      PhantomOptions options = sculpted(diagnosis, seed, seed % 2 == 0, 8000);
+      options.random_pose = true;
+      const Phantom phantom = make_phantom(options);
+      ASSERT_EQ(static_cast<int>(phantom.crest_arc.size()), phantom.scan.num_vertices());
+      ASSERT_EQ(static_cast<int>(phantom.crest_offset.size()), phantom.scan.num_vertices());
+      EXPECT_EQ(phantom.scan.property("crest_arc"), nullptr);  // the scan is what a scanner gives
+      const auto nearest = [&](const char* name) {
+        const Eigen::Vector3d p = phantom.landmarks.at(name);
+        int best = 0;
+        for (int v = 1; v < phantom.scan.num_vertices(); ++v)
+          if ((phantom.scan.vertex(v) - p).squaredNorm() < (phantom.scan.vertex(best) - p).squaredNorm()) best = v;
+        return best;
+      };
+      const int right = nearest(landmark::kTuberosityRight), left = nearest(landmark::kTuberosityLeft);
+      const int canine_right = nearest(landmark::kCanineRight), canine_left = nearest(landmark::kCanineLeft);
+      const int incisal = nearest(landmark::kIncisal);
+      EXPECT_NEAR(phantom.crest_arc[right], 0.0, 0.03);
+      EXPECT_NEAR(phantom.crest_arc[left], 1.0, 0.03);
+      EXPECT_LT(phantom.crest_arc[canine_right], phantom.crest_arc[incisal]);
+      EXPECT_LT(phantom.crest_arc[incisal], phantom.crest_arc[canine_left]);
+      for (int v : {right, left, canine_right, canine_left}) EXPECT_LT(std::abs(phantom.crest_offset[v]), 1.0);  // mm
+    }
+}
+
 TEST(SculptedPhantom, CastIsAClosedSolidWithUndercutsOnAnIsotropicMesh) {
   double away = 0;
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {

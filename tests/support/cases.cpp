@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -107,7 +108,11 @@ Eigen::Vector3d canonical_point(const Phantom& phantom, const Eigen::Vector3d& p
 }  // namespace
 
 double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla) {
-  const JawModel model(phantom.jaw);
+  const bool sculpted = phantom.family == PhantomFamily::Sculpted;
+  if (sculpted && static_cast<int>(phantom.crest_arc.size()) != phantom.scan.num_vertices())
+    throw std::logic_error("crest_coverage: the sculpted phantom's crest measures do not match its scan");
+  std::optional<JawModel> model;
+  if (!sculpted) model.emplace(phantom.jaw);
   const Beneath beneath(intaglio);
   const auto* region = phantom.scan.property("region");
   constexpr int kBins = 200;
@@ -115,11 +120,18 @@ double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_pr
   for (int v = 0; v < phantom.scan.num_vertices(); ++v) {
     const Region r = static_cast<Region>(static_cast<int>(region->values[v]));
     if (r != Region::Ridge && !(r == Region::Premaxilla && with_premaxilla)) continue;
-    const JawSample sample = model.sample(canonical_point(phantom, phantom.scan.vertex(v)).head<2>());
-    // The arch parameter is clamped to 0 and 1 behind the tuberosities.
-    if (std::abs(sample.buccal_distance) > 0.3 || sample.arch_parameter <= 0 || sample.arch_parameter >= 1) continue;
-    if (sample.cleft_weight >= 0.01) continue;  // on the wall of the cleft, beyond the crest's end
-    const int bin = std::min(kBins - 1, static_cast<int>(sample.arch_parameter * kBins));
+    double arch = 0, offset = 0;
+    if (sculpted) {
+      // The sculpted family's cleft region is what the carving took: what is left is crest.
+      arch = phantom.crest_arc[v], offset = phantom.crest_offset[v];
+    } else {
+      const JawSample sample = model->sample(canonical_point(phantom, phantom.scan.vertex(v)).head<2>());
+      if (sample.cleft_weight >= 0.01) continue;  // on the wall of the cleft, beyond the crest's end
+      arch = sample.arch_parameter, offset = sample.buccal_distance;
+    }
+    // The arch parameter is clamped to 0 and 1 behind the tuberosities (the heightfield family's).
+    if (std::abs(offset) > 0.3 || arch <= 0 || arch >= 1) continue;
+    const int bin = std::min(kBins - 1, static_cast<int>(arch * kBins));
     ++points[bin];
     covered[bin] += beneath(phantom.scan.vertex(v));
   }
