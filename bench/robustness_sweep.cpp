@@ -6,8 +6,9 @@
 //   robustness_sweep [--seeds N] [--first S] [--triangles T] [--family F] [--csv FILE] [--dump DIR] [--only SEED]
 //                    [--follow-hollows 1]
 //
-// --dump writes each scan, registered template, plate and its tissue side there (canonical frame),
-// named by seed;
+// --dump writes each scan (a sculpted one with its crest measures, Phantom::crest_arc and
+// crest_offset), registered template, plate and its tissue side there (canonical frame), named by
+// seed;
 // --only SEED runs that scan alone; --follow-hollows 1 makes the plates without blocking out hollows.
 //
 // Columns:
@@ -132,7 +133,12 @@ Row run(PhantomFamily family, const CleftDiagnosis& diagnosis, const Style& styl
       return m;
     };
     const std::string stem = dump + "/" + std::to_string(seed);
-    write_mesh(canonical(phantom.scan), stem + "-scan.ply");
+    Mesh scan = canonical(phantom.scan);
+    if (!phantom.crest_arc.empty()) {  // the sculpted family's: where each point lies against the crest
+      scan.set_property("crest_arc", PropertyType::Float32, phantom.crest_arc);
+      scan.set_property("crest_offset", PropertyType::Float32, phantom.crest_offset);
+    }
+    write_mesh(scan, stem + "-scan.ply");
     write_mesh(canonical(registration.registered), stem + "-registered.ply");
     write_mesh(canonical(plate.solid), stem + "-plate.stl");
     write_mesh(canonical(plate.intaglio), stem + "-intaglio.ply");

@@ -113,6 +113,25 @@ double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_pr
     throw std::logic_error("crest_coverage: the sculpted phantom's crest measures do not match its scan");
   std::optional<JawModel> model;
   if (!sculpted) model.emplace(phantom.jaw);
+  // The sculpted family's crest ends at the crest-end landmarks: between a cleft's two, the crest
+  // falls into the notch (the carving a quarter of its depth and more) or is the bridge.
+  std::vector<std::pair<double, double>> clefts;
+  if (sculpted) {
+    const SurfaceLocator scan(phantom.scan);
+    const auto arc_at = [&](const char* name) {
+      const SurfacePoint q = scan.closest(phantom.landmarks.at(name));
+      int best = phantom.scan.triangles(q.triangle, 0);
+      for (int k = 1; k < 3; ++k) {
+        const int v = phantom.scan.triangles(q.triangle, k);
+        if ((phantom.scan.vertex(v) - q.point).norm() < (phantom.scan.vertex(best) - q.point).norm()) best = v;
+      }
+      return phantom.crest_arc[best];
+    };
+    for (const auto& [medial, lateral] : {std::pair{landmark::kCleftLeftMedial, landmark::kCleftLeftLateral},
+                                          std::pair{landmark::kCleftRightMedial, landmark::kCleftRightLateral}})
+      if (phantom.landmarks.count(medial) && phantom.landmarks.count(lateral))
+        clefts.push_back(std::minmax(arc_at(medial), arc_at(lateral)));
+  }
   const Beneath beneath(intaglio);
   const auto* region = phantom.scan.property("region");
   constexpr int kBins = 200;
@@ -124,6 +143,7 @@ double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_pr
     if (sculpted) {
       // The sculpted family's cleft region is what the carving took: what is left is crest.
       arch = phantom.crest_arc[v], offset = phantom.crest_offset[v];
+      if (std::any_of(clefts.begin(), clefts.end(), [&](const auto& c) { return arch > c.first && arch < c.second; })) continue;
     } else {
       const JawSample sample = model->sample(canonical_point(phantom, phantom.scan.vertex(v)).head<2>());
       if (sample.cleft_weight >= 0.01) continue;  // on the wall of the cleft, beyond the crest's end

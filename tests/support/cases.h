@@ -51,7 +51,7 @@ double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& regis
 /// crest-end landmarks, cleft weight 0.01): the walls falling into the cleft beyond are not crest.
 /// Bins with no crest points (the cleft) do not count, nor, unless `with_premaxilla`, the
 /// premaxilla's. On the sculpted family the crest is its generator's (Phantom::crest_arc and
-/// crest_offset), and the cleft's walls are what its carving took (region cleft).
+/// crest_offset), ending at the crest-end landmarks too.
 double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla = true);
 
 /// The buccal border of a plate made from `registered` (a registration without extension): the
