@@ -10,7 +10,8 @@
 // --family: the jaw family of the phantoms (a network trained on one family, measured on the
 // other, shows what it learnt beyond one generator's look). --warp: every scan moved by a random
 // smooth warp of that strength (random_warp). --calibration: one line per scan (confidence,
-// whether type and side were right), for a reliability diagram.
+// whether type and side were right, where the diagnosis came from, the network's own class and
+// the crest's gaps as side:width:depth), for a reliability diagram.
 // --worst MM lists every scan with a stage-2 landmark error above MM, and every scan on which the arch
 // checks replaced one of stage 2's points. --dump DIR writes each of
 // those scans (DIR/scan-I.ply) with its truth and the predicted landmarks of every stage
@@ -104,7 +105,7 @@ int main(int argc, char** argv) {
   }
   // The phantom's canonical frame (DESIGN.md §2): +x the patient's right, +y anterior, +z superior.
   if (errors_file) std::fprintf(errors_file, "scan,class,predicted,style,landmark,dx,dy,dz\n");
-  if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,network_confidence,right,crest_contradicts,landmark_fit_mm,palatal_contradicts,frame_from_geometry\n");
+  if (calibration_file) std::fprintf(calibration_file, "scan,class,predicted,confidence,network_confidence,right,crest_contradicts,landmark_fit_mm,palatal_contradicts,frame_from_geometry,source,network_class,ridge_gaps\n");
   const LandmarkNetwork network = LandmarkNetwork::load(network_path);
   std::map<std::string, Errors> by_class1, by_class2, by_class3, by_landmark1, by_landmark2, by_landmark3;
   Errors all1, all2, all3, seconds, local_seconds, stage1_fits, landmark_fits;
@@ -143,10 +144,23 @@ int main(int argc, char** argv) {
     stage1_fits.add(p.fit_residual);
     landmark_fits.add(p.landmark_fit_residual);
     const bool ok = class_of_diagnosis(p.diagnosis) == class_of_diagnosis(phantom.diagnosis);
-    if (calibration_file)
-      std::fprintf(calibration_file, "%d,%s,%s,%.4f,%.4f,%d,%d,%.3f,%d,%d\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
+    if (calibration_file) {
+      // Each gap in the crest as side:width:depth (mm), the patient's right first.
+      std::string gaps;
+      for (const RidgeGap& g : p.ridge.gaps) {
+        char text[64];
+        std::snprintf(text, sizeof text, "%s%c:%.1f:%.1f", gaps.empty() ? "" : " ", g.side == Side::Left ? 'L' : g.side == Side::Right ? 'R' : 'M',
+                      g.width, g.depth);
+        gaps += text;
+      }
+      int network_class = 0;
+      for (int c = 1; c < kDiagnosisClasses; ++c)
+        if (p.class_probabilities[c] > p.class_probabilities[network_class]) network_class = c;
+      std::fprintf(calibration_file, "%d,%s,%s,%.4f,%.4f,%d,%d,%.3f,%d,%d,%s,%s,%s\n", i, cls.c_str(), class_name(class_of_diagnosis(p.diagnosis)).c_str(),
                    p.confidence, p.network_confidence, ok ? 1 : 0, p.ridge.contradicts ? 1 : 0, p.landmark_fit_residual,
-                   p.palatal_cleft.contradicts ? 1 : 0, p.geometric_frame ? 1 : 0);
+                   p.palatal_cleft.contradicts ? 1 : 0, p.geometric_frame ? 1 : 0, p.diagnosis_source(),
+                   class_name(network_class).c_str(), gaps.c_str());
+    }
     right += ok;
     coarse_right += p.coarse_type == phantom.diagnosis.type;
     accuracy[cls].first += ok;
