@@ -12,7 +12,10 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
+#include <tbb/parallel_for.h>
+
 #include <cmath>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
@@ -394,6 +397,17 @@ Phantom make_canonical_phantom(const PhantomOptions& options) {
   phantom.landmarks = canonical;
   phantom.diagnosis = options.diagnosis;
   phantom.jaw.diagnosis = options.diagnosis;
+  // Where each vertex lies against the crest, from the model at its place in the canonical frame
+  // (a height field: its x and y); none on the walls of a cleft, beyond the crest's ends.
+  const JawModel model(phantom.jaw);
+  const int n = phantom.scan.num_vertices();
+  phantom.crest_arc.resize(n);
+  phantom.crest_offset.resize(n);
+  tbb::parallel_for(0, n, [&](int v) {
+    const JawSample sample = model.sample(phantom.scan.vertex(v).head<2>());
+    phantom.crest_arc[v] = sample.arch_parameter;
+    phantom.crest_offset[v] = sample.cleft_weight < 0.01 ? sample.buccal_distance : std::numeric_limits<double>::quiet_NaN();
+  });
   return phantom;
 }
 

@@ -48,10 +48,11 @@ struct Phantom {
   Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  // canonical → scan
   PhantomFamily family = PhantomFamily::Heightfield;
   JawParameters jaw;         // heightfield family only (the sculpted family has its own)
-  /// Sculpted family only, one per scan vertex (empty otherwise): where the vertex lies against the
-  /// jaw's crest in the canonical frame, after the segments' moves: `crest_arc` along it (0 at the
-  /// right tuberosity, 1 at the left; beyond them behind the tuberosities), `crest_offset` the
-  /// signed horizontal distance from it (mm, + buccal). Warps and poses keep them.
+  /// One per scan vertex: where the vertex lies against the jaw's crest in the canonical frame,
+  /// after the segments' moves: `crest_arc` along it (0 at the right tuberosity, 1 at the left;
+  /// the sculpted family's runs on beyond them, the height field's stops there), `crest_offset`
+  /// the signed horizontal distance from it (mm, + buccal; NaN on a height field's cleft walls).
+  /// Computed before the pose and any warp, which keep them.
   std::vector<double> crest_arc, crest_offset;
 };
 

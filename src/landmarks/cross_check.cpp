@@ -35,6 +35,15 @@ bool gaps_overrule(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diag
   return gaps_contradict(wide, diagnosis);
 }
 
+std::optional<CleftDiagnosis> diagnosis_of_gaps(const std::vector<RidgeGap>& gaps) {
+  bool left = false, right = false;
+  for (const RidgeGap& gap : gaps)
+    if (gap.width >= kMinOverrulingWidth) (gap.side == Side::Left ? left : right) = true;
+  if (left && right) return CleftDiagnosis{CleftType::Bclp, Side::None};
+  if (left || right) return CleftDiagnosis{CleftType::Uclp, left ? Side::Left : Side::Right};
+  return std::nullopt;
+}
+
 RidgeCheck check_ridge(const Mesh& scan, const Eigen::Matrix4d& scan_to_template, const CleftDiagnosis& diagnosis,
                        const Landmarks& landmarks) {
   RidgeCheck check;

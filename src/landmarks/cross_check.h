@@ -52,6 +52,10 @@ bool gaps_contradict(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& di
 inline constexpr double kMinOverrulingWidth = 1.0;  // mm
 bool gaps_overrule(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diagnosis);
 
+/// The diagnosis that the gaps of a notch's width (kMinOverrulingWidth) give on their own: a cleft
+/// of the ridge on each side that has one (uclp of that side, or bclp); none without such a gap.
+std::optional<CleftDiagnosis> diagnosis_of_gaps(const std::vector<RidgeGap>& gaps);
+
 /// The planform of a cleft of the palate alone (cp, prs), read from the geometry: its width along
 /// its axis, from the apex (the cleft_apex landmark) back to the end of the palate. A Pierre Robin
 /// cleft is U-shaped: round at its apex and about as wide half way back as at the back. An

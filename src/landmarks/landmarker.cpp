@@ -165,6 +165,8 @@ namespace {
 constexpr double kRidgeDiagnosisConfidence = 0.7;
 // A diagnosis that the crest contradicts and cannot overrule is held no surer than this.
 constexpr double kContradictedConfidence = 0.45;
+// A diagnosis that the crest's gaps give against everything the network says.
+constexpr double kGapsAloneConfidence = 0.5;
 
 /// The confidence of LandmarkPrediction: stage 2's, tempered by the shape of the landmarks.
 void temper_confidence(LandmarkPrediction& p) {
@@ -217,15 +219,26 @@ void LandmarkNetwork::check_crest(const Mesh& scan, LandmarkPrediction& p, const
   // (gaps_overrule), the network's most probable class among those with a cleft at every gap is
   // taken instead, when it has any probability at all: the network often reads an unfamiliar
   // jaw's shallow notch as no cleft (cp, prs), or misses one side of a bilateral cleft.
+  const bool overrule = gaps_overrule(p.ridge.gaps, p.diagnosis);
   int best = -1;
   double consistent = 0;
-  if (gaps_overrule(p.ridge.gaps, p.diagnosis))
+  if (overrule)
     for (int c = 0; c < kDiagnosisClasses; ++c) {
       if (gaps_contradict(p.ridge.gaps, diagnosis_of_class(c))) continue;
       consistent += p.class_probabilities[c];
       if (best < 0 || p.class_probabilities[c] > p.class_probabilities[best]) best = c;
     }
-  if (best < 0 || p.class_probabilities[best] < kMinClassProbability) {
+  double confidence = 0;
+  if (best >= 0 && p.class_probabilities[best] >= kMinClassProbability) {
+    confidence = std::min(kRidgeDiagnosisConfidence, p.class_probabilities[best] / consistent);
+  } else if (const auto read = overrule ? diagnosis_of_gaps(p.ridge.gaps) : std::nullopt) {
+    // The network gives no class with a cleft at every gap any probability: sure of a class that a
+    // notch of the crest contradicts, as it is on jaws unlike its training (weights trained on the
+    // first family only, on 60 sculpted jaws: 3 of the 14 it got wrong, each notch 5-6 mm wide,
+    // and no cleft of the palate alone with a gap). The gaps give the class themselves.
+    best = class_of_diagnosis(*read);
+    confidence = kGapsAloneConfidence;
+  } else {
     p.confidence = std::min(p.confidence, kContradictedConfidence);
     return;
   }
@@ -241,7 +254,7 @@ void LandmarkNetwork::check_crest(const Mesh& scan, LandmarkPrediction& p, const
   refine(scan, p.diagnosis, p, scan_locator);
   for (const auto& name : landmark_names(p.diagnosis))
     if (!p.landmarks.count(name)) p.landmarks[name] = p.all_landmarks.at(name);
-  p.confidence = std::min(kRidgeDiagnosisConfidence, p.class_probabilities[best] / consistent);
+  p.confidence = confidence;
   p.ridge = check_ridge(scan, p.scan_to_template, p.diagnosis, p.landmarks);
   p.ridge.summary += ": the diagnosis is " + class_name(best) + " from the crest, not the network's " +
                      class_name(class_of_diagnosis(network));

@@ -435,7 +435,8 @@ TEST(ShippedNetwork, ABlindStage1LeavesTheArchsFrameFromTheGeometryToStage2) {
 // cast, read (in this made-up prediction) as an isolated cleft palate with the true crest
 // landmarks, becomes uclp-left: the class of the network's with a cleft at the gap, its cleft
 // landmarks through the local stage, its confidence that class's share of the consistent ones.
-// Where the network gives no consistent class any probability, the diagnosis stays, unsure.
+// Where the network gives no consistent class any probability (sure of cp, as weights trained on
+// one family are of jaws of the other), the gap gives the class itself, at a confidence of 0.5.
 TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
   set_single_threaded_kernels();
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
@@ -474,10 +475,14 @@ TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
   LandmarkPrediction sure = read_as_cp;
   sure.class_probabilities = {1e-4, 1e-4, 1e-4, 0.9997, 1e-4};
   network.cross_check(phantom.scan, sure);
-  EXPECT_FALSE(sure.ridge_diagnosis);
-  EXPECT_EQ(class_name(class_of_diagnosis(sure.diagnosis)), "cp");
-  EXPECT_TRUE(sure.ridge.contradicts);
-  EXPECT_LE(sure.confidence, 0.45);
+  EXPECT_TRUE(sure.ridge_diagnosis);
+  EXPECT_EQ(class_name(class_of_diagnosis(sure.diagnosis)), "uclp-left");
+  EXPECT_FALSE(sure.ridge.contradicts);
+  EXPECT_EQ(sure.confidence, 0.5);
+  for (const auto& name : landmark_names(sure.diagnosis)) {
+    ASSERT_TRUE(sure.landmarks.count(name)) << name;
+    EXPECT_LT((sure.landmarks.at(name) - phantom.landmarks.at(name)).norm(), 2.5) << name;  // mm
+  }
 
   LandmarkPrediction right = read_as_cp;
   right.diagnosis = options.diagnosis;

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <array>
 #include <limits>
-#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -100,23 +99,18 @@ private:
   std::vector<std::array<int, 2>> outline_;
 };
 
-Eigen::Vector3d canonical_point(const Phantom& phantom, const Eigen::Vector3d& p) {
-  const Eigen::Matrix4d inverse = phantom.pose.inverse();
-  return inverse.topLeftCorner<3, 3>() * p + inverse.topRightCorner<3, 1>();
-}
-
 }  // namespace
 
 double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla) {
-  const bool sculpted = phantom.family == PhantomFamily::Sculpted;
-  if (sculpted && static_cast<int>(phantom.crest_arc.size()) != phantom.scan.num_vertices())
-    throw std::logic_error("crest_coverage: the sculpted phantom's crest measures do not match its scan");
-  std::optional<JawModel> model;
-  if (!sculpted) model.emplace(phantom.jaw);
+  if (static_cast<int>(phantom.crest_arc.size()) != phantom.scan.num_vertices())
+    throw std::logic_error("crest_coverage: the phantom's crest measures do not match its scan");
+  const Beneath beneath(intaglio);
+  const auto* region = phantom.scan.property("region");
   // The sculpted family's crest ends at the crest-end landmarks: between a cleft's two, the crest
-  // falls into the notch (the carving a quarter of its depth and more) or is the bridge.
+  // falls into the notch (the carving a quarter of its depth and more) or is the bridge. (The
+  // height field's crest measures leave its cleft walls out themselves.)
   std::vector<std::pair<double, double>> clefts;
-  if (sculpted) {
+  if (phantom.family == PhantomFamily::Sculpted) {
     const SurfaceLocator scan(phantom.scan);
     const auto arc_at = [&](const char* name) {
       const SurfacePoint q = scan.closest(phantom.landmarks.at(name));
@@ -132,25 +126,14 @@ double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_pr
       if (phantom.landmarks.count(medial) && phantom.landmarks.count(lateral))
         clefts.push_back(std::minmax(arc_at(medial), arc_at(lateral)));
   }
-  const Beneath beneath(intaglio);
-  const auto* region = phantom.scan.property("region");
   constexpr int kBins = 200;
   std::vector<int> points(kBins, 0), covered(kBins, 0);
   for (int v = 0; v < phantom.scan.num_vertices(); ++v) {
     const Region r = static_cast<Region>(static_cast<int>(region->values[v]));
     if (r != Region::Ridge && !(r == Region::Premaxilla && with_premaxilla)) continue;
-    double arch = 0, offset = 0;
-    if (sculpted) {
-      // The sculpted family's cleft region is what the carving took: what is left is crest.
-      arch = phantom.crest_arc[v], offset = phantom.crest_offset[v];
-      if (std::any_of(clefts.begin(), clefts.end(), [&](const auto& c) { return arch > c.first && arch < c.second; })) continue;
-    } else {
-      const JawSample sample = model->sample(canonical_point(phantom, phantom.scan.vertex(v)).head<2>());
-      if (sample.cleft_weight >= 0.01) continue;  // on the wall of the cleft, beyond the crest's end
-      arch = sample.arch_parameter, offset = sample.buccal_distance;
-    }
-    // The arch parameter is clamped to 0 and 1 behind the tuberosities (the heightfield family's).
-    if (std::abs(offset) > 0.3 || arch <= 0 || arch >= 1) continue;
+    const double arch = phantom.crest_arc[v], offset = phantom.crest_offset[v];
+    if (!(std::abs(offset) <= 0.3) || arch <= 0 || arch >= 1) continue;  // NaN: a height field's cleft wall
+    if (std::any_of(clefts.begin(), clefts.end(), [&](const auto& c) { return arch > c.first && arch < c.second; })) continue;
     const int bin = std::min(kBins - 1, static_cast<int>(arch * kBins));
     ++points[bin];
     covered[bin] += beneath(phantom.scan.vertex(v));

@@ -50,8 +50,8 @@ double buccal_reach(const Phantom& phantom, const Template& t, const Mesh& regis
 /// within 2 mm and not on its outline). A segment's crest ends where the cleft begins (the
 /// crest-end landmarks, cleft weight 0.01): the walls falling into the cleft beyond are not crest.
 /// Bins with no crest points (the cleft) do not count, nor, unless `with_premaxilla`, the
-/// premaxilla's. On the sculpted family the crest is its generator's (Phantom::crest_arc and
-/// crest_offset), ending at the crest-end landmarks too.
+/// premaxilla's. The crest is the generator's (Phantom::crest_arc and crest_offset, which warps
+/// keep); the sculpted family's ends at the crest-end landmarks.
 double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_premaxilla = true);
 
 /// The buccal border of a plate made from `registered` (a registration without extension): the
