@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 
 namespace cleftplate {
@@ -128,6 +129,48 @@ TEST(Phantom, TruthTransformsWithThePose) {
   EXPECT_LT(worst, 1e-9);
   for (const auto& [name, p] : canonical.landmarks)
     EXPECT_LT((apply_pose(posed.pose, p) - posed.landmarks.at(name)).norm(), 1e-9) << name;
+}
+
+// Each vertex knows where it lies against the crest: the model's arch parameter and distance from
+// the crest at its place in the canonical frame, none on the cleft's walls; a right cleft (drawn
+// as a left one) too. The crest landmarks lie on the crest.
+TEST(Phantom, KnowsWhereEachVertexLiesAgainstTheCrest) {
+  for (const CleftDiagnosis diagnosis : {CleftDiagnosis{CleftType::Uclp, Side::Right}, CleftDiagnosis{CleftType::Bclp, Side::None}}) {
+    SCOPED_TRACE(testing::diagnosis_label(diagnosis));
+    PhantomOptions options;
+    options.diagnosis = diagnosis;
+    options.seed = 12;
+    options.triangles = 20000;
+    options.random_pose = true;
+    const Phantom phantom = make_phantom(options);
+    ASSERT_EQ(static_cast<int>(phantom.crest_arc.size()), phantom.scan.num_vertices());
+    ASSERT_EQ(static_cast<int>(phantom.crest_offset.size()), phantom.scan.num_vertices());
+    const JawModel model(phantom.jaw);
+    const Eigen::Matrix4d back = phantom.pose.inverse();
+    int walls = 0;
+    for (int v = 0; v < phantom.scan.num_vertices(); v += 7) {
+      const JawSample s = model.sample(apply_pose(back, phantom.scan.vertex(v)).head<2>());
+      EXPECT_NEAR(phantom.crest_arc[v], s.arch_parameter, 1e-6);
+      if (s.cleft_weight >= 0.01) {
+        EXPECT_TRUE(std::isnan(phantom.crest_offset[v]));
+        ++walls;
+      } else {
+        EXPECT_NEAR(phantom.crest_offset[v], s.buccal_distance, 1e-6);
+      }
+    }
+    EXPECT_GT(walls, 0);
+    const auto nearest = [&](const char* name) {
+      int best = 0;
+      for (int v = 1; v < phantom.scan.num_vertices(); ++v)
+        if ((phantom.scan.vertex(v) - phantom.landmarks.at(name)).squaredNorm() <
+            (phantom.scan.vertex(best) - phantom.landmarks.at(name)).squaredNorm())
+          best = v;
+      return best;
+    };
+    EXPECT_LT(phantom.crest_arc[nearest(landmark::kTuberosityRight)], 0.05);
+    EXPECT_GT(phantom.crest_arc[nearest(landmark::kTuberosityLeft)], 0.95);
+    EXPECT_LT(std::abs(phantom.crest_offset[nearest(landmark::kCanineRight)]), 1.0);  // mm
+  }
 }
 
 TEST(Phantom, DeterministicForASeedAndDifferentAcrossSeeds) {

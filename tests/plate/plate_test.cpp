@@ -76,7 +76,7 @@ TEST_P(PlateOnCast, ClosedOrientedShellOfTheRequestedThickness) {
   const PlateFit bridge_fit = measure_fit(plate.intaglio, bridge, phantom.scan);
   EXPECT_LE(bridge_fit.max_penetration, 0.05);
   // The outline covers the truth crest from tuberosity to tuberosity (the premaxilla's part when
-  // the plate is set with it): the lowest here is bclp without the premaxilla, 99.2 %.
+  // the plate is set with it): 100.0 % on every case here (2026-12-22).
   const double crest = testing::crest_coverage(phantom, plate.intaglio, c.premaxilla);
   EXPECT_GE(crest, 0.98);
   const char* style = c.intraoral ? " intraoral" : "";
