@@ -37,7 +37,7 @@ nlohmann::json ridge_json(const RidgeCheck& ridge, double millimetres_per_unit) 
 
 nlohmann::json palatal_cleft_json(const PalatalCleftShape& shape) {
   return {{"measured", shape.measured},         {"front_width_mm", shape.front_width}, {"back_width_mm", shape.back_width},
-          {"length_mm", shape.length},          {"ratio", shape.ratio},                {"contradicts_diagnosis", shape.contradicts},
+          {"length_mm", shape.length},          {"ratio", shape.ratio},                {"contradicts_network", shape.contradicts},
           {"summary", shape.summary}};
 }
 

@@ -66,7 +66,7 @@ struct PalatalCleftShape {
   double back_width = 0;   // mm, the median width 75–90% of the way back
   double length = 0;       // mm, from the apex to the end of the palate along the axis
   double ratio = 0;        // front_width / back_width
-  bool contradicts = false;  // it reads the other of cp and prs than the diagnosis (LandmarkNetwork::cross_check)
+  bool contradicts = false;  // it read the other of cp and prs than the network, sure of its own (LandmarkNetwork::cross_check)
   std::string summary;     // one line for reports
 };
 

@@ -197,13 +197,18 @@ void LandmarkNetwork::check_palatal_cleft(const Mesh& scan, LandmarkPrediction& 
   for (int c = 0; c < kDiagnosisClasses; ++c)
     if (c != read) total += p.class_probabilities[c];
   if (weighed_read <= p.class_probabilities[now] || p.class_probabilities[read] < kMinClassProbability) {
-    // Held no surer than a diagnosis that the crest contradicts: read by weights trained on the
-    // other phantom family (600 held-out scans, both ways), the network was wrong on 35 of the 42
-    // scans whose cleft's shape contradicted it, sure of its class all the same (median 0.98); and
-    // whether a palatal cleft is Pierre Robin's is in the end the clinician's to say.
+    // The shape's class, held no surer than a diagnosis that the crest contradicts. Read by weights
+    // trained on the other phantom family (600 held-out scans, both ways), the network was wrong
+    // on 35 of the 42 scans whose cleft's shape contradicted it, sure of its class all the same
+    // (median 0.98); weights trained on the first family only, on 200 sculpted scans: wrong on 8
+    // of 9. The shipped weights on 200 sculpted scans: on 1 of 3. Whether a palatal cleft is
+    // Pierre Robin's is in the end the clinician's to say: design asks for it.
+    p.diagnosis = {*reading, Side::None};
+    p.palatal_shape_diagnosis = true;
     p.palatal_cleft.contradicts = true;
-    p.confidence = std::min({p.confidence, p.class_probabilities[now] / total, kContradictedConfidence});
-    p.palatal_cleft.summary += ": not what " + class_name(now) + " has";
+    p.confidence = kContradictedConfidence;
+    p.palatal_cleft.summary += ": the diagnosis is " + class_name(read) + " from the cleft's shape, against the network's " +
+                               class_name(now);
     return;
   }
   p.diagnosis = {*reading, Side::None};

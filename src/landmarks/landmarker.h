@@ -135,10 +135,10 @@ public:
   /// of 0.5; where the gaps are narrower, the diagnosis stays and the confidence is at most 0.45.
   ///
   /// Then, for a diagnosis of a cleft of the palate alone, its planform (measure_palatal_cleft).
-  /// Where it reads U or V (palatal_cleft_reading), stage 2's probabilities of prs and cp are
-  /// weighed by it: the class read counts kShapeLikelihoodRatio times the other. When that turns
-  /// the diagnosis, the confidence is the new class's share, at most 0.7; when it does not, the
-  /// confidence is at most the old class's share, and at most 0.45, as where the crest contradicts.
+  /// Where it reads U or V (palatal_cleft_reading), the class read is the diagnosis. Its
+  /// confidence: stage 2's probabilities weighed by the reading (the class read counts
+  /// kShapeLikelihoodRatio times), the class's share, at most 0.7; where the network's own class
+  /// still weighs more, 0.45, as where the crest contradicts (PalatalCleftShape::contradicts).
   void cross_check(const Mesh& scan, LandmarkPrediction& prediction, const SurfaceLocator* scan_locator = nullptr) const;
   static constexpr double kMinClassProbability = 1e-3;
   // On phantoms of both families in their own frames and with their truth landmarks (120 scans,

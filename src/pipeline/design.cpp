@@ -81,11 +81,9 @@ NetworkVerdict judge_network_reading(const LandmarkPrediction& p, const JawShape
     verdict.warnings.push_back("the cleft type comes from the crest's own geometry, not from the network: " + p.ridge.summary +
                                "; review it, or give --type/--side");
   if (p.palatal_shape_diagnosis)
-    verdict.warnings.push_back("the cleft type comes from the palatal cleft's own shape, outweighing the network: " + p.palatal_cleft.summary +
-                               "; review it, or give --type");
-  if (p.palatal_cleft.contradicts)
-    verdict.warnings.push_back("the palatal cleft's own shape disagrees with the network's diagnosis " + diagnosis_text(p.diagnosis) +
-                               ": " + p.palatal_cleft.summary);
+    verdict.warnings.push_back(std::string("the cleft type comes from the palatal cleft's own shape, ") +
+                               (p.palatal_cleft.contradicts ? "against the network's surer reading: " : "outweighing the network: ") +
+                               p.palatal_cleft.summary + "; review it, or give --type");
   if (p.ridge.contradicts)
     verdict.warnings.push_back("the crest's own geometry disagrees with the network's diagnosis " + diagnosis_text(p.diagnosis) +
                                ": " + p.ridge.summary);

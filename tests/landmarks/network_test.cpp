@@ -496,8 +496,8 @@ TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
 
 // The palatal cleft's own shape weighs in between cp and prs: a U-shaped cleft (a sculpted Pierre
 // Robin cast) turns an unsure cp into prs, and a V-shaped one (a sculpted intraoral scan of an
-// isolated cleft palate) an unsure prs into cp; a sure reading stays, its confidence cut below
-// the design's 0.5 (the clinician is asked for the type).
+// isolated cleft palate) an unsure prs into cp; a sure cp turns too, its confidence below the
+// design's 0.5 (the clinician is asked for the type).
 TEST(ShippedNetwork, ThePalatalCleftsShapeWeighsBetweenCpAndPrs) {
   set_single_threaded_kernels();
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
@@ -530,12 +530,14 @@ TEST(ShippedNetwork, ThePalatalCleftsShapeWeighsBetweenCpAndPrs) {
   EXPECT_FALSE(unsure.palatal_cleft.contradicts);
   EXPECT_NEAR(unsure.confidence, 0.7, 1e-12);  // 4.6 / 5.14, capped
 
+  // A network surer of its class than the reading weighs: the reading's class all the same, as
+  // unsure as a contradicted crest (not 0.6 / (0.6 + 0.04 + 0.9)).
   LandmarkPrediction sure = given(u, CleftType::Cp, {0.01, 0.01, 0.02, 0.9, 0.06});
   network.cross_check(u.scan, sure);
-  EXPECT_EQ(sure.diagnosis.type, CleftType::Cp);
-  EXPECT_FALSE(sure.palatal_shape_diagnosis);
+  EXPECT_EQ(sure.diagnosis.type, CleftType::Prs);
+  EXPECT_TRUE(sure.palatal_shape_diagnosis);
   EXPECT_TRUE(sure.palatal_cleft.contradicts);
-  EXPECT_NEAR(sure.confidence, 0.45, 1e-12);  // not 0.9 / (0.6 + 0.04 + 0.9): as unsure as a contradicted crest
+  EXPECT_NEAR(sure.confidence, 0.45, 1e-12);
 
   LandmarkPrediction as_prs = given(v, CleftType::Prs, {0.0, 0.0, 0.0, 0.3, 0.7});
   network.cross_check(v.scan, as_prs);
