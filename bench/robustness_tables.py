@@ -45,6 +45,10 @@ def summary(rows):
         "widened": sum(num(r, "bridge_widened_mm2") > 0 for r in rows),
         "covered_worst": min(num(r, "crest_coverage") for r in rows),
         "covered_median": statistics.median(num(r, "crest_coverage") for r in rows),
+        # From stop 45: the crest line itself, tuberosity to tuberosity.
+        "crest_median": statistics.median(num(r, "crest_line_coverage") for r in rows) if all("crest_line_coverage" in r for r in rows) else None,
+        "crest_worst": min(num(r, "crest_line_coverage") for r in rows) if all("crest_line_coverage" in r for r in rows) else None,
+        "crest_95": sum(num(r, "crest_line_coverage") >= 0.95 for r in rows) if all("crest_line_coverage" in r for r in rows) else None,
         "seconds_median": statistics.median(num(r, "seconds") for r in rows),
         # Older files have no holes column.
         "holed": sum(int(r["holes"]) > 0 for r in rows) if all("holes" in r for r in rows) else None,
@@ -62,8 +66,14 @@ def line(label, s):
             f"{s['attainable_95']} | {100 * s['shortfall_median']:.1f} ({100 * s['shortfall_worst']:.1f}) | "
             f"{s['ridge_worst']:.3f} | {s['depth_worst']:.3f} | "
             f"{s['spike_worst']:.2f} ({s['spikes_over_3']}) | {s['off_worst']:.2f} ({s['off_over_3']}) | {s['widened']} | "
-            f"{100 * s['covered_median']:.1f}% ({100 * s['covered_worst']:.1f}%) | "
+            f"{100 * s['covered_median']:.1f}% ({100 * s['covered_worst']:.1f}%) | {crest(s)} | "
             f"{holes(s)} | {s['seconds_median']:.1f} |")
+
+
+def crest(s):
+    if s['crest_median'] is None:
+        return '–'
+    return f"{100 * s['crest_median']:.1f}% ({100 * s['crest_worst']:.1f}%), {s['crest_95']} ≥ 95%"
 
 
 def holes(s):
@@ -80,8 +90,9 @@ HEADER = ("| {} | scans | printable | made as a volume | thickness within ±10%:
           "attainable: median (worst) | scans attainable ≥ 95% | short of attainable, points: median (worst) | "
           "ridge fit median, worst (mm) | p99 depth in tissue, worst (mm) | spike off the template's cleft, worst (mm) (scans over 3 mm) | "
           "stand-off off the plate's bridge, worst (mm) (scans over 3 mm) | scans with a widened bridge | "
-          "ridge covered: median (worst) | plates with a hole through them (volumes spanned) | seconds, median |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "ridge covered: median (worst) | crest line covered: median (worst), scans ≥ 95% | "
+          "plates with a hole through them (volumes spanned) | seconds, median |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main(paths):
@@ -102,7 +113,10 @@ def main(paths):
                                       ("attainable thickness within ±10%", "thickness_attainable", False),
                                       ("spike (mm)", "spike", True), ("stand-off off the bridge (mm)", "spike_off_bridge", True),
                                       ("p99 depth (mm)", "penetration_p99", True), ("ridge fit median (mm)", "ridge_median", True),
-                                      ("ridge covered", "crest_coverage", False)):
+                                      ("ridge covered", "crest_coverage", False),
+                                      ("crest line covered", "crest_line_coverage", False)):
+        if not all(key in r for r in rows):
+            continue
         for r in sorted(rows, key=lambda r: num(r, key), reverse=worst_first)[:3]:
             print(f"| {measure} | {r['family']} | {r['type']} | {r['style']} | {r['seed']} | {num(r, key):.3f} |")
 
