@@ -165,8 +165,6 @@ namespace {
 constexpr double kRidgeDiagnosisConfidence = 0.7;
 // A diagnosis that the crest contradicts and cannot overrule is held no surer than this.
 constexpr double kContradictedConfidence = 0.45;
-// A diagnosis that the crest's gaps give against everything the network says.
-constexpr double kGapsAloneConfidence = 0.5;
 
 /// The confidence of LandmarkPrediction: stage 2's, tempered by the shape of the landmarks.
 void temper_confidence(LandmarkPrediction& p) {
@@ -238,11 +236,11 @@ void LandmarkNetwork::check_crest(const Mesh& scan, LandmarkPrediction& p, const
     confidence = std::min(kRidgeDiagnosisConfidence, p.class_probabilities[best] / consistent);
   } else if (const auto read = overrule ? diagnosis_of_gaps(p.ridge.gaps) : std::nullopt) {
     // The network gives no class with a cleft at every gap any probability: sure of a class that a
-    // notch of the crest contradicts, as it is on jaws unlike its training (weights trained on the
-    // first family only, on 60 sculpted jaws: 3 of the 14 it got wrong, each notch 5-6 mm wide,
-    // and no cleft of the palate alone with a gap). The gaps give the class themselves.
+    // notch of the crest contradicts, as it is of jaws unlike its training. The gaps give the class
+    // themselves. Weights trained on the first family only, on 200 sculpted jaws: right on 16 of
+    // the 17 so read (76.0% → 84.0% type and side), and no cleft of the palate alone had a gap.
     best = class_of_diagnosis(*read);
-    confidence = kGapsAloneConfidence;
+    confidence = kRidgeDiagnosisConfidence;
   } else {
     p.confidence = std::min(p.confidence, kContradictedConfidence);
     return;

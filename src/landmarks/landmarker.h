@@ -132,7 +132,7 @@ public:
   /// class (of stage 2's) with a cleft at every gap, its landmarks those of that class (through the
   /// local stage), and the confidence at most 0.7. Where no such class has a probability of
   /// kMinClassProbability, the gaps give the class themselves (diagnosis_of_gaps), at a confidence
-  /// of 0.5; where the gaps are narrower, the diagnosis stays and the confidence is at most 0.45.
+  /// of 0.7; where the gaps are narrower, the diagnosis stays and the confidence is at most 0.45.
   ///
   /// Then, for a diagnosis of a cleft of the palate alone, its planform (measure_palatal_cleft).
   /// Where it reads U or V (palatal_cleft_reading), the class read is the diagnosis. Its

@@ -436,7 +436,7 @@ TEST(ShippedNetwork, ABlindStage1LeavesTheArchsFrameFromTheGeometryToStage2) {
 // landmarks, becomes uclp-left: the class of the network's with a cleft at the gap, its cleft
 // landmarks through the local stage, its confidence that class's share of the consistent ones.
 // Where the network gives no consistent class any probability (sure of cp, as weights trained on
-// one family are of jaws of the other), the gap gives the class itself, at a confidence of 0.5.
+// one family are of jaws of the other), the gap gives the class itself, at a confidence of 0.7.
 TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
   set_single_threaded_kernels();
   const LandmarkNetwork network = LandmarkNetwork::load(default_network_path());
@@ -478,7 +478,7 @@ TEST(ShippedNetwork, TheCrestsGapOverrulesADiagnosisWithoutARidgeCleft) {
   EXPECT_TRUE(sure.ridge_diagnosis);
   EXPECT_EQ(class_name(class_of_diagnosis(sure.diagnosis)), "uclp-left");
   EXPECT_FALSE(sure.ridge.contradicts);
-  EXPECT_EQ(sure.confidence, 0.5);
+  EXPECT_EQ(sure.confidence, 0.7);
   for (const auto& name : landmark_names(sure.diagnosis)) {
     ASSERT_TRUE(sure.landmarks.count(name)) << name;
     EXPECT_LT((sure.landmarks.at(name) - phantom.landmarks.at(name)).norm(), 2.5) << name;  // mm
