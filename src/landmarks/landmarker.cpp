@@ -198,9 +198,10 @@ void LandmarkNetwork::check_palatal_cleft(const Mesh& scan, LandmarkPrediction& 
     // The shape's class, held no surer than a diagnosis that the crest contradicts. Read by weights
     // trained on the other phantom family (600 held-out scans, both ways), the network was wrong
     // on 35 of the 42 scans whose cleft's shape contradicted it, sure of its class all the same
-    // (median 0.98); weights trained on the first family only, on 200 sculpted scans: wrong on 8
-    // of 9. The shipped weights on 200 sculpted scans: on 1 of 3. Whether a palatal cleft is
-    // Pierre Robin's is in the end the clinician's to say: design asks for it.
+    // (median 0.98); weights trained on the first family only, on 200 sculpted scans: on 12 of 13
+    // (of the 9 that were cp or prs, the shape read 8 right). The shipped weights on 200 sculpted
+    // scans: on 1 of 3. Whether a palatal cleft is Pierre Robin's is in the end the clinician's to
+    // say: design asks for it.
     p.diagnosis = {*reading, Side::None};
     p.palatal_shape_diagnosis = true;
     p.palatal_cleft.contradicts = true;
