@@ -38,7 +38,7 @@ bool gaps_overrule(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diag
 std::optional<CleftDiagnosis> diagnosis_of_gaps(const std::vector<RidgeGap>& gaps) {
   bool left = false, right = false;
   for (const RidgeGap& gap : gaps)
-    if (gap.width >= kMinOverrulingWidth) (gap.side == Side::Left ? left : right) = true;
+    if (gap.width >= kMinGapsAloneWidth) (gap.side == Side::Left ? left : right) = true;
   if (left && right) return CleftDiagnosis{CleftType::Bclp, Side::None};
   if (left || right) return CleftDiagnosis{CleftType::Uclp, left ? Side::Left : Side::Right};
   return std::nullopt;

@@ -52,8 +52,13 @@ bool gaps_contradict(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& di
 inline constexpr double kMinOverrulingWidth = 1.0;  // mm
 bool gaps_overrule(const std::vector<RidgeGap>& gaps, const CleftDiagnosis& diagnosis);
 
-/// The diagnosis that the gaps of a notch's width (kMinOverrulingWidth) give on their own: a cleft
-/// of the ridge on each side that has one (uclp of that side, or bclp); none without such a gap.
+/// The diagnosis that the gaps give on their own, where the network has no say: a cleft of the
+/// ridge on each side that has a gap of kMinGapsAloneWidth or wider (uclp of that side, or bclp);
+/// none without such a gap. Twice the width that lets the gaps choose among the network's classes:
+/// a network trained on the first family read a Pierre Robin phantom of its own family with a
+/// gap 1.9 mm wide and 2.0 mm deep beside the canine (heightfield held-out scan 29); the notches
+/// of the sculpted jaws that it misread were 2.2 mm wide and wider (200 scans).
+inline constexpr double kMinGapsAloneWidth = 2.0;  // mm
 std::optional<CleftDiagnosis> diagnosis_of_gaps(const std::vector<RidgeGap>& gaps);
 
 /// The planform of a cleft of the palate alone (cp, prs), read from the geometry: its width along

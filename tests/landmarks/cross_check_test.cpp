@@ -68,7 +68,7 @@ TEST(RidgeCheck, ContradictionRules) {
   EXPECT_FALSE(gaps_overrule({narrow, right}, {CleftType::Uclp, Side::Right}));
   EXPECT_FALSE(gaps_contradict({left, right}, {CleftType::Bclp, Side::None}));
   EXPECT_TRUE(gaps_contradict({left, right}, {CleftType::Uclp, Side::Right}));
-  // The class of the gaps alone: a cleft of the ridge on each side with a notch's width.
+  // The class of the gaps alone: a cleft of the ridge on each side with a notch 2 mm wide or more.
   const auto of_gaps = [](const std::vector<RidgeGap>& gaps) {
     const auto d = diagnosis_of_gaps(gaps);
     return d ? class_name(class_of_diagnosis(*d)) : std::string("none");
@@ -77,6 +77,8 @@ TEST(RidgeCheck, ContradictionRules) {
   EXPECT_EQ(of_gaps({right, narrow}), "uclp-right");
   EXPECT_EQ(of_gaps({right, left}), "bclp");
   EXPECT_EQ(of_gaps({RidgeGap{Eigen::Vector3d::Zero(), Side::Right, 2.0, 0.8}}), "none");
+  EXPECT_EQ(of_gaps({RidgeGap{Eigen::Vector3d::Zero(), Side::Right, 2.0, 1.9}}), "none");  // overrules, but not alone
+  EXPECT_TRUE(gaps_overrule({RidgeGap{Eigen::Vector3d::Zero(), Side::Right, 2.0, 1.9}}, {CleftType::Prs, Side::None}));
   EXPECT_EQ(of_gaps({}), "none");
 }
 
