@@ -238,8 +238,8 @@ void LandmarkNetwork::check_crest(const Mesh& scan, LandmarkPrediction& p, const
   } else if (const auto read = overrule ? diagnosis_of_gaps(p.ridge.gaps) : std::nullopt) {
     // The network gives no class with a cleft at every gap any probability: sure of a class that a
     // notch of the crest contradicts, as it is of jaws unlike its training. The gaps give the class
-    // themselves. Weights trained on the first family only, on 200 sculpted jaws: right on 16 of
-    // the 17 so read (76.0% → 84.0% type and side), and no cleft of the palate alone had a gap.
+    // themselves. Weights trained on the first family only, on 200 sculpted jaws: right on all 16
+    // so read, and no cleft of the palate alone had a gap there (docs/validation/README.md).
     best = class_of_diagnosis(*read);
     confidence = kRidgeDiagnosisConfidence;
   } else {
