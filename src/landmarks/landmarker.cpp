@@ -194,26 +194,20 @@ void LandmarkNetwork::check_palatal_cleft(const Mesh& scan, LandmarkPrediction& 
   double total = weighed_read;
   for (int c = 0; c < kDiagnosisClasses; ++c)
     if (c != read) total += p.class_probabilities[c];
-  if (weighed_read <= p.class_probabilities[now] || p.class_probabilities[read] < kMinClassProbability) {
-    // The shape's class, held no surer than a diagnosis that the crest contradicts. Read by weights
-    // trained on the other phantom family (600 held-out scans, both ways), the network was wrong
-    // on 35 of the 42 scans whose cleft's shape contradicted it, sure of its class all the same
-    // (median 0.98); weights trained on the first family only, on 200 sculpted scans: on 12 of 13
-    // (of the 9 that were cp or prs, the shape read 8 right). The shipped weights on 200 sculpted
-    // scans: on 1 of 3. Whether a palatal cleft is Pierre Robin's is in the end the clinician's to
-    // say: design asks for it.
-    p.diagnosis = {*reading, Side::None};
-    p.palatal_shape_diagnosis = true;
-    p.palatal_cleft.contradicts = true;
-    p.confidence = kContradictedConfidence;
-    p.palatal_cleft.summary += ": the diagnosis is " + class_name(read) + " from the cleft's shape, against the network's " +
-                               class_name(now);
-    return;
-  }
+  // The class read is the diagnosis. Where the network stays surer of its own class, it is held
+  // no surer than a diagnosis that the crest contradicts. Read by weights trained on the other
+  // phantom family (600 held-out scans, both ways), the network was wrong on 35 of the 42 scans
+  // whose cleft's shape contradicted it, sure of its class all the same (median 0.98); weights
+  // trained on the first family only, on 200 sculpted scans: on 12 of 13 (of the 9 that were cp or
+  // prs, the shape read 8 right). The shipped weights on 200 sculpted scans: on 1 of 3. Whether a
+  // palatal cleft is Pierre Robin's is in the end the clinician's to say: design asks for it then.
+  const bool network_surer = weighed_read <= p.class_probabilities[now] || p.class_probabilities[read] < kMinClassProbability;
   p.diagnosis = {*reading, Side::None};
   p.palatal_shape_diagnosis = true;
-  p.confidence = std::min(kRidgeDiagnosisConfidence, weighed_read / total);
-  p.palatal_cleft.summary += ": the diagnosis is " + class_name(read) + " from the cleft's shape, not the network's " + class_name(now);
+  p.palatal_cleft.contradicts = network_surer;
+  p.confidence = network_surer ? kContradictedConfidence : std::min(kRidgeDiagnosisConfidence, weighed_read / total);
+  p.palatal_cleft.summary += ": the diagnosis is " + class_name(read) + " from the cleft's shape, " +
+                             (network_surer ? "against" : "not") + " the network's " + class_name(now);
 }
 
 void LandmarkNetwork::check_crest(const Mesh& scan, LandmarkPrediction& p, const SurfaceLocator* scan_locator) const {
