@@ -160,12 +160,7 @@ TEST(Phantom, KnowsWhereEachVertexLiesAgainstTheCrest) {
     }
     EXPECT_GT(walls, 0);
     const auto nearest = [&](const char* name) {
-      int best = 0;
-      for (int v = 1; v < phantom.scan.num_vertices(); ++v)
-        if ((phantom.scan.vertex(v) - phantom.landmarks.at(name)).squaredNorm() <
-            (phantom.scan.vertex(best) - phantom.landmarks.at(name)).squaredNorm())
-          best = v;
-      return best;
+      return testing::nearest_vertex(phantom.scan, phantom.landmarks.at(name));
     };
     EXPECT_LT(phantom.crest_arc[nearest(landmark::kTuberosityRight)], 0.05);
     EXPECT_GT(phantom.crest_arc[nearest(landmark::kTuberosityLeft)], 0.95);

@@ -139,11 +139,7 @@ TEST(SculptedPhantom, KnowsWhereEachVertexLiesAgainstTheCrest) {
       ASSERT_EQ(static_cast<int>(phantom.crest_offset.size()), phantom.scan.num_vertices());
       EXPECT_EQ(phantom.scan.property("crest_arc"), nullptr);  // the scan is what a scanner gives
       const auto nearest = [&](const char* name) {
-        const Eigen::Vector3d p = phantom.landmarks.at(name);
-        int best = 0;
-        for (int v = 1; v < phantom.scan.num_vertices(); ++v)
-          if ((phantom.scan.vertex(v) - p).squaredNorm() < (phantom.scan.vertex(best) - p).squaredNorm()) best = v;
-        return best;
+        return testing::nearest_vertex(phantom.scan, phantom.landmarks.at(name));
       };
       const int right = nearest(landmark::kTuberosityRight), left = nearest(landmark::kTuberosityLeft);
       const int canine_right = nearest(landmark::kCanineRight), canine_left = nearest(landmark::kCanineLeft);

@@ -147,6 +147,12 @@ double crest_coverage(const Phantom& phantom, const Mesh& intaglio, bool with_pr
   return crest ? static_cast<double>(under) / crest : 0.0;
 }
 
+int nearest_vertex(const Mesh& mesh, const Eigen::Vector3d& p) {
+  Eigen::Index best = 0;
+  (mesh.vertices.rowwise() - p.transpose()).rowwise().squaredNorm().minCoeff(&best);
+  return static_cast<int>(best);
+}
+
 double region_coverage(const Phantom& phantom, const Mesh& intaglio, Region wanted) {
   const Beneath beneath(intaglio);
   const auto* region = phantom.scan.property("region");

@@ -63,6 +63,9 @@ std::vector<int> buccal_border(const Phantom& phantom, const Template& t, const 
 /// border moved between two plates.
 double border_shift(const Mesh& from, const std::vector<int>& vertices, const Mesh& to);
 
+/// The vertex of `mesh` nearest to `p` (every vertex tried).
+int nearest_vertex(const Mesh& mesh, const Eigen::Vector3d& p);
+
 /// Share of the scan's points of a region that lie beneath the intaglio (as for the crest).
 double region_coverage(const Phantom& phantom, const Mesh& intaglio, Region region);
 
